@@ -1,0 +1,63 @@
+"""epicycle: nonlinear dynamics of planetary gear trains and carrier-plate crack diagnosis.
+
+Implements the torsional (2+N)-DOF model of Fan et al. (Chin. J. Aeronaut. 2016) in a
+consistent Lagrangian form (and as printed, for comparison), compiled with numba.
+
+================== ===========================================================================
+module             owns
+================== ===========================================================================
+``train``          gear geometry and inertias; ratios Eq. (1)-(2); Table 1 frequencies, Eq. (3)
+``mesh``           mesh stiffness Eq. (9)-(11), backlash Eq. (12), damping Eq. (13), errors Eq. (8)
+``crack``          shift law Eq. (14), Table 4 refit, breathing Eq. (16), severity Table 2
+``operating``      sun speed and torque pair (balanced T_L = T_D i by default)
+``config``         TOML configurations and presets, validation with one-line errors
+``options``        solver methods (:class:`Dopri5`, :class:`RK4`) and :class:`SolverOptions`
+``equations``      model -> flat arrays (G, H, M); readable right-hand side (the kernels' twin)
+``_kernels``       every ``@njit`` function: right-hand side, DOPRI5, RK4
+``stepping``       readable pure-Python twins of the compiled steppers
+``solve``          :func:`simulate`: lead time, sampling, periodicity verdict, status
+``result``         :class:`Simulation` (xarray Dataset + status), netCDF I/O
+``modal``          natural frequencies and mode shapes of the mean linear system
+``spectrum``       amplitude spectra
+``plotting``       figures (the only module that imports matplotlib)
+``cli``            the ``epicycle`` command
+================== ===========================================================================
+
+Quick start::
+
+    import epicycle
+    cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60})
+    sim = epicycle.simulate(cfg)
+    sim.status.message, sim.dataset.F_sp
+"""
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "simulate": ("solve", "simulate"),
+    "Simulation": ("result", "Simulation"),
+    "load_result": ("result", "load_result"),
+    "Config": ("config", "Config"),
+    "load_config": ("config", "load_config"),
+    "load_preset": ("config", "load_preset"),
+    "preset_names": ("config", "preset_names"),
+    "GearTrain": ("train", "GearTrain"),
+    "characteristic_frequencies": ("train", "characteristic_frequencies"),
+    "SolverOptions": ("options", "SolverOptions"),
+    "Dopri5": ("options", "Dopri5"),
+    "RK4": ("options", "RK4"),
+    "modes": ("modal", "modes"),
+    "build_system": ("equations", "build_system"),
+    "ConfigError": ("errors", "ConfigError"),
+    "EpicycleWarning": ("errors", "EpicycleWarning"),
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+        mod, attr = _LAZY[name]
+        return getattr(importlib.import_module(f".{mod}", __name__), attr)
+    raise AttributeError(f"module 'epicycle' has no attribute {name!r}")

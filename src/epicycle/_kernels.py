@@ -1,0 +1,328 @@
+"""Every numba-compiled function of epicycle, in one place.
+
+The model enters as flat arrays (built by :func:`epicycle.equations.build_system`):
+
+========== ======= ==============================================================================
+name       shape   meaning
+========== ======= ==============================================================================
+gidx       (m, 3)  DOF indices of the (at most 3) DOFs that mesh j couples (m = 2N meshes)
+P          (m, 16) per-mesh parameters, columns named by the constants below
+Minv       (n, n)  inverse mass matrix
+torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carrier)
+nharm      int     number of odd harmonics of Eq. (9)
+omega      float   mesh angular frequency [rad/s]
+========== ======= ==============================================================================
+
+Columns of P: GVAL..GVAL+2 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t)); HVAL..HVAL+2 =
+H[gidx[j], j] (generalised force Q = torque - H F, H = G^T for "lagrange"); KMEAN mean stiffness
+[N/m]; KVAR = 2 k_a / pi [N/m] (Eq. 9); KCOS, KSIN cos/sin of the stiffness phase; BLASH half
+backlash [m]; DAMP [N s/m]; EAMP error amplitude [m]; ECOS, ESIN cos/sin of the error phase;
+CRACK imposed crack displacement amplitude [m].  One packed array keeps the compiled calls cheap
+(each array argument costs reference counting at every call).
+
+The state is y = (q, qdot), q the deviations from the nominal rigid rotation.  The readable
+pure-Python twins are :func:`epicycle.equations.rhs_python` (right-hand side) and
+:mod:`epicycle.stepping` (steppers); the tests hold each kernel to its twin.
+
+Status codes returned by the solvers: 0 success, 1 too many steps, 2 step size underflow,
+3 non-finite state, 4 deviation beyond the divergence limit.
+"""
+
+import numpy as np
+from numba import njit as _njit
+
+# No ZeroDivisionError checks in the loops; FMA contraction and reassociation allowed, but not the
+# "no NaN / no inf" assumptions (the solvers must see a NaN to report it).
+_FAST = {"nsz", "arcp", "contract", "reassoc"}
+
+
+def njit(**kw):
+    return _njit(error_model="numpy", fastmath=_FAST, **kw)
+
+SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
+GVAL, HVAL, KMEAN, KVAR, KCOS, KSIN, BLASH, DAMP, EAMP, ECOS, ESIN, CRACK = 0, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15
+N_COLUMNS = 16
+INV_ODD = 1.0 / (2.0 * np.arange(64) + 1.0)   # 1/h for the odd harmonics h = 1, 3, 5, ...
+
+# Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Solving ODE I, II.5)
+C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+A21 = 1 / 5
+A31, A32 = 3 / 40, 9 / 40
+A41, A42, A43 = 44 / 45, -56 / 15, 32 / 9
+A51, A52, A53, A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+A71, A73, A74, A75, A76 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+E1, E3, E4, E5, E6, E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
+# dense output (Hairer's DOPRI5 contd5)
+D1, D3, D4 = -12715105075 / 11282082432, 87487479700 / 32700410799, -10690763975 / 1880347072
+D5, D6, D7 = 701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29380423
+
+
+@njit(cache=True)
+def rhs(t, y, gidx, P, Minv, torque, nharm, omega, dy, force, qdd):
+    """dy/dt of the gear-train model, written into ``dy`` (``force``, ``qdd``: work arrays)."""
+    m = gidx.shape[0]
+    n = Minv.shape[0]
+    s = np.sin(omega * t)
+    c = np.cos(omega * t)
+    for k in range(n):
+        qdd[k] = torque[k]
+    for j in range(m):
+        x = 0.0
+        v = 0.0
+        for k in range(3):
+            x += P[j, GVAL + k] * y[gidx[j, k]]
+            v += P[j, GVAL + k] * y[n + gidx[j, k]]
+        # transmission error (Eq. 8) and imposed crack shift (Eq. 16-17)
+        se = s * P[j, ECOS] + c * P[j, ESIN]
+        ce = c * P[j, ECOS] - s * P[j, ESIN]
+        x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * se
+        v += P[j, CRACK] * omega * s - P[j, EAMP] * omega * ce
+        # stiffness (Eq. 9): odd harmonics by the recurrence S_{h+2} = 2 cos(2u) S_h - S_{h-2}
+        sk = s * P[j, KCOS] + c * P[j, KSIN]
+        c2 = 1.0 - 2.0 * sk * sk
+        prev = -sk
+        cur = sk
+        series = 0.0
+        for i in range(nharm):
+            series += cur * INV_ODD[i]
+            nxt = 2.0 * c2 * cur - prev
+            prev = cur
+            cur = nxt
+        kt = P[j, KMEAN] + P[j, KVAR] * series
+        # backlash (Eq. 12)
+        b = P[j, BLASH]
+        if x > b:
+            fe = x - b
+        elif x < -b:
+            fe = x + b
+        else:
+            fe = 0.0
+        f = kt * fe + P[j, DAMP] * v
+        force[j] = f
+        for k in range(3):
+            qdd[gidx[j, k]] -= P[j, HVAL + k] * f
+    for k in range(n):
+        acc = 0.0
+        for i in range(n):
+            acc += Minv[k, i] * qdd[i]
+        dy[k] = y[n + k]
+        dy[n + k] = acc
+
+
+@njit(cache=True)
+def _error_norm(y, ynew, err, rtol, atol):
+    acc = 0.0
+    for i in range(y.size):
+        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+        acc += (err[i] / sc) ** 2
+    return np.sqrt(acc / y.size)
+
+
+@njit(cache=True)
+def dopri5_step(t, y, k1, h, gidx, P, Minv, torque, nharm, omega, ynew, err, k2, k3, k4, k5, k6, k7, tmp, force, qdd):
+    """One Dormand-Prince step from (t, y) with k1 = f(t, y); fills ynew, err (estimate) and k2..k7."""
+    nn = y.size
+    for i in range(nn):
+        tmp[i] = y[i] + h * A21 * k1[i]
+    rhs(t + C2 * h, tmp, gidx, P, Minv, torque, nharm, omega, k2, force, qdd)
+    for i in range(nn):
+        tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
+    rhs(t + C3 * h, tmp, gidx, P, Minv, torque, nharm, omega, k3, force, qdd)
+    for i in range(nn):
+        tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
+    rhs(t + C4 * h, tmp, gidx, P, Minv, torque, nharm, omega, k4, force, qdd)
+    for i in range(nn):
+        tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
+    rhs(t + C5 * h, tmp, gidx, P, Minv, torque, nharm, omega, k5, force, qdd)
+    for i in range(nn):
+        tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
+    rhs(t + h, tmp, gidx, P, Minv, torque, nharm, omega, k6, force, qdd)
+    for i in range(nn):
+        ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
+    rhs(t + h, ynew, gidx, P, Minv, torque, nharm, omega, k7, force, qdd)
+    for i in range(nn):
+        err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
+
+
+@njit(cache=True)
+def _check_state(y, n, max_dev):
+    """-1 if fine, else index of the first offending component (status in the sign of the code)."""
+    for i in range(y.size):
+        if not np.isfinite(y[i]):
+            return i, NON_FINITE
+    for i in range(n):
+        if abs(y[i]) > max_dev:
+            return i, DIVERGED
+    return -1, SUCCESS
+
+
+@njit(cache=True)
+def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev,
+                 gidx, P, Minv, torque, nharm, omega):
+    """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
+
+    Returns (Y, status, t_stop, where, stats) with Y[k] the state at t_out[k] (NaN after a
+    failure), ``where`` the index of the offending state component (-1 if none) and stats
+    = [accepted, rejected, rhs calls].
+    """
+    nn = y0.size
+    n = nn // 2
+    m = gidx.shape[0]
+    Y = np.full((t_out.size, nn), np.nan)
+    y = y0.copy()
+    ynew = np.empty(nn)
+    err = np.empty(nn)
+    k1 = np.empty(nn)
+    k2 = np.empty(nn)
+    k3 = np.empty(nn)
+    k4 = np.empty(nn)
+    k5 = np.empty(nn)
+    k6 = np.empty(nn)
+    k7 = np.empty(nn)
+    tmp = np.empty(nn)
+    r5 = np.empty(nn)
+    force = np.empty(m)
+    qdd = np.empty(n)
+    stats = np.zeros(3, dtype=np.int64)
+    t = t0
+    h = min(h0, t_end - t0)
+    rhs(t, y, gidx, P, Minv, torque, nharm, omega, k1, force, qdd)
+    stats[2] += 1
+    j = 0
+    while j < t_out.size and t_out[j] < t0:
+        j += 1
+    if j < t_out.size and t_out[j] == t0:
+        Y[j, :] = y
+        j += 1
+    status = SUCCESS
+    where = -1
+    rejected_last = False
+    facold = 1e-4
+    while t < t_end:
+        if stats[0] + stats[1] >= max_steps:
+            status = MAX_STEPS
+            break
+        if h < 1e-14 * max(1.0, abs(t)):
+            status = STEP_UNDERFLOW
+            break
+        if t + h > t_end:
+            h = t_end - t
+        dopri5_step(t, y, k1, h, gidx, P, Minv, torque, nharm, omega, ynew, err, k2, k3, k4, k5, k6, k7, tmp, force, qdd)
+        stats[2] += 6
+        en = _error_norm(y, ynew, err, rtol, atol)
+        if not np.isfinite(en):
+            en = 1e10
+        # PI step-size control (Hairer, Norsett & Wanner, Solving ODE I, IV.2; beta = 0.04)
+        fac11 = en ** 0.17
+        fac = max(0.1, min(5.0, fac11 / facold ** 0.04 / 0.9))
+        h_old = h
+        if en <= 1.0:
+            stats[0] += 1
+            t_new = t + h
+            if j < t_out.size and t_out[j] <= t_new:
+                for i in range(nn):
+                    r5[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i])
+                while j < t_out.size and t_out[j] <= t_new:
+                    th = (t_out[j] - t) / h
+                    th1 = 1.0 - th
+                    for i in range(nn):
+                        d = ynew[i] - y[i]
+                        r3 = h * k1[i] - d
+                        r4 = d - h * k7[i] - r3
+                        Y[j, i] = y[i] + th * (d + th1 * (r3 + th * (r4 + th1 * r5[i])))
+                    j += 1
+            t = t_new
+            for i in range(nn):
+                y[i] = ynew[i]
+                k1[i] = k7[i]
+            where, code = _check_state(y, n, max_dev)
+            if where >= 0:
+                status = code
+                break
+            h = min(h / fac, h_max)
+            if rejected_last:
+                h = min(h, h_old)
+            facold = max(en, 1e-4)
+            rejected_last = False
+        else:
+            stats[1] += 1
+            h = h / min(5.0, fac11 / 0.9)
+            rejected_last = True
+    if status != SUCCESS:
+        for jj in range(j, t_out.size):
+            for i in range(nn):
+                Y[jj, i] = np.nan
+    return Y, status, t, where, stats
+
+
+@njit(cache=True)
+def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
+              gidx, P, Minv, torque, nharm, omega):
+    """Classical fixed-step RK4 with cubic Hermite output at ``t_out``; same returns as dopri5_solve."""
+    nn = y0.size
+    n = nn // 2
+    m = gidx.shape[0]
+    Y = np.full((t_out.size, nn), np.nan)
+    y = y0.copy()
+    ynew = np.empty(nn)
+    f0 = np.empty(nn)
+    f1 = np.empty(nn)
+    k2 = np.empty(nn)
+    k3 = np.empty(nn)
+    k4 = np.empty(nn)
+    tmp = np.empty(nn)
+    force = np.empty(m)
+    qdd = np.empty(n)
+    stats = np.zeros(3, dtype=np.int64)
+    t = t0
+    rhs(t, y, gidx, P, Minv, torque, nharm, omega, f0, force, qdd)
+    stats[2] += 1
+    j = 0
+    while j < t_out.size and t_out[j] < t0:
+        j += 1
+    if j < t_out.size and t_out[j] == t0:
+        Y[j, :] = y
+        j += 1
+    status = SUCCESS
+    where = -1
+    n_steps = int(np.ceil((t_end - t0) / h - 1e-9))
+    if n_steps > max_steps:
+        return Y, MAX_STEPS, t, -1, stats
+    for step in range(n_steps):
+        hh = min(h, t_end - t)
+        for i in range(nn):
+            tmp[i] = y[i] + 0.5 * hh * f0[i]
+        rhs(t + 0.5 * hh, tmp, gidx, P, Minv, torque, nharm, omega, k2, force, qdd)
+        for i in range(nn):
+            tmp[i] = y[i] + 0.5 * hh * k2[i]
+        rhs(t + 0.5 * hh, tmp, gidx, P, Minv, torque, nharm, omega, k3, force, qdd)
+        for i in range(nn):
+            tmp[i] = y[i] + hh * k3[i]
+        rhs(t + hh, tmp, gidx, P, Minv, torque, nharm, omega, k4, force, qdd)
+        for i in range(nn):
+            ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        rhs(t + hh, ynew, gidx, P, Minv, torque, nharm, omega, f1, force, qdd)
+        stats[2] += 4
+        stats[0] += 1
+        t_new = t + hh
+        while j < t_out.size and t_out[j] <= t_new + 1e-12 * hh:
+            th = (t_out[j] - t) / hh
+            for i in range(nn):
+                d = ynew[i] - y[i]
+                Y[j, i] = ((1 - th) * y[i] + th * ynew[i]
+                           + th * (th - 1) * ((1 - 2 * th) * d + (th - 1) * hh * f0[i] + th * hh * f1[i]))
+            j += 1
+        t = t_new
+        for i in range(nn):
+            y[i] = ynew[i]
+            f0[i] = f1[i]
+        where, code = _check_state(y, n, max_dev)
+        if where >= 0:
+            status = code
+            break
+    if status != SUCCESS:
+        for jj in range(j, t_out.size):
+            for i in range(nn):
+                Y[jj, i] = np.nan
+    return Y, status, t, where, stats

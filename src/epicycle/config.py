@@ -1,0 +1,326 @@
+"""Configurations: TOML files, presets, validation, and the objects they build.
+
+A configuration is a TOML document with the sections ``[meta] [gears] [masses] [mesh]
+[operating] [crack] [model] [solver]``; the presets in ``epicycle/presets`` use the same schema a
+user writes (``epicycle preset show fan2016`` prints one to start from).  Keys carry their unit.
+Every value is checked here, and a bad one raises a one-line
+:class:`~epicycle.errors.ConfigError` naming ``section.key`` and the accepted range.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import tomli_w
+
+from .crack import PUBLISHED_COEFFICIENTS_DEG, CarrierCrack, ShiftLaw, fit_shift_law, read_shift_table
+from .errors import ConfigError, check_int, check_range
+from .mesh import MeshParameters, mean_mesh_stiffness, mesh_damping
+from .operating import OperatingPoint
+from .options import METHODS, SolverOptions
+from .train import GearTrain
+
+__all__ = ["Config", "load_config", "load_preset", "preset_names", "preset_text"]
+
+_NUM, _INT, _STR, _BOOL, _LIST = "number", "whole number", "string", "boolean", "number or list"
+
+#: section -> key -> (kind, lo, hi, unit); lo/hi inclusive, None = unbounded.
+SCHEMA = {
+    "meta": {"name": (_STR,), "description": (_STR,), "source": (_STR,), "assumptions": ("list of strings",)},
+    "gears": {
+        "teeth_sun": (_INT, 8, 1000), "teeth_planet": (_INT, 8, 1000), "teeth_ring": (_INT, 20, 3000),
+        "n_planets": (_INT, 1, 24), "module_mm": (_NUM, 0.05, 100, "mm"),
+        "pressure_angle_deg": (_NUM, 10, 35, "deg"),
+        "face_width_sun_mm": (_NUM, 0.1, 2000, "mm"), "face_width_planet_mm": (_NUM, 0.1, 2000, "mm"),
+        "face_width_ring_mm": (_NUM, 0.1, 2000, "mm"),
+        "base_radius_sun_mm": (_NUM, 0.1, 1e5, "mm"), "base_radius_planet_mm": (_NUM, 0.1, 1e5, "mm"),
+        "base_radius_ring_mm": (_NUM, 0.1, 1e5, "mm"), "carrier_radius_mm": (_NUM, 0.1, 1e5, "mm"),
+        "addendum_coefficient": (_NUM, 0.5, 1.5), "strict_radii": (_BOOL,),
+    },
+    "masses": {
+        "sun_kg": (_NUM, 1e-6, 1e6, "kg"), "planet_kg": (_NUM, 1e-6, 1e6, "kg"),
+        "carrier_kg": (_NUM, 1e-6, 1e6, "kg"),
+        "sun_inertia_kgm2": (_NUM, 1e-12, 1e6, "kg m^2"), "planet_inertia_kgm2": (_NUM, 1e-12, 1e6, "kg m^2"),
+        "carrier_inertia_kgm2": (_NUM, 1e-12, 1e6, "kg m^2"),
+    },
+    "mesh": {
+        "contact_ratio": (_NUM, 1.0, 3.0), "single_tooth_stiffness_N_per_mm_um": (_NUM, 0.1, 100, "N/(mm um)"),
+        "stiffness_sun_planet_N_per_m": (_NUM, 1e3, 1e13, "N/m"), "stiffness_ring_planet_N_per_m": (_NUM, 1e3, 1e13, "N/m"),
+        "stiffness_amplitude_ratio": (_NUM, 0, 1.9), "stiffness_harmonics": (_INT, 0, 50),
+        "damping_ratio": (_NUM, 0, 1), "damping_sun_planet_Ns_per_m": (_NUM, 0, 1e9, "N s/m"),
+        "damping_ring_planet_Ns_per_m": (_NUM, 0, 1e9, "N s/m"),
+        "half_backlash_sun_planet_um": (_NUM, 0, 1e4, "um"), "half_backlash_ring_planet_um": (_NUM, 0, 1e4, "um"),
+        "error_amplitude_sun_planet_um": (_NUM, 0, 1e4, "um"), "error_amplitude_ring_planet_um": (_NUM, 0, 1e4, "um"),
+        "error_phase_sun_planet_deg": (_LIST, -3600, 3600, "deg"), "error_phase_ring_planet_deg": (_LIST, -3600, 3600, "deg"),
+        "stiffness_phase_sun_planet_deg": (_LIST, -3600, 3600, "deg"),
+        "stiffness_phase_ring_planet_deg": (_LIST, -3600, 3600, "deg"),
+    },
+    "operating": {
+        "sun_speed_rpm": (_NUM, 1e-3, 1e6, "r/min"), "input_torque_Nm": (_NUM, 0, 1e8, "N m"),
+        "input_torque_percent": (_NUM, 0, 1000, "%"), "rated_torque_Nm": (_NUM, 1e-6, 1e8, "N m"),
+        "load_torque_Nm": (_NUM, 0, 1e9, "N m"), "balanced": (_BOOL,),
+    },
+    "crack": {
+        "length_mm": (_NUM, 0, 1000, "mm"), "post": (_INT, 1, 24), "coefficients_deg": ("list of 3 numbers",),
+        "shift_table": (_STR,), "shift_table_post": (_INT, 1, 24), "model": (_STR,),
+    },
+    "model": {"formulation": (_STR,)},
+    "solver": {
+        "method": (_STR,), "rtol": (_NUM, 1e-14, 0.1), "atol": (_NUM, 1e-20, 1e-2),
+        "first_step_s": (_NUM, 1e-15, 1, "s"), "max_step_s": (_NUM, 1e-12, 1, "s"),
+        "rk4_step_s": (_NUM, 1e-12, 1e-2, "s"),
+        "duration_s": (_NUM, 1e-6, 1e4, "s"), "lead_time_s": (_NUM, 0, 1e4, "s"), "fs_hz": (_NUM, 1, 1e8, "Hz"),
+        "max_steps": (_INT, 1, 10 ** 12), "divergence_limit_rad": (_NUM, 1e-9, 1e6, "rad"),
+    },
+}
+
+
+def _check_value(path, spec, value):
+    kind = spec[0]
+    if kind == _STR:
+        if not isinstance(value, str):
+            raise ConfigError(f"{path} = {value!r}: expected a string")
+        return value
+    if kind == _BOOL:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path} = {value!r}: expected true or false")
+        return value
+    if kind == "list of strings":
+        if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+            raise ConfigError(f"{path}: expected a list of strings")
+        return value
+    if kind == "list of 3 numbers":
+        if not (isinstance(value, list) and len(value) == 3):
+            raise ConfigError(f"{path} = {value!r}: expected a list of 3 numbers [a1, a2, a3] (Eq. (14), degrees)")
+        return [check_range(path, v) for v in value]
+    lo, hi = spec[1], spec[2]
+    unit = spec[3] if len(spec) > 3 else ""
+    if kind == _INT:
+        return check_int(path, value, lo, hi)
+    if kind == _LIST and isinstance(value, list):
+        return [check_range(path, v, lo, hi, unit=unit) for v in value]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{path} = {value!r}: expected a {kind}")
+    check_range(path, value, lo, hi, unit=unit)
+    return value
+
+
+def validate_dict(data: dict) -> dict:
+    """Check every section and key against :data:`SCHEMA`; return a deep copy."""
+    data = copy.deepcopy(data)
+    for section, table in data.items():
+        if section not in SCHEMA:
+            raise ConfigError(f"[{section}]: unknown section (accepted: {', '.join(SCHEMA)})")
+        if not isinstance(table, dict):
+            raise ConfigError(f"{section}: expected a table [{section}]")
+        for key, value in table.items():
+            if key not in SCHEMA[section]:
+                raise ConfigError(f"{section}.{key}: unknown key (accepted: {', '.join(SCHEMA[section])})")
+            table[key] = _check_value(f"{section}.{key}", SCHEMA[section][key], value)
+    for section, keys in (("gears", ("teeth_sun", "teeth_planet", "teeth_ring", "n_planets", "module_mm",
+                                     "pressure_angle_deg", "face_width_sun_mm", "face_width_ring_mm")),
+                          ("masses", ("sun_kg", "planet_kg", "carrier_kg")),
+                          ("operating", ("sun_speed_rpm",))):
+        for key in keys:
+            if key not in data.get(section, {}):
+                raise ConfigError(f"{section}.{key}: missing (required)")
+    return data
+
+
+def _either(table, section, direct, derived_keys):
+    has_direct = all(k in table for k in direct)
+    has_derived = all(k in table for k in derived_keys)
+    if not has_direct and not has_derived:
+        raise ConfigError(f"{section}: give {' and '.join(direct)}, or {' and '.join(derived_keys)}")
+    return has_direct
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration and the model objects it defines.
+
+    Build with :func:`load_config`, :func:`load_preset` or ``Config(dict)``; change with
+    :meth:`replace` (dotted paths, e.g. ``{"crack.length_mm": 60}``), which re-validates.
+    """
+
+    data: dict
+    source: str = "<dict>"
+    train: GearTrain = field(init=False, repr=False)
+    mesh: MeshParameters = field(init=False, repr=False)
+    operating: OperatingPoint = field(init=False, repr=False)
+    crack: CarrierCrack = field(init=False, repr=False)
+    formulation: str = field(init=False)
+    solver: SolverOptions = field(init=False, repr=False)
+
+    def __post_init__(self):
+        d = validate_dict(self.data)
+        object.__setattr__(self, "data", d)
+        g, ms = d["gears"], d["masses"]
+        mm = 1e-3
+        opt = lambda t, k, s=1.0: (t[k] * s if k in t else None)  # noqa: E731
+        train = GearTrain(
+            teeth_sun=g["teeth_sun"], teeth_planet=g["teeth_planet"], teeth_ring=g["teeth_ring"],
+            n_planets=g["n_planets"], module=g["module_mm"] * mm, pressure_angle=math.radians(g["pressure_angle_deg"]),
+            face_width_sun=g["face_width_sun_mm"] * mm, face_width_planet=g.get("face_width_planet_mm", g["face_width_sun_mm"]) * mm,
+            face_width_ring=g["face_width_ring_mm"] * mm,
+            mass_sun=ms["sun_kg"], mass_planet=ms["planet_kg"], mass_carrier=ms["carrier_kg"],
+            inertia_sun=opt(ms, "sun_inertia_kgm2"), inertia_planet=opt(ms, "planet_inertia_kgm2"),
+            inertia_carrier=opt(ms, "carrier_inertia_kgm2"),
+            base_radius_sun=opt(g, "base_radius_sun_mm", mm), base_radius_planet=opt(g, "base_radius_planet_mm", mm),
+            base_radius_ring=opt(g, "base_radius_ring_mm", mm), carrier_radius=opt(g, "carrier_radius_mm", mm),
+            addendum_coefficient=g.get("addendum_coefficient", 1.0), strict_radii=g.get("strict_radii", True))
+        object.__setattr__(self, "train", train)
+        object.__setattr__(self, "mesh", self._build_mesh(d.get("mesh", {}), train))
+        object.__setattr__(self, "operating", self._build_operating(d["operating"], train))
+        object.__setattr__(self, "crack", self._build_crack(d.get("crack", {}), train))
+        formulation = d.get("model", {}).get("formulation", "lagrange")
+        if formulation not in ("lagrange", "paper"):
+            raise ConfigError(f"model.formulation = {formulation!r}: not known (accepted: 'lagrange', 'paper')")
+        object.__setattr__(self, "formulation", formulation)
+        object.__setattr__(self, "solver", self._build_solver(d.get("solver", {})))
+
+    # ------------------------------------------------------------------ builders
+    @staticmethod
+    def _build_mesh(m, train):
+        N = train.n_planets
+        if _either(m, "mesh", ("stiffness_sun_planet_N_per_m", "stiffness_ring_planet_N_per_m"),
+                   ("contact_ratio", "single_tooth_stiffness_N_per_mm_um")):
+            k_sp, k_rp = m["stiffness_sun_planet_N_per_m"], m["stiffness_ring_planet_N_per_m"]
+        else:   # Eq. (10); k' in N/(mm um) = 1e9 N/m^2
+            kp = m["single_tooth_stiffness_N_per_mm_um"] * 1e9
+            k_sp = float(mean_mesh_stiffness(m["contact_ratio"], kp, train.face_width_sun))
+            k_rp = float(mean_mesh_stiffness(m["contact_ratio"], kp, train.face_width_ring))
+        if _either(m, "mesh", ("damping_sun_planet_Ns_per_m", "damping_ring_planet_Ns_per_m"), ("damping_ratio",)):
+            c_sp, c_rp = m["damping_sun_planet_Ns_per_m"], m["damping_ring_planet_Ns_per_m"]
+        else:   # Eq. (13)
+            c_sp = float(mesh_damping(m["damping_ratio"], k_sp, train.mass_sun, train.mass_planet))
+            c_rp = float(mesh_damping(m["damping_ratio"], k_rp, train.mass_planet))
+        um = 1e-6
+        deg = lambda key: [math.radians(v) for v in (m[key] if isinstance(m.get(key), list) else [m.get(key, 0.0)] * N)]  # noqa: E731
+        for key in ("error_phase_sun_planet_deg", "error_phase_ring_planet_deg",
+                    "stiffness_phase_sun_planet_deg", "stiffness_phase_ring_planet_deg"):
+            if isinstance(m.get(key), list) and len(m[key]) != N:
+                raise ConfigError(f"mesh.{key}: {len(m[key])} values for {N} planets (accepted: one value or {N})")
+        return MeshParameters(
+            k_sp=k_sp, k_rp=k_rp, c_sp=c_sp, c_rp=c_rp,
+            B_sp=m.get("half_backlash_sun_planet_um", 0.0) * um, B_rp=m.get("half_backlash_ring_planet_um", 0.0) * um,
+            E_sp=m.get("error_amplitude_sun_planet_um", 0.0) * um, E_rp=m.get("error_amplitude_ring_planet_um", 0.0) * um,
+            n_planets=N, amplitude_ratio=m.get("stiffness_amplitude_ratio", 0.5),
+            n_harmonics=m.get("stiffness_harmonics", 3),
+            phase_sp=tuple(deg("stiffness_phase_sun_planet_deg")), phase_rp=tuple(deg("stiffness_phase_ring_planet_deg")),
+            error_phase_sp=tuple(deg("error_phase_sun_planet_deg")), error_phase_rp=tuple(deg("error_phase_ring_planet_deg")))
+
+    @staticmethod
+    def _build_operating(o, train):
+        rated = o.get("rated_torque_Nm")
+        if "input_torque_Nm" in o and "input_torque_percent" in o:
+            raise ConfigError("operating: give input_torque_Nm or input_torque_percent, not both")
+        if "input_torque_percent" in o:
+            if rated is None:
+                raise ConfigError("operating.input_torque_percent: needs operating.rated_torque_Nm")
+            t_d = o["input_torque_percent"] / 100 * rated
+        elif "input_torque_Nm" in o:
+            t_d = o["input_torque_Nm"]
+        else:
+            raise ConfigError("operating.input_torque_Nm: missing (or give input_torque_percent)")
+        balanced = o.get("balanced", True)
+        if "load_torque_Nm" in o and balanced:
+            raise ConfigError("operating.load_torque_Nm: only with operating.balanced = false "
+                              "(balanced runs use T_L = T_D (z_s + z_r)/z_s)")
+        if balanced:
+            return OperatingPoint.balanced(train, o["sun_speed_rpm"], t_d, rated)
+        if "load_torque_Nm" not in o:
+            raise ConfigError("operating.load_torque_Nm: missing (required with operating.balanced = false)")
+        return OperatingPoint(o["sun_speed_rpm"], t_d, o["load_torque_Nm"], rated)
+
+    def _build_crack(self, c, train):
+        if "shift_table" in c and "coefficients_deg" in c:
+            raise ConfigError("crack: give coefficients_deg or shift_table, not both")
+        if "shift_table" in c:
+            path = Path(c["shift_table"])
+            if not path.is_absolute() and self.source not in ("<dict>",) and not self.source.startswith("preset:"):
+                path = Path(self.source).parent / path
+            lengths, shifts = read_shift_table(path)
+            post = c.get("shift_table_post", 1)
+            if post > shifts.shape[1]:
+                raise ConfigError(f"crack.shift_table_post = {post}: the table has {shifts.shape[1]} posts")
+            law = fit_shift_law(lengths, shifts, post, source=str(c["shift_table"]))
+        else:
+            coef = tuple(c.get("coefficients_deg", PUBLISHED_COEFFICIENTS_DEG))
+            src = "Fan et al. 2016, Eq. (14)" if coef == PUBLISHED_COEFFICIENTS_DEG else "crack.coefficients_deg"
+            law = ShiftLaw(coef, source=src)
+        crack = CarrierCrack(length_mm=float(c.get("length_mm", 0.0)), post=c.get("post", 1), law=law,
+                             model=c.get("model", "imposed-shift"))
+        crack.validate(train.n_planets)
+        return crack
+
+    @staticmethod
+    def _build_solver(s):
+        name = s.get("method", "dopri5")
+        if name not in METHODS:
+            raise ConfigError(f"solver.method = {name!r}: not known (accepted: {', '.join(map(repr, METHODS))})")
+        if name == "dopri5":
+            kw = {k2: s[k] for k, k2 in (("rtol", "rtol"), ("atol", "atol"), ("first_step_s", "first_step"),
+                                         ("max_step_s", "max_step")) if k in s}
+        else:
+            kw = {"step": s["rk4_step_s"]} if "rk4_step_s" in s else {}
+        method = METHODS[name](**kw)
+        return SolverOptions(method=method, duration=s.get("duration_s", 2.0), lead_time=s.get("lead_time_s"),
+                             fs=s.get("fs_hz", 20000.0), max_steps=s.get("max_steps", 20_000_000),
+                             divergence_limit=s.get("divergence_limit_rad", 1.0))
+
+    # ------------------------------------------------------------------ API
+    @property
+    def name(self) -> str:
+        return self.data.get("meta", {}).get("name", Path(self.source).stem)
+
+    def replace(self, changes: dict) -> "Config":
+        """A new Config with ``{"section.key": value}`` changes applied (``None`` deletes a key)."""
+        data = copy.deepcopy(self.data)
+        for path, value in changes.items():
+            if "." not in path:
+                raise ConfigError(f"{path}: expected 'section.key'")
+            section, key = path.split(".", 1)
+            table = data.setdefault(section, {})
+            if value is None:
+                table.pop(key, None)
+            else:
+                table[key] = value
+        return Config(data, self.source)
+
+    def to_toml(self) -> str:
+        """The configuration as TOML text (what results store in their attributes)."""
+        return tomli_w.dumps(self.data)
+
+
+def preset_names() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("epicycle").joinpath("presets").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def preset_text(name: str) -> str:
+    if name not in preset_names():
+        raise ConfigError(f"preset {name!r}: not known (accepted: {', '.join(preset_names())})")
+    return resources.files("epicycle").joinpath(f"presets/{name}.toml").read_text()
+
+
+def load_preset(name: str) -> Config:
+    """The preset ``name`` (``epicycle preset list``)."""
+    return Config(tomllib.loads(preset_text(name)), f"preset:{name}")
+
+
+def load_config(path) -> Config:
+    """Read and validate a TOML configuration file."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config {str(path)!r}: no such file")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config {str(path)!r}: not valid TOML ({exc})") from None
+    return Config(data, str(p))

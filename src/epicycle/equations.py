@@ -1,0 +1,275 @@
+"""Equations of motion: gear train + mesh + operating point + crack -> the kernels' flat arrays.
+
+Generalised coordinates (deviations from the nominal rigid rotation, model-notes and
+``docs/model.md``): q = (theta_s, theta_c, theta_p1, ..., theta_pN), sun and carrier absolute,
+planets relative to the carrier, measured in the sense the sun drives them.  Every formulation is
+written as
+
+    x = G q + d(t) - e(t)                      (mesh deflections, 2N of them: sun meshes first)
+    F = k(t) f(x, B) + c xdot                  (Eq. (9), (12), (13))
+    M qdd = T - H F                            (T: T_D on the sun, -T_L on the carrier)
+
+``formulation="lagrange"`` (default) derives G, M and H = G^T from one kinetic and one potential
+energy; ``formulation="paper"`` takes G, H and M from Eq. (7), (17), (18) and (6) as printed.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from . import _kernels
+from . import mesh as mesh_models
+from .crack import CarrierCrack, breathing_shift
+from .errors import ConfigError, EpicycleWarning
+from .mesh import MeshParameters
+from .operating import OperatingPoint
+from .train import GearTrain, characteristic_frequencies
+
+__all__ = ["FORMULATIONS", "KernelParams", "System", "build_system", "rhs_python", "mesh_response"]
+
+FORMULATIONS = ("lagrange", "paper")
+
+
+class KernelParams(NamedTuple):
+    """The arrays :mod:`epicycle._kernels` takes, in its argument order (see its docstring)."""
+
+    gidx: np.ndarray
+    P: np.ndarray
+    Minv: np.ndarray
+    torque: np.ndarray
+    nharm: int
+    omega: float
+
+
+class MeshArrays(NamedTuple):
+    """Per-mesh parameters (2N meshes: sun-planet 1..N, then ring-planet 1..N), SI units."""
+
+    kmean: np.ndarray
+    kvar: np.ndarray
+    kcos: np.ndarray
+    ksin: np.ndarray
+    blash: np.ndarray
+    damp: np.ndarray
+    eamp: np.ndarray
+    ecos: np.ndarray
+    esin: np.ndarray
+    crack: np.ndarray
+
+
+@dataclass(frozen=True)
+class System:
+    """A fully assembled model: matrices, per-mesh parameters, and what they were built from."""
+
+    train: GearTrain
+    mesh: MeshParameters
+    operating: OperatingPoint
+    crack: CarrierCrack
+    formulation: str
+    M: np.ndarray
+    G: np.ndarray
+    H: np.ndarray
+    arrays: MeshArrays
+    omega_m: float
+
+    @property
+    def params(self) -> KernelParams:
+        """The packed arrays for :mod:`epicycle._kernels`."""
+        a = self.arrays
+        gidx, gval, hval = sparse_rows(self.G, self.H)
+        P = np.zeros((self.G.shape[0], _kernels.N_COLUMNS))
+        P[:, _kernels.GVAL:_kernels.GVAL + 3] = gval
+        P[:, _kernels.HVAL:_kernels.HVAL + 3] = hval
+        for col, v in ((_kernels.KMEAN, a.kmean), (_kernels.KVAR, a.kvar), (_kernels.KCOS, a.kcos),
+                       (_kernels.KSIN, a.ksin), (_kernels.BLASH, a.blash), (_kernels.DAMP, a.damp),
+                       (_kernels.EAMP, a.eamp), (_kernels.ECOS, a.ecos), (_kernels.ESIN, a.esin),
+                       (_kernels.CRACK, a.crack)):
+            P[:, col] = v
+        return KernelParams(gidx, P, np.linalg.inv(self.M), self.torque, int(self.mesh.n_harmonics), self.omega_m)
+
+    @property
+    def torque(self) -> np.ndarray:
+        T = np.zeros(self.n_dof)
+        T[0], T[1] = self.operating.input_torque, -self.operating.load_torque
+        return T
+
+    @property
+    def n_dof(self) -> int:
+        return self.M.shape[0]
+
+    @property
+    def dof_names(self) -> list[str]:
+        return ["sun", "carrier"] + [f"planet{i + 1}" for i in range(self.train.n_planets)]
+
+    @property
+    def mean_stiffness_matrix(self) -> np.ndarray:
+        """K = H diag(k_mean) G of the linearised, time-averaged system (no backlash)."""
+        return self.H @ (self.arrays.kmean[:, None] * self.G)
+
+    @property
+    def damping_matrix(self) -> np.ndarray:
+        """C = H diag(c) G."""
+        return self.H @ (self.arrays.damp[:, None] * self.G)
+
+
+def _matrices(train: GearTrain, formulation: str):
+    """Return (M, G, H) for ``formulation``; see docs/model.md section 3 and 4."""
+    N = train.n_planets
+    n = 2 + N
+    rbs, rbp, rbr = train.r_bs, train.r_bp, train.r_br
+    G = np.zeros((2 * N, n))
+    M = np.zeros((n, n))
+    M[0, 0] = train.I_s
+    if formulation == "lagrange":
+        for i in range(N):
+            G[i, 0], G[i, 1], G[i, 2 + i] = rbs, -rbs, -rbp          # x_sp = r_bs (th_s - th_c) - r_bp th_p
+            G[N + i, 1], G[N + i, 2 + i] = -rbr, rbp                  # x_rp = r_bp th_p - r_br th_c
+            M[2 + i, 2 + i] = train.I_p
+            M[1, 2 + i] = M[2 + i, 1] = -train.I_p                    # absolute planet rate = th_c' - th_p'
+        M[1, 1] = train.I_c + N * (train.I_p + train.mass_planet * train.r_c ** 2)
+        H = G.T.copy()
+    elif formulation == "paper":
+        ca = math.cos(train.pressure_angle)
+        H = np.zeros((n, 2 * N))
+        for i in range(N):
+            G[i, 0], G[i, 1], G[i, 2 + i] = rbs, -rbs, -rbp          # Eq. (7), first line
+            G[N + i, 1], G[N + i, 2 + i] = rbr, -rbp                  # Eq. (7), second line
+            H[0, i] = rbs                                             # Eq. (18), sun
+            H[2 + i, i], H[2 + i, N + i] = -rbp, rbp                  # Eq. (18), planets
+            H[1, i], H[1, N + i] = -rbs, -rbr * ca                    # Eq. (18), carrier (with cos alpha)
+            M[2 + i, 2 + i] = train.I_p
+        M[1, 1] = train.I_c + N * train.I_p + N * train.mass_planet * train.r_c ** 2   # Eq. (6) I_cp
+    else:
+        raise ConfigError(f"model.formulation = {formulation!r}: not known (accepted: {', '.join(map(repr, FORMULATIONS))})")
+    return M, G, H
+
+
+def build_system(train: GearTrain, mesh: MeshParameters, operating: OperatingPoint,
+                 crack: CarrierCrack | None = None, formulation: str = "lagrange",
+                 warn: bool = True) -> System:
+    """Assemble the model.
+
+    Warns (:class:`~epicycle.errors.EpicycleWarning`) when the crack's imposed mesh displacement
+    exceeds the backlash more than tenfold, when the torques are unbalanced and when explicit radii
+    disagree with the teeth.
+    """
+    crack = crack or CarrierCrack()
+    crack.validate(train.n_planets)
+    if mesh.n_planets != train.n_planets:
+        raise ConfigError(f"mesh: built for {mesh.n_planets} planets, the train has {train.n_planets}")
+    M, G, H = _matrices(train, formulation)
+    N = train.n_planets
+    freqs = characteristic_frequencies(train, operating.sun_speed_rpm)
+    omega = 2 * math.pi * freqs.f_m
+    ones = np.ones(N)
+    kmean = np.concatenate([mesh.k_sp * ones, mesh.k_rp * ones])
+    kphase = np.concatenate([mesh.phase_sp, mesh.phase_rp])
+    ephase = np.concatenate([mesh.error_phase_sp, mesh.error_phase_rp])
+    d = np.zeros(2 * N)
+    a_f = crack.amplitude
+    if crack.length_mm > 0:
+        k = crack.post - 1
+        for j in (k, N + k):
+            d[j] = G[j, 1] * a_f             # the post's shift acts as an extra carrier rotation, Eq. (17)
+    arrays = MeshArrays(
+        kmean=kmean, kvar=2 * mesh.amplitude_ratio * kmean / math.pi, kcos=np.cos(kphase), ksin=np.sin(kphase),
+        blash=np.concatenate([mesh.B_sp * ones, mesh.B_rp * ones]),
+        damp=np.concatenate([mesh.c_sp * ones, mesh.c_rp * ones]),
+        eamp=np.concatenate([mesh.E_sp * ones, mesh.E_rp * ones]),
+        ecos=np.cos(ephase), esin=np.sin(ephase), crack=d)
+    system = System(train, mesh, operating, crack, formulation, M, G, H, arrays, omega)
+    if warn:
+        for w in warnings_for(system):
+            warnings.warn(w, EpicycleWarning, stacklevel=2)
+    return system
+
+
+def sparse_rows(G, H, width=3):
+    """Row-sparse form of G and H^T for the kernels: (gidx, gval, hval), each (m, width).
+
+    Raises if a mesh couples more than ``width`` DOFs or if H^T's pattern is not inside G's.
+    """
+    m = G.shape[0]
+    gidx = np.zeros((m, width), dtype=np.int64)
+    gval = np.zeros((m, width))
+    hval = np.zeros((m, width))
+    for j in range(m):
+        nz = np.flatnonzero((G[j] != 0) | (H[:, j] != 0))
+        if nz.size > width:
+            raise ValueError(f"mesh {j} couples {nz.size} DOFs; the kernel takes at most {width}")
+        gidx[j, :nz.size] = nz
+        gval[j, :nz.size] = G[j, nz]
+        hval[j, :nz.size] = H[nz, j]
+    return gidx, gval, hval
+
+
+def warnings_for(system: System) -> list[str]:
+    """Plain-text warnings about a system (also stored in results)."""
+    out = list(system.train.radius_mismatches)
+    p = system.arrays
+    if np.any(p.crack):
+        peak = 2 * np.max(np.abs(p.crack))
+        blash = float(np.min(p.blash[p.crack != 0]))
+        factor = peak / blash if blash > 0 else math.inf
+        if factor > 10:
+            out.append(
+                f"crack: the imposed shift moves the cracked planet's meshes by up to {peak * 1e6:.0f} um, "
+                f"{factor:.0f}x the half backlash of {blash * 1e6:.1f} um; the cracked planet is "
+                f"displacement-driven far outside the elastic tooth regime (docs/model.md, section 5)")
+        if system.crack.length_mm > system.crack.law.max_length_mm:
+            out.append(f"crack.length_mm = {system.crack.length_mm:g}: beyond the shift law's fitted range "
+                       f"(0-{system.crack.law.max_length_mm:g} mm), extrapolated")
+    if not system.operating.is_balanced(system.train):
+        out.append(
+            f"operating: load torque {system.operating.load_torque:g} N m does not balance input "
+            f"{system.operating.input_torque:g} N m x i = {system.operating.input_torque * system.train.ratio_sun_carrier:g} N m; "
+            "the rigid-body mode will accelerate")
+    return out
+
+
+def mesh_response(system: System, t, q, qdot):
+    """Mesh deflections, stiffness and forces along a trajectory (vectorised, SI units).
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+    q, qdot : ndarray, shape (T, n)
+
+    Returns
+    -------
+    dict of ndarrays of shape (T, 2N): ``x`` deflection [m], ``xdot`` [m/s], ``k`` stiffness [N/m],
+    ``F_elastic`` = k f(x, B) [N], ``F_damping`` = c xdot [N], ``F`` their sum.
+    """
+    p = system.arrays
+    omega = system.omega_m
+    t = np.asarray(t)[:, None]
+    phase = np.arctan2(p.ksin, p.kcos)
+    ephase = np.arctan2(p.esin, p.ecos)
+    e = mesh_models.transmission_error(t, p.eamp, omega, ephase)
+    edot = mesh_models.transmission_error_rate(t, p.eamp, omega, ephase)
+    crack = breathing_shift(t, 1.0, omega) * p.crack
+    crack_rate = omega * np.sin(omega * t) * p.crack
+    x = q @ system.G.T + crack - e
+    xdot = qdot @ system.G.T + crack_rate - edot
+    ratio = system.mesh.amplitude_ratio
+    k = mesh_models.mesh_stiffness(t, p.kmean, omega, ratio, system.mesh.n_harmonics, phase)
+    f_el = k * mesh_models.backlash(x, p.blash)
+    f_d = p.damp * xdot
+    return {"x": x, "xdot": xdot, "k": k, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}
+
+
+def rhs_python(system: System, t: float, y: np.ndarray) -> np.ndarray:
+    """Readable right-hand side dy/dt, the twin of :func:`epicycle._kernels.rhs`.
+
+    Composes the pure mesh models of :mod:`epicycle.mesh`: deflections from Eq. (7)/(17), forces
+    from Eq. (9), (12), (13) and (8), accelerations from M qdd = T - H F.
+    """
+    n = system.n_dof
+    q, qdot = y[:n], y[n:]
+    r = mesh_response(system, np.array([t]), q[None, :], qdot[None, :])
+    qdd = np.linalg.solve(system.M, system.torque - system.H @ r["F"][0])
+    return np.concatenate([qdot, qdd])

@@ -1,0 +1,60 @@
+"""Exceptions and warnings raised by epicycle.
+
+Every error caused by user input is a :class:`ConfigError` whose message is one line naming the
+field, the value given and the accepted range; the command-line interface prints it and exits
+with code 2.
+"""
+
+
+class ConfigError(ValueError):
+    """Bad input: a field out of range, an impossible gear train, a malformed file."""
+
+
+class SignalError(ConfigError):
+    """A signal file or array that cannot be used (wrong shape, NaN, too short, ...)."""
+
+
+class EpicycleWarning(UserWarning):
+    """A result that is valid but that the user should look at twice."""
+
+
+def check_range(field, value, lo=None, hi=None, *, lo_open=False, hi_open=False, unit=""):
+    """Return ``float(value)`` or raise :class:`ConfigError` naming ``field`` and the range.
+
+    ``lo``/``hi`` are inclusive bounds unless ``lo_open``/``hi_open``; ``None`` means unbounded.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{field} = {value!r}: expected a number{_range_text(lo, hi, lo_open, hi_open, unit)}") from None
+    bad = v != v or v in (float("inf"), float("-inf"))
+    if lo is not None:
+        bad = bad or (v <= lo if lo_open else v < lo)
+    if hi is not None:
+        bad = bad or (v >= hi if hi_open else v > hi)
+    if bad:
+        raise ConfigError(f"{field} = {value!r}: out of range{_range_text(lo, hi, lo_open, hi_open, unit)}")
+    return v
+
+
+def check_int(field, value, lo=None, hi=None):
+    """Return ``int(value)`` or raise :class:`ConfigError`; booleans and fractions are refused."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+        raise ConfigError(f"{field} = {value!r}: expected a whole number{_range_text(lo, hi, False, False, '')}")
+    v = int(value)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ConfigError(f"{field} = {value!r}: out of range{_range_text(lo, hi, False, False, '')}")
+    return v
+
+
+def _range_text(lo, hi, lo_open, hi_open, unit):
+    u = f" {unit}" if unit else ""
+    if lo is None and hi is None:
+        return ""
+    if hi is None:
+        return f" (accepted: {'>' if lo_open else '>='} {lo:g}{u})"
+    if lo is None:
+        return f" (accepted: {'<' if hi_open else '<='} {hi:g}{u})"
+    left = "(" if lo_open else "["
+    right = ")" if hi_open else "]"
+    return f" (accepted: {left}{lo:g}, {hi:g}{right}{u})"

@@ -1,0 +1,200 @@
+"""Gear-mesh models: stiffness, backlash, damping, transmission error.
+
+Each model is a pure function of arrays (numpy broadcasting), SI units.  The compiled kernels in
+:mod:`epicycle._kernels` evaluate the same expressions; :func:`epicycle.equations.rhs_python`
+composes these functions and is the readable twin the tests compare the kernels against.
+
+References
+----------
+Fan L, Wang S, Wang X, Han F, Lyu H. Chin J Aeronaut 2016;29(3). Eq. (8)-(13).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConfigError, check_int, check_range
+
+__all__ = [
+    "mean_mesh_stiffness", "mesh_stiffness", "backlash", "mesh_damping", "transmission_error",
+    "transmission_error_rate", "MeshParameters",
+]
+
+
+def mean_mesh_stiffness(contact_ratio, single_tooth_stiffness, face_width):
+    """Average mesh stiffness k = (0.75 gamma + 0.25) k' b.
+
+    Parameters
+    ----------
+    contact_ratio : array_like
+        Gear face contact ratio gamma [-].
+    single_tooth_stiffness : array_like
+        Stiffness of one tooth pair per unit face width k' [N/m per m] (= [N/m^2]).
+        14 N/(mm um) = 14e9 N/m^2.
+    face_width : array_like
+        Face width b [m].
+
+    Returns
+    -------
+    ndarray
+        Mean mesh stiffness [N/m].
+
+    References
+    ----------
+    Fan et al. 2016, Eq. (10).
+    """
+    return (0.75 * np.asarray(contact_ratio) + 0.25) * np.asarray(single_tooth_stiffness) * np.asarray(face_width)
+
+
+def mesh_stiffness(t, k_mean, omega_m, amplitude_ratio=0.5, n_harmonics=3, phase=0.0):
+    """Time-varying mesh stiffness, the truncated square-wave series of Eq. (9).
+
+    k(t) = k_m + (2 k_a / pi) sum_{h = 1, 3, 5, ...} sin(h (omega_m t + phase)) / h, with
+    k_a = amplitude_ratio * k_m (Eq. (11): amplitude_ratio = 0.5).  With ``n_harmonics`` odd
+    terms (Eq. (9): 3, i.e. h = 1, 3, 5) this approximates a 50 % duty square wave of
+    +/- k_a / 2 about k_m.
+
+    Parameters
+    ----------
+    t : array_like
+        Time [s].
+    k_mean : array_like
+        Mean stiffness k_m [N/m].
+    omega_m : float
+        Mesh angular frequency [rad/s] (Eq. (4)).
+    amplitude_ratio : float
+        k_a / k_m [-]; 0 gives constant stiffness.
+    n_harmonics : int
+        Number of odd harmonics kept.
+    phase : array_like
+        Mesh phase of this mesh [rad]; harmonic h is shifted by h * phase.
+
+    Returns
+    -------
+    ndarray
+        Stiffness [N/m].
+
+    References
+    ----------
+    Fan et al. 2016, Eq. (9), (11).
+    """
+    x = omega_m * np.asarray(t) + np.asarray(phase)
+    series = sum(np.sin(h * x) / h for h in range(1, 2 * n_harmonics, 2)) if n_harmonics else 0.0
+    k_mean = np.asarray(k_mean)
+    return k_mean + 2 * amplitude_ratio * k_mean / np.pi * series
+
+
+def backlash(x, half_backlash):
+    """Dead-zone function of the backlash, Eq. (12).
+
+    f(x, B) = x - B for x > B, 0 for |x| <= B, x + B for x < -B.
+
+    Parameters
+    ----------
+    x : array_like
+        Mesh deflection along the line of action [m].
+    half_backlash : array_like
+        Half backlash B [m], >= 0.
+
+    Returns
+    -------
+    ndarray
+        Elastic deflection [m].
+
+    References
+    ----------
+    Fan et al. 2016, Eq. (12).
+    """
+    x = np.asarray(x, dtype=float)
+    b = np.asarray(half_backlash, dtype=float)
+    return np.where(x > b, x - b, np.where(x < -b, x + b, 0.0))
+
+
+def mesh_damping(damping_ratio, k_mean, mass_1, mass_2=None):
+    """Viscous mesh damping c = 2 eps sqrt(k m_e), Eq. (13).
+
+    Parameters
+    ----------
+    damping_ratio : array_like
+        Tooth contact damping ratio eps [-] (the paper: 0.03 to 0.17).
+    k_mean : array_like
+        Mean mesh stiffness [N/m].
+    mass_1 : array_like
+        Mass of the first gear [kg] (the planet for the ring mesh).
+    mass_2 : array_like or None
+        Mass of the second gear [kg]; ``None`` for a mesh with a fixed gear (the ring), for which
+        the equivalent mass is ``mass_1``.  Otherwise m_e = m_1 m_2 / (m_1 + m_2).
+
+    Returns
+    -------
+    ndarray
+        Damping coefficient [N s/m].
+
+    References
+    ----------
+    Fan et al. 2016, Eq. (13).
+    """
+    m1 = np.asarray(mass_1, dtype=float)
+    m_e = m1 if mass_2 is None else m1 * mass_2 / (m1 + mass_2)
+    return 2 * np.asarray(damping_ratio) * np.sqrt(np.asarray(k_mean) * m_e)
+
+
+def transmission_error(t, amplitude, omega_m, phase=0.0):
+    """Comprehensive mesh error e(t) = E sin(omega_m t + phi), Eq. (8) [m]."""
+    return np.asarray(amplitude) * np.sin(omega_m * np.asarray(t) + np.asarray(phase))
+
+
+def transmission_error_rate(t, amplitude, omega_m, phase=0.0):
+    """Time derivative of :func:`transmission_error` [m/s]."""
+    return np.asarray(amplitude) * omega_m * np.cos(omega_m * np.asarray(t) + np.asarray(phase))
+
+
+def _per_planet(field, value, n, lo=None, hi=None, unit=""):
+    """A scalar or a list of N numbers -> tuple of N floats, validated."""
+    vals = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value] * n
+    if len(vals) != n:
+        raise ConfigError(f"{field}: {len(vals)} values given for {n} planets (accepted: one value or {n})")
+    return tuple(check_range(field, v, lo, hi, unit=unit) for v in vals)
+
+
+@dataclass(frozen=True)
+class MeshParameters:
+    """Stiffness, damping, backlash and errors of the 2N meshes (SI units).
+
+    ``phase_*`` and ``error_phase_*`` hold one value per planet [rad]; the paper's planets are
+    in phase (all zero).  ``k_*`` are the mean stiffnesses of Eq. (10), ``c_*`` the damping
+    coefficients of Eq. (13), ``B_*`` half backlashes of Eq. (12), ``E_*`` the error amplitudes of
+    Eq. (8).
+    """
+
+    k_sp: float
+    k_rp: float
+    c_sp: float
+    c_rp: float
+    B_sp: float
+    B_rp: float
+    E_sp: float
+    E_rp: float
+    n_planets: int
+    amplitude_ratio: float = 0.5
+    n_harmonics: int = 3
+    phase_sp: tuple = ()
+    phase_rp: tuple = ()
+    error_phase_sp: tuple = ()
+    error_phase_rp: tuple = ()
+
+    def __post_init__(self):
+        n = self.n_planets
+        for name, hi in (("k_sp", 1e13), ("k_rp", 1e13)):
+            check_range(f"mesh.{name}", getattr(self, name), 0, hi, lo_open=True, unit="N/m")
+        for name in ("c_sp", "c_rp"):
+            check_range(f"mesh.{name}", getattr(self, name), 0, 1e9, unit="N s/m")
+        for name in ("B_sp", "B_rp", "E_sp", "E_rp"):
+            check_range(f"mesh.{name}", getattr(self, name), 0, 1e-2, unit="m")
+        check_range("mesh.stiffness_amplitude_ratio", self.amplitude_ratio, 0, 1.9)
+        check_int("mesh.stiffness_harmonics", self.n_harmonics, 0, 50)
+        for name in ("phase_sp", "phase_rp", "error_phase_sp", "error_phase_rp"):
+            v = getattr(self, name)
+            object.__setattr__(self, name, _per_planet(f"mesh.{name}", v if len(v) else 0.0, n))
