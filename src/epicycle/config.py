@@ -317,7 +317,7 @@ def load_preset(name: str) -> Config:
 def load_config(path) -> Config:
     """Read and validate a TOML configuration file."""
     p = Path(path)
-    if not p.is_file():
+    if not p.exists() or p.is_dir():
         raise ConfigError(f"config {str(path)!r}: no such file")
     try:
         data = tomllib.loads(p.read_text())

@@ -1,0 +1,226 @@
+"""The ``epicycle`` command.  Parses arguments, calls the API, prints text or ``--json``.
+
+Exit codes: 0 success; 1 the solver failed (its message says when, where and why); 2 bad input
+(a one-line error naming the field).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path
+
+from .errors import ConfigError, EpicycleWarning
+
+__all__ = ["main"]
+
+
+def _source_args(p):
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--preset", default=None, help="built-in preset (default fan2016; see 'epicycle preset list')")
+    g.add_argument("--config", default=None, metavar="FILE", help="TOML configuration file")
+
+
+def _operating_args(p):
+    p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")
+    p.add_argument("--torque", metavar="T", help="input torque on the sun: N m, or a percentage of rated torque ('50%%')")
+
+
+def _crack_args(p):
+    p.add_argument("--crack-length", type=float, metavar="MM", help="carrier crack length [mm] (0 = healthy)")
+    p.add_argument("--crack-post", type=int, metavar="K", help="cracked post 1..N")
+    p.add_argument("--formulation", choices=["lagrange", "paper"], help="equations of motion (default lagrange)")
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="epicycle", description=(
+        "Nonlinear dynamics of planetary gear trains and carrier-plate crack diagnosis "
+        "(Fan et al., Chin. J. Aeronaut. 2016)."))
+    ap.add_argument("--version", action="version", version=f"epicycle {_version()}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("simulate", help="simulate a train, save netCDF and a figure")
+    _source_args(p)
+    _operating_args(p)
+    _crack_args(p)
+    p.add_argument("--duration", type=float, metavar="S", help="kept duration [s] (default 2)")
+    p.add_argument("--lead-time", type=float, metavar="S", help="discarded transient [s] (default one carrier revolution)")
+    p.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate [Hz] (default 20000)")
+    p.add_argument("--method", choices=["dopri5", "rk4"], help="time stepper (default dopri5)")
+    p.add_argument("--rtol", type=float, help="relative tolerance of dopri5 (default 1e-6)")
+    p.add_argument("--out", metavar="FILE.nc", help="write the result as netCDF")
+    p.add_argument("--plot", metavar="FILE.png", help="write a figure of planet 1's mesh forces")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+    p = sub.add_parser("frequencies", help="ratios and characteristic frequencies (Table 1, Eq. 1-3)")
+    _source_args(p)
+    p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("modes", help="natural frequencies and mode shapes of the mean linear system")
+    _source_args(p)
+    p.add_argument("--formulation", choices=["lagrange", "paper"])
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("preset", help="list or show the built-in presets")
+    psub = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+    psub.add_parser("list", help="names and descriptions").add_argument("--json", action="store_true")
+    ps = psub.add_parser("show", help="print a preset's TOML (a template for your own configuration)")
+    ps.add_argument("name")
+
+    p = sub.add_parser("demo", help="the paper's default case: fan2016, 50%% torque, 60 mm crack on post 1")
+    p.add_argument("--out-dir", default="epicycle-demo", metavar="DIR", help="where to write demo.nc and demo.png")
+    p.add_argument("--duration", type=float, default=2.0, metavar="S", help="kept duration [s] (default 2)")
+    p.add_argument("--json", action="store_true")
+    return ap
+
+
+def _version():
+    from . import __version__
+    return __version__
+
+
+def _load(args):
+    from .config import load_config, load_preset
+    cfg = load_config(args.config) if args.config else load_preset(args.preset or "fan2016")
+    changes = {}
+    if getattr(args, "sun_speed", None) is not None:
+        changes["operating.sun_speed_rpm"] = args.sun_speed
+    if getattr(args, "torque", None) is not None:
+        from .operating import parse_torque
+        changes["operating.input_torque_Nm"] = parse_torque(args.torque, cfg.operating.rated_torque, "--torque")
+        changes["operating.input_torque_percent"] = None
+    if getattr(args, "crack_length", None) is not None:
+        changes["crack.length_mm"] = args.crack_length
+    if getattr(args, "crack_post", None) is not None:
+        changes["crack.post"] = args.crack_post
+    if getattr(args, "formulation", None):
+        changes["model.formulation"] = args.formulation
+    for attr, key in (("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"), ("fs", "solver.fs_hz"),
+                      ("method", "solver.method"), ("rtol", "solver.rtol")):
+        if getattr(args, attr, None) is not None:
+            changes[key] = getattr(args, attr)
+    return cfg.replace(changes) if changes else cfg
+
+
+def _print(obj, as_json, text):
+    print(json.dumps(obj, indent=2, default=float) if as_json else text)
+
+
+def _cmd_simulate(args, cfg=None):
+    from .solve import simulate
+    cfg = cfg or _load(args)
+    sim = simulate(cfg)
+    summ = sim.summary()
+    if args.out:
+        summ["netcdf"] = str(sim.to_netcdf(args.out))
+    if args.plot:
+        fig = sim.plot(planet=1)
+        fig.savefig(args.plot, dpi=110)
+        summ["figure"] = args.plot
+    fr = sim.frequencies
+    summ.update(config=cfg.name, crack_length_mm=cfg.crack.length_mm, crack_post=cfg.crack.post,
+                crack_severity=cfg.crack.severity, input_torque_Nm=cfg.operating.input_torque,
+                sun_speed_rpm=cfg.operating.sun_speed_rpm, formulation=cfg.formulation,
+                f_c_hz=fr["f_c"], f_m_hz=fr["f_m"], periodicity_message=sim.periodicity.message)
+    lines = [
+        f"{cfg.name}: crack {cfg.crack.length_mm:g} mm on post {cfg.crack.post} ({cfg.crack.severity}), "
+        f"T_D = {cfg.operating.input_torque:.1f} N m, sun {cfg.operating.sun_speed_rpm:g} r/min, {cfg.formulation}",
+        f"solver: {sim.status.message}",
+        f"periodicity: {sim.periodicity.message}",
+        f"f_c = {fr['f_c']:.3f} Hz, f_m = {fr['f_m']:.2f} Hz",
+    ]
+    if summ.get("samples"):
+        for v in ("F_sp", "F_rp"):
+            lines.append(f"{v} mean [N] per planet: " + ", ".join(f"{a:.1f}" for a in summ[f"{v}_mean_N"]))
+        lines.append("contact loss (sun, ring) per planet: " + ", ".join(
+            f"{a:.0%}/{b:.0%}" for a, b in zip(summ["contact_loss_fraction_sp"], summ["contact_loss_fraction_rp"])))
+    for key in ("netcdf", "figure"):
+        if key in summ:
+            lines.append(f"wrote {summ[key]}")
+    _print(summ, args.json, "\n".join(lines))
+    return 0 if sim.status.ok else 1
+
+
+def _cmd_frequencies(args):
+    from .train import characteristic_frequencies
+    cfg = _load(args)
+    fr = characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
+    out = dict(fr.to_dict(), ratio_sun_carrier=cfg.train.ratio_sun_carrier, ratio_sun_planet=cfg.train.ratio_sun_planet,
+               n_planets=cfg.train.n_planets, teeth_ring=cfg.train.teeth_ring, train=cfg.train.summary())
+    text = "\n".join([
+        f"{cfg.name}: z_s/z_p/z_r = {cfg.train.teeth_sun}/{cfg.train.teeth_planet}/{cfg.train.teeth_ring}, N = {cfg.train.n_planets}",
+        f"i_sc = (z_s + z_r)/z_s = {cfg.train.ratio_sun_carrier:.4f} (Eq. 1), i_sp = z_p/z_s = {cfg.train.ratio_sun_planet:.4f} (Eq. 2)",
+        f"sun {fr.sun_speed_rpm:.1f} r/min, carrier {fr.carrier_speed_rpm:.2f} r/min, planet relative to carrier "
+        f"{fr.planet_speed_rel_carrier_rpm:.1f} r/min (absolute {fr.planet_speed_abs_rpm:.1f})",
+        f"f_s   = {fr.f_s:10.4f} Hz  sun rotation",
+        f"f_c   = {fr.f_c:10.4f} Hz  carrier rotation",
+        f"f_s-c = {fr.f_s_c:10.4f} Hz  sun relative to carrier",
+        f"f_p-c = {fr.f_p_c:10.4f} Hz  planet relative to carrier",
+        f"f_pp  = {fr.f_pp:10.4f} Hz  planet pass (N f_c)",
+        f"f_m   = {fr.f_m:10.4f} Hz  mesh (z_r f_c, Eq. 3)",
+    ])
+    _print(out, args.json, text)
+    return 0
+
+
+def _cmd_modes(args):
+    from .modal import modes
+    cfg = _load(args)
+    res = modes(cfg)
+    text = [f"{cfg.name}, {res.formulation} formulation: modes of the mean linear system (no backlash)"]
+    text += [f"{m.frequency:10.2f} Hz  {m.kind:40s} " + " ".join(f"{v:+.3f}" for v in m.shape) for m in res.modes]
+    text.append("shape order: " + ", ".join(res.dof_names))
+    _print(res.to_dict(), args.json, "\n".join(text))
+    return 0
+
+
+def _cmd_preset(args):
+    from .config import load_preset, preset_names, preset_text
+    if args.action == "list":
+        items = [{"name": n, "description": load_preset(n).data.get("meta", {}).get("description", "")}
+                 for n in preset_names()]
+        _print(items, args.json, "\n".join(f"{i['name']:14s} {i['description']}" for i in items))
+    else:
+        print(preset_text(args.name), end="")
+    return 0
+
+
+def _cmd_demo(args):
+    from .config import load_preset
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = load_preset("fan2016").replace({"crack.length_mm": 60.0, "crack.post": 1,
+                                           "operating.input_torque_percent": 50.0,
+                                           "solver.duration_s": args.duration})
+    ns = argparse.Namespace(out=str(out / "demo.nc"), plot=str(out / "demo.png"), json=args.json)
+    return _cmd_simulate(ns, cfg)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"epicycle: warning: {message}", file=sys.stderr)
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
+               "preset": _cmd_preset, "demo": _cmd_demo}[args.command]
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", EpicycleWarning)
+        warnings.showwarning = _show_warning
+        try:
+            return handler(args)
+        except ConfigError as exc:
+            print(f"epicycle: error: {exc}", file=sys.stderr)
+            return 2
+        except BrokenPipeError:  # output piped into head & co.
+            return 0
+        except OSError as exc:
+            print(f"epicycle: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

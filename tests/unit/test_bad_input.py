@@ -1,0 +1,98 @@
+"""Bad input: one-line errors naming the field and the accepted range; exit code 2 from the CLI."""
+
+import subprocess
+import sys
+
+import pytest
+
+import epicycle
+from epicycle.cli import main
+from epicycle.config import preset_text
+from epicycle.errors import ConfigError
+
+
+def _cli(capsys, *argv):
+    code = main(list(argv))
+    err = capsys.readouterr().err.strip().splitlines()
+    errors = [e for e in err if e.startswith("epicycle: error:")]
+    return code, errors, err
+
+
+def _config_file(tmp_path, old, new):
+    text = preset_text("fan2016")
+    assert old in text
+    p = tmp_path / "bad.toml"
+    p.write_text(text.replace(old, new))
+    return str(p)
+
+
+@pytest.mark.parametrize("argv,field", [
+    (["simulate", "--crack-length", "-5"], "crack.length_mm"),
+    (["simulate", "--crack-post", "7"], "crack.post"),
+    (["simulate", "--torque", "-3"], "--torque_Nm"),
+    (["simulate", "--torque", "abc%"], "--torque_percent"),
+    (["simulate", "--sun-speed", "0"], "operating.sun_speed_rpm"),
+    (["simulate", "--duration", "-1"], "solver.duration_s"),
+    (["simulate", "--fs", "0"], "solver.fs_hz"),
+    (["simulate", "--rtol", "2"], "solver.rtol"),
+    (["frequencies", "--preset", "nosuch"], "preset 'nosuch'"),
+    (["simulate", "--config", "/nonexistent.toml"], "no such file"),
+])
+def test_cli_bad_arguments(capsys, argv, field):
+    code, errors, err = _cli(capsys, *argv)
+    assert code == 2
+    assert len(errors) == 1 and field in errors[0], err
+    assert not any("Traceback" in e for e in err)
+
+
+@pytest.mark.parametrize("old,new,field", [
+    ("teeth_ring = 132", "teeth_ring = 131", "gears.teeth_ring = 131"),
+    ("planet_kg = 12.24", "planet_kg = -12.24", "masses.planet_kg"),
+    ("n_planets = 5", "n_planets = 4", "gears.n_planets = 4"),
+    ("n_planets = 5", "n_planets = 10", "gears.n_planets = 10"),
+    ("damping_ratio = 0.03", "damping_ratio = \"low\"", "mesh.damping_ratio"),
+    ("damping_ratio = 0.03", "damping_ratioo = 0.03", "mesh.damping_ratioo: unknown key"),
+    ("formulation = \"lagrange\"", "formulation = \"newton\"", "model.formulation"),
+    ("method = \"dopri5\"", "method = \"euler\"", "solver.method"),
+    ("module_mm = 2.75", "module_mm = 2.75\nbase_radius_ring_mm = 180.0", "gears.base_radius_ring_mm = 180"),
+    ("[gears]", "[gear]", "[gear]: unknown section"),
+    ("error_phase_sun_planet_deg = 0.0", "error_phase_sun_planet_deg = [0.0, 1.0]", "mesh.error_phase_sun_planet_deg"),
+])
+def test_config_file_errors(capsys, tmp_path, old, new, field):
+    path = _config_file(tmp_path, old, new)
+    code, errors, err = _cli(capsys, "simulate", "--config", path, "--duration", "0.01")
+    assert code == 2
+    assert len(errors) == 1 and field in errors[0], err
+
+
+def test_malformed_toml(capsys, tmp_path):
+    p = tmp_path / "broken.toml"
+    p.write_text("[gears\nteeth_sun = 38")
+    code, errors, _ = _cli(capsys, "simulate", "--config", str(p))
+    assert code == 2 and "not valid TOML" in errors[0]
+
+
+def test_api_raises_config_error(fan):
+    with pytest.raises(ConfigError, match=r"crack.length_mm = -1.*accepted: \[0, 1000\] mm"):
+        fan.replace({"crack.length_mm": -1})
+    with pytest.raises(ConfigError, match="gears.n_planets = 7"):
+        epicycle.GearTrain(38, 47, 132, 7, 2.75e-3, 0.349, 0.044, 0.044, 0.055, 15, 12, 20)
+
+
+def test_tip_collision_refused():
+    # 6 planets of 47 teeth around a 38-tooth sun: centre spacing 116.9 mm < tip diameter 134.75 mm
+    with pytest.raises(ConfigError, match="tips overlap"):
+        epicycle.GearTrain(38, 46, 130, 6, 2.75e-3, 0.349, 0.044, 0.044, 0.055, 15, 12, 20)
+
+
+def test_percent_torque_needs_rated(fan):
+    with pytest.raises(ConfigError, match="rated_torque_Nm"):
+        fan.replace({"operating.rated_torque_Nm": None})
+
+
+def test_installed_entry_point_exit_code():
+    r = subprocess.run([sys.executable, "-m", "epicycle.cli", "simulate", "--crack-post", "9"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines()[-1].startswith("epicycle: error: crack.post = 9")
+    assert "Traceback" not in r.stderr

@@ -1,0 +1,147 @@
+"""Analytic tier: compiled kernels against their readable twins, tableau and convergence order."""
+
+import numpy as np
+import pytest
+import scipy.integrate._ivp.rk as scipy_rk
+
+import epicycle
+from epicycle import _kernels as K
+from epicycle import stepping
+from epicycle.equations import build_system, rhs_python
+
+
+def _system(cfg):
+    return build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation, warn=False)
+
+
+def _compiled_rhs(system):
+    p = system.params
+    n = system.n_dof
+
+    def f(t, y):
+        dy = np.empty(2 * n)
+        K.rhs(t, np.ascontiguousarray(y, dtype=float), *p, dy, np.empty(2 * system.train.n_planets), np.empty(n))
+        return dy
+    return f
+
+
+CASES = {
+    "healthy": {},
+    "crack-post2": {"crack.length_mm": 60.0, "crack.post": 2},
+    "paper": {"model.formulation": "paper", "crack.length_mm": 30.0},
+    "phased": {"mesh.error_phase_sun_planet_deg": [0.0, 72.0, 144.0, 216.0, 288.0],
+               "mesh.stiffness_phase_ring_planet_deg": [0.0, 10.0, 20.0, 30.0, 40.0], "mesh.stiffness_harmonics": 6},
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_rhs_equals_python_twin(fan, case):
+    system = _system(fan.replace(CASES[case]))
+    f = _compiled_rhs(system)
+    rng = np.random.default_rng(1)
+    n = system.n_dof
+    for _ in range(50):
+        y = np.concatenate([rng.normal(0, 2e-4, n), rng.normal(0, 2.0, n)])
+        t = rng.uniform(0, 0.1)
+        a, b = f(t, y), rhs_python(system, t, y)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * np.max(np.abs(b)))
+
+
+def test_dopri5_tableau_matches_scipy():
+    """Our Dormand-Prince coefficients equal scipy's RK45 tableau (independent source)."""
+    A = np.array([[0, 0, 0, 0, 0], [K.A21, 0, 0, 0, 0], [K.A31, K.A32, 0, 0, 0], [K.A41, K.A42, K.A43, 0, 0],
+                  [K.A51, K.A52, K.A53, K.A54, 0], [K.A61, K.A62, K.A63, K.A64, K.A65]])
+    np.testing.assert_allclose(A, scipy_rk.RK45.A, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose([K.A71, 0, K.A73, K.A74, K.A75, K.A76], scipy_rk.RK45.B, rtol=1e-15)
+    np.testing.assert_allclose([0, K.C2, K.C3, K.C4, K.C5, 1.0], scipy_rk.RK45.C, rtol=1e-15)
+    # scipy's E is (4th minus 5th order); ours is 5th minus 4th
+    np.testing.assert_allclose([K.E1, 0, K.E3, K.E4, K.E5, K.E6, K.E7], -scipy_rk.RK45.E, rtol=1e-12)
+
+
+def test_dopri5_dense_output_order():
+    """Dense output on y' = cos t: error of the continuous extension falls as h^5 (local, order 4)."""
+    f = lambda t, y: np.array([np.cos(t)])  # noqa: E731
+    errs = []
+    for h in (0.2, 0.1, 0.05):
+        y1, _, k = stepping.dopri5_step(f, 0.0, np.array([0.0]), h)
+        errs.append(abs(stepping.dense(np.array([0.0]), y1, k, h, 0.37)[0] - np.sin(0.37 * h)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 4.6), orders
+
+
+def _close(a, b, rtol):
+    """|a - b| <= rtol * (largest |b| of that state component), for every sample and component."""
+    scale = np.max(np.abs(b), axis=0)
+    worst = np.max(np.abs(a - b) / np.where(scale > 0, scale, 1.0))
+    assert worst <= rtol, f"largest relative difference {worst:.2e} > {rtol:.0e}"
+
+
+def _smooth(fan):
+    """Linear, smooth variant: no backlash, time-varying stiffness kept (Eq. 9)."""
+    return fan.replace({"mesh.half_backlash_sun_planet_um": 0.0, "mesh.half_backlash_ring_planet_um": 0.0,
+                        "operating.input_torque_percent": 100.0})
+
+
+def test_compiled_dopri5_equals_python_twin(fan):
+    system = _system(_smooth(fan).replace({"crack.length_mm": 20.0}))
+    y0 = np.zeros(2 * system.n_dof)
+    t_out = np.linspace(0, 1e-3, 11)
+    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, 1e-3, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0,
+                                                   *system.params)
+    Yp, acc, rej = stepping.dopri5(lambda t, y: rhs_python(system, t, y), 0.0, 1e-3, y0, t_out)
+    assert code == K.SUCCESS and stats[0] == acc and stats[1] == rej
+    _close(Y, Yp, rtol=1e-8)
+
+
+def test_compiled_rk4_equals_python_twin(fan):
+    system = _system(_smooth(fan))
+    y0 = np.zeros(2 * system.n_dof)
+    h, n = 2e-6, 200
+    t_out = np.arange(n + 1) * h
+    Y, code, *_ = K.rk4_solve(y0, 0.0, n * h, t_out, h, 10 ** 6, 1.0, *system.params)
+    Yp = stepping.rk4(lambda t, y: rhs_python(system, t, y), 0.0, y0, h, n)
+    assert code == K.SUCCESS
+    _close(Y, Yp, rtol=1e-9)
+
+
+def _reference_state(system, T):
+    y0 = np.zeros(2 * system.n_dof)
+    Y, code, *_ = K.dopri5_solve(y0, 0.0, T, np.array([T]), 1e-12, 1e-18, 1e-7, 1e-5, 10 ** 7, 1.0, *system.params)
+    assert code == K.SUCCESS
+    return Y[0]
+
+
+def test_rk4_convergence_order_4(fan):
+    system = _system(_smooth(fan))
+    T = 2e-3
+    ref = _reference_state(system, T)
+    errs = []
+    for h in (8e-6, 4e-6, 2e-6):
+        Y, code, *_ = K.rk4_solve(np.zeros(2 * system.n_dof), 0.0, T, np.array([T]), h, 10 ** 7, 1.0, *system.params)
+        errs.append(np.max(np.abs(Y[0] - ref)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(np.abs(orders - 4) < 0.3), orders
+
+
+def test_compiled_dopri5_step_convergence_order_5(fan):
+    """Fixed steps of the compiled DOPRI5 step: global error ~ h^5."""
+    system = _system(_smooth(fan))
+    p = system.params
+    n = system.n_dof
+    T = 2e-3
+    ref = _reference_state(system, T)
+    errs = []
+    for n_steps in (50, 100, 200):
+        h = T / n_steps
+        y = np.zeros(2 * n)
+        k1 = np.empty(2 * n)
+        buf = [np.empty(2 * n) for _ in range(9)]
+        force, qdd = np.empty(2 * system.train.n_planets), np.empty(n)
+        K.rhs(0.0, y, *p, k1, force, qdd)
+        for i in range(n_steps):
+            ynew, err, k2, k3, k4, k5, k6, k7, tmp = buf
+            K.dopri5_step(i * h, y, k1, h, *p, ynew, err, k2, k3, k4, k5, k6, k7, tmp, force, qdd)
+            y, k1 = ynew.copy(), k7.copy()
+        errs.append(np.max(np.abs(y - ref)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(np.abs(orders - 5) < 0.4), orders

@@ -1,0 +1,106 @@
+"""Analytic and property tier: balances, symmetry, the linear closed form, periodicity, failures."""
+
+import math
+
+import numpy as np
+import pytest
+
+import epicycle
+from epicycle.equations import build_system
+from epicycle.options import Dopri5, SolverOptions
+
+
+def _whole_periods(cfg, n_periods=200, per_period=32, lead=0.05):
+    f_m = epicycle.characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm).f_m
+    return SolverOptions(Dopri5(rtol=1e-9, atol=1e-14), duration=n_periods / f_m, lead_time=lead, fs=per_period * f_m)
+
+
+def test_healthy_planets_respond_identically(fan):
+    """Equally spaced, in-phase, identical planets (the paper's assumption 6): all planets' mesh
+    forces are equal at every sample, also in the irregular 50 % torque case."""
+    ds = epicycle.simulate(fan, SolverOptions(duration=0.2)).dataset
+    for v in ("x_sp", "x_rp", "F_sp", "F_rp"):
+        a = ds[v].values
+        assert np.max(np.abs(a - a[:, :1])) <= 1e-9 * np.max(np.abs(a)), v
+
+
+def test_torque_balance_of_mean_mesh_forces(fan):
+    """Averaged over whole mesh periods of a periodic steady state: N r_bs <F_sp> = T_D (sun) and
+    N (r_bs <F_sp> + r_br <F_rp>) = T_L (carrier)."""
+    cfg = fan.replace({"operating.input_torque_percent": 200.0})
+    sim = epicycle.simulate(cfg, _whole_periods(cfg))
+    assert sim.periodicity.verdict == "period-1"
+    tr, op = cfg.train, cfg.operating
+    F_sp = sim.dataset.F_sp.mean("time").values
+    F_rp = sim.dataset.F_rp.mean("time").values
+    assert tr.r_bs * F_sp.sum() == pytest.approx(op.input_torque, rel=1e-7)
+    assert tr.r_bs * F_sp.sum() + tr.r_br * F_rp.sum() == pytest.approx(op.load_torque, rel=1e-7)
+
+
+def test_linear_steady_amplitude_matches_closed_form(fan):
+    """Constant stiffness, no backlash (so no contact loss), error excitation E sin(omega_m t):
+    the steady amplitude of every mesh deflection equals |G q^ - E^| with
+    q^ = (K - w^2 M + i w C)^-1 H (k + i w c) E^ (the linear frequency response)."""
+    cfg = fan.replace({"mesh.stiffness_amplitude_ratio": 0.0, "mesh.half_backlash_sun_planet_um": 0.0,
+                       "mesh.half_backlash_ring_planet_um": 0.0,
+                       "mesh.error_phase_ring_planet_deg": 40.0})
+    sim = epicycle.simulate(cfg, _whole_periods(cfg))
+    system = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation)
+    a = system.arrays
+    w = system.omega_m
+    E = a.eamp * (a.ecos + 1j * a.esin)
+    K, C, M = system.mean_stiffness_matrix, system.damping_matrix, system.M
+    q = np.linalg.solve(K - w ** 2 * M + 1j * w * C, system.H @ ((a.kmean + 1j * w * a.damp) * E))
+    x_hat = np.abs(system.G @ q - E)
+    t = sim.dataset.time.values
+    x = np.concatenate([sim.dataset.x_sp.values, sim.dataset.x_rp.values], axis=1)
+    lockin = 2 * np.abs(np.mean((x - x.mean(0)) * np.exp(-1j * w * t)[:, None], axis=0))
+    np.testing.assert_allclose(lockin, x_hat, rtol=1e-6)
+
+
+def test_periodicity_detects_period_1_and_irregular(fan):
+    per1 = epicycle.simulate(fan.replace({"operating.input_torque_percent": 200.0}), SolverOptions(duration=0.3))
+    assert per1.periodicity.verdict == "period-1" and per1.periodicity.mismatch < 1e-5
+    irregular = epicycle.simulate(fan, SolverOptions(duration=0.3))
+    assert irregular.periodicity.verdict == "not periodic"
+    assert "initial state" in irregular.periodicity.message
+
+
+def test_paper_formulation_diverges_with_a_message(fan):
+    """Eq. (5)/(18) as printed: the planet equation's sign mix gives the planets a negative stiffness
+    k_sp - k_rp < 0 (docs/model.md section 4); the run must stop and say when and where."""
+    sim = epicycle.simulate(fan.replace({"model.formulation": "paper"}), SolverOptions(duration=0.2))
+    st = sim.status
+    assert not st.ok and st.code == "diverged"
+    assert "at t = " in st.message and "theta_" in st.message
+    assert 0 < st.info["t_stop_s"] < 0.01
+    assert np.all(np.isfinite(sim.dataset.F_sp.values))
+
+
+def test_max_steps_reported(fan):
+    sim = epicycle.simulate(fan, SolverOptions(duration=0.1, max_steps=500))
+    assert sim.status.code == "too many steps" and "solver.max_steps = 500" in sim.status.message
+
+
+def test_unbalanced_torque_accelerates_the_rigid_mode(fan):
+    cfg = fan.replace({"operating.balanced": False, "operating.load_torque_Nm": 0.0})
+    with pytest.warns(epicycle.EpicycleWarning, match="rigid-body mode"):
+        sim = epicycle.simulate(cfg, SolverOptions(duration=0.5))
+    # free carrier, 345.5 N m on the sun: the deviations grow until the divergence limit
+    assert sim.status.code == "diverged"
+
+
+def test_crack_warning_states_the_factor(fan):
+    with pytest.warns(epicycle.EpicycleWarning, match=r"65x the half backlash"):
+        build_system(fan.train, fan.mesh, fan.operating, fan.replace({"crack.length_mm": 60.0}).crack)
+
+
+def test_crack_shift_enters_only_the_cracked_planet(fan):
+    """Eq. (17): the imposed shift adds G[:, carrier] * Delta theta_f to the cracked planet's meshes."""
+    cfg = fan.replace({"crack.length_mm": 60.0, "crack.post": 3})
+    s = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack)
+    a_f = math.radians(float(cfg.crack.law.amplitude_deg(60.0)))
+    N = cfg.train.n_planets
+    expect = np.zeros(2 * N)
+    expect[2], expect[N + 2] = -cfg.train.r_bs * a_f, -cfg.train.r_br * a_f
+    np.testing.assert_allclose(s.arrays.crack, expect, rtol=1e-12)
