@@ -5,8 +5,10 @@ The model enters as flat arrays (built by :func:`epicycle.equations.build_system
 ========== ======= ==============================================================================
 name       shape   meaning
 ========== ======= ==============================================================================
-gidx       (m, 3)  DOF indices of the (at most 3) DOFs that mesh j couples (m = 2N meshes)
-P          (m, 16) per-mesh parameters, columns named by the constants below
+gidx       (m, 4)  columns 0-2: the (at most 3) DOFs that mesh j couples (m = 2N meshes);
+                   column 3: its phase group
+P          (m, 12) per-mesh parameters, columns named by the constants below
+PG         (g, 4)  per phase group: cos, sin of the stiffness phase; cos, sin of the error phase
 Minv       (n, n)  inverse mass matrix
 torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carrier)
 nharm      int     number of odd harmonics of Eq. (9)
@@ -15,9 +17,8 @@ omega      float   mesh angular frequency [rad/s]
 
 Columns of P: GVAL..GVAL+2 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t)); HVAL..HVAL+2 =
 H[gidx[j], j] (generalised force Q = torque - H F, H = G^T for "lagrange"); KMEAN mean stiffness
-[N/m]; KVAR = 2 k_a / pi [N/m] (Eq. 9); KCOS, KSIN cos/sin of the stiffness phase; BLASH half
-backlash [m]; DAMP [N s/m]; EAMP error amplitude [m]; ECOS, ESIN cos/sin of the error phase;
-CRACK imposed crack displacement amplitude [m].  One packed array keeps the compiled calls cheap
+[N/m]; KVAR = 2 k_a / pi [N/m] (Eq. 9); BLASH half backlash [m]; DAMP [N s/m]; EAMP error
+amplitude [m]; CRACK imposed crack displacement amplitude [m].  One packed array keeps the compiled calls cheap
 (each array argument costs reference counting at every call).
 
 The state is y = (q, qdot), q the deviations from the nominal rigid rotation.  The readable
@@ -40,8 +41,8 @@ def njit(**kw):
     return _njit(error_model="numpy", fastmath=_FAST, **kw)
 
 SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
-GVAL, HVAL, KMEAN, KVAR, KCOS, KSIN, BLASH, DAMP, EAMP, ECOS, ESIN, CRACK = 0, 3, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15
-N_COLUMNS = 16
+GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK = 0, 3, 6, 7, 8, 9, 10, 11
+N_COLUMNS = 12
 INV_ODD = 1.0 / (2.0 * np.arange(64) + 1.0)   # 1/h for the odd harmonics h = 1, 3, 5, ...
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Solving ODE I, II.5)
@@ -59,27 +60,19 @@ D5, D6, D7 = 701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29
 
 
 @njit(cache=True)
-def rhs(t, y, gidx, P, Minv, torque, nharm, omega, dy, force, qdd):
-    """dy/dt of the gear-train model, written into ``dy`` (``force``, ``qdd``: work arrays)."""
+def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd):
+    """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
+
+    ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
+    group (meshes with the same phases, e.g. all meshes of in-phase planets) are computed once.
+    """
     m = gidx.shape[0]
     n = Minv.shape[0]
     s = np.sin(omega * t)
     c = np.cos(omega * t)
-    for k in range(n):
-        qdd[k] = torque[k]
-    for j in range(m):
-        x = 0.0
-        v = 0.0
-        for k in range(3):
-            x += P[j, GVAL + k] * y[gidx[j, k]]
-            v += P[j, GVAL + k] * y[n + gidx[j, k]]
-        # transmission error (Eq. 8) and imposed crack shift (Eq. 16-17)
-        se = s * P[j, ECOS] + c * P[j, ESIN]
-        ce = c * P[j, ECOS] - s * P[j, ESIN]
-        x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * se
-        v += P[j, CRACK] * omega * s - P[j, EAMP] * omega * ce
-        # stiffness (Eq. 9): odd harmonics by the recurrence S_{h+2} = 2 cos(2u) S_h - S_{h-2}
-        sk = s * P[j, KCOS] + c * P[j, KSIN]
+    for g in range(PG.shape[0]):
+        # stiffness series of Eq. (9): odd harmonics by S_{h+2} = 2 cos(2u) S_h - S_{h-2}
+        sk = s * PG[g, 0] + c * PG[g, 1]
         c2 = 1.0 - 2.0 * sk * sk
         prev = -sk
         cur = sk
@@ -89,7 +82,23 @@ def rhs(t, y, gidx, P, Minv, torque, nharm, omega, dy, force, qdd):
             nxt = 2.0 * c2 * cur - prev
             prev = cur
             cur = nxt
-        kt = P[j, KMEAN] + P[j, KVAR] * series
+        work[3 * g] = series
+        # transmission error of Eq. (8): sin and cos of (omega t + phi)
+        work[3 * g + 1] = s * PG[g, 2] + c * PG[g, 3]
+        work[3 * g + 2] = c * PG[g, 2] - s * PG[g, 3]
+    for k in range(n):
+        qdd[k] = torque[k]
+    for j in range(m):
+        x = 0.0
+        v = 0.0
+        for k in range(3):
+            x += P[j, GVAL + k] * y[gidx[j, k]]
+            v += P[j, GVAL + k] * y[n + gidx[j, k]]
+        g3 = 3 * gidx[j, 3]
+        # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
+        x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
+        v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
+        kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
         # backlash (Eq. 12)
         b = P[j, BLASH]
         if x > b:
@@ -99,7 +108,6 @@ def rhs(t, y, gidx, P, Minv, torque, nharm, omega, dy, force, qdd):
         else:
             fe = 0.0
         f = kt * fe + P[j, DAMP] * v
-        force[j] = f
         for k in range(3):
             qdd[gidx[j, k]] -= P[j, HVAL + k] * f
     for k in range(n):
@@ -120,32 +128,6 @@ def _error_norm(y, ynew, err, rtol, atol):
 
 
 @njit(cache=True)
-def dopri5_step(t, y, k1, h, gidx, P, Minv, torque, nharm, omega, ynew, err, k2, k3, k4, k5, k6, k7, tmp, force, qdd):
-    """One Dormand-Prince step from (t, y) with k1 = f(t, y); fills ynew, err (estimate) and k2..k7."""
-    nn = y.size
-    for i in range(nn):
-        tmp[i] = y[i] + h * A21 * k1[i]
-    rhs(t + C2 * h, tmp, gidx, P, Minv, torque, nharm, omega, k2, force, qdd)
-    for i in range(nn):
-        tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-    rhs(t + C3 * h, tmp, gidx, P, Minv, torque, nharm, omega, k3, force, qdd)
-    for i in range(nn):
-        tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-    rhs(t + C4 * h, tmp, gidx, P, Minv, torque, nharm, omega, k4, force, qdd)
-    for i in range(nn):
-        tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-    rhs(t + C5 * h, tmp, gidx, P, Minv, torque, nharm, omega, k5, force, qdd)
-    for i in range(nn):
-        tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-    rhs(t + h, tmp, gidx, P, Minv, torque, nharm, omega, k6, force, qdd)
-    for i in range(nn):
-        ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
-    rhs(t + h, ynew, gidx, P, Minv, torque, nharm, omega, k7, force, qdd)
-    for i in range(nn):
-        err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
-
-
-@njit(cache=True)
 def _check_state(y, n, max_dev):
     """-1 if fine, else index of the first offending component (status in the sign of the code)."""
     for i in range(y.size):
@@ -158,9 +140,11 @@ def _check_state(y, n, max_dev):
 
 
 @njit(cache=True)
-def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev,
-                 gidx, P, Minv, torque, nharm, omega):
+def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step,
+                 gidx, P, PG, Minv, torque, nharm, omega):
     """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
+
+    With ``fixed_step`` true every step has size h0 (no error control; for order tests).
 
     Returns (Y, status, t_stop, where, stats) with Y[k] the state at t_out[k] (NaN after a
     failure), ``where`` the index of the offending state component (-1 if none) and stats
@@ -182,12 +166,12 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     k7 = np.empty(nn)
     tmp = np.empty(nn)
     r5 = np.empty(nn)
-    force = np.empty(m)
+    work = np.empty(3 * PG.shape[0])
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
     h = min(h0, t_end - t0)
-    rhs(t, y, gidx, P, Minv, torque, nharm, omega, k1, force, qdd)
+    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -208,7 +192,27 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
             break
         if t + h > t_end:
             h = t_end - t
-        dopri5_step(t, y, k1, h, gidx, P, Minv, torque, nharm, omega, ynew, err, k2, k3, k4, k5, k6, k7, tmp, force, qdd)
+        # one Dormand-Prince step from (t, y) with k1 = f(t, y) (inlined: a call costs ~25 %)
+        for i in range(nn):
+            tmp[i] = y[i] + h * A21 * k1[i]
+        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd)
+        for i in range(nn):
+            tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
+        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd)
+        for i in range(nn):
+            tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
+        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd)
+        for i in range(nn):
+            tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
+        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k5, work, qdd)
+        for i in range(nn):
+            tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
+        rhs(t + h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k6, work, qdd)
+        for i in range(nn):
+            ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
+        rhs(t + h, ynew, gidx, P, PG, Minv, torque, nharm, omega, k7, work, qdd)
+        for i in range(nn):
+            err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
         en = _error_norm(y, ynew, err, rtol, atol)
         if not np.isfinite(en):
@@ -217,7 +221,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         fac11 = en ** 0.17
         fac = max(0.1, min(5.0, fac11 / facold ** 0.04 / 0.9))
         h_old = h
-        if en <= 1.0:
+        if en <= 1.0 or fixed_step:
             stats[0] += 1
             t_new = t + h
             if j < t_out.size and t_out[j] <= t_new:
@@ -240,6 +244,8 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
             if where >= 0:
                 status = code
                 break
+            if fixed_step:
+                continue
             h = min(h / fac, h_max)
             if rejected_last:
                 h = min(h, h_old)
@@ -258,7 +264,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
 
 @njit(cache=True)
 def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
-              gidx, P, Minv, torque, nharm, omega):
+              gidx, P, PG, Minv, torque, nharm, omega):
     """Classical fixed-step RK4 with cubic Hermite output at ``t_out``; same returns as dopri5_solve."""
     nn = y0.size
     n = nn // 2
@@ -272,11 +278,11 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     k3 = np.empty(nn)
     k4 = np.empty(nn)
     tmp = np.empty(nn)
-    force = np.empty(m)
+    work = np.empty(3 * PG.shape[0])
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
-    rhs(t, y, gidx, P, Minv, torque, nharm, omega, f0, force, qdd)
+    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, f0, work, qdd)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -293,16 +299,16 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         hh = min(h, t_end - t)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, Minv, torque, nharm, omega, k2, force, qdd)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, Minv, torque, nharm, omega, k3, force, qdd)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
-        rhs(t + hh, tmp, gidx, P, Minv, torque, nharm, omega, k4, force, qdd)
+        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        rhs(t + hh, ynew, gidx, P, Minv, torque, nharm, omega, f1, force, qdd)
+        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, nharm, omega, f1, work, qdd)
         stats[2] += 4
         stats[0] += 1
         t_new = t + hh

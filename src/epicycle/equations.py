@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -40,6 +41,7 @@ class KernelParams(NamedTuple):
 
     gidx: np.ndarray
     P: np.ndarray
+    PG: np.ndarray
     Minv: np.ndarray
     torque: np.ndarray
     nharm: int
@@ -76,20 +78,22 @@ class System:
     arrays: MeshArrays
     omega_m: float
 
-    @property
+    @cached_property
     def params(self) -> KernelParams:
         """The packed arrays for :mod:`epicycle._kernels`."""
         a = self.arrays
         gidx, gval, hval = sparse_rows(self.G, self.H)
+        phases = np.stack([a.kcos, a.ksin, a.ecos, a.esin], axis=1)
+        PG, group = np.unique(phases, axis=0, return_inverse=True)
+        gidx = np.concatenate([gidx, group.reshape(-1, 1).astype(np.int64)], axis=1)
         P = np.zeros((self.G.shape[0], _kernels.N_COLUMNS))
         P[:, _kernels.GVAL:_kernels.GVAL + 3] = gval
         P[:, _kernels.HVAL:_kernels.HVAL + 3] = hval
-        for col, v in ((_kernels.KMEAN, a.kmean), (_kernels.KVAR, a.kvar), (_kernels.KCOS, a.kcos),
-                       (_kernels.KSIN, a.ksin), (_kernels.BLASH, a.blash), (_kernels.DAMP, a.damp),
-                       (_kernels.EAMP, a.eamp), (_kernels.ECOS, a.ecos), (_kernels.ESIN, a.esin),
-                       (_kernels.CRACK, a.crack)):
+        for col, v in ((_kernels.KMEAN, a.kmean), (_kernels.KVAR, a.kvar), (_kernels.BLASH, a.blash),
+                       (_kernels.DAMP, a.damp), (_kernels.EAMP, a.eamp), (_kernels.CRACK, a.crack)):
             P[:, col] = v
-        return KernelParams(gidx, P, np.linalg.inv(self.M), self.torque, int(self.mesh.n_harmonics), self.omega_m)
+        return KernelParams(np.ascontiguousarray(gidx), P, np.ascontiguousarray(PG), np.linalg.inv(self.M),
+                            self.torque, int(self.mesh.n_harmonics), self.omega_m)
 
     @property
     def torque(self) -> np.ndarray:

@@ -76,7 +76,7 @@ def simulate(config: Config, options: SolverOptions | None = None) -> Simulation
     else:
         Y, code, t_stop, where, stats = _kernels.dopri5_solve(
             y0, 0.0, t_end, t_sorted, method.rtol, method.atol, method.first_step, method.max_step,
-            options.max_steps, options.divergence_limit, *p)
+            options.max_steps, options.divergence_limit, False, *p)
     wall = time.perf_counter() - wall
     Y_all = np.empty_like(Y)
     Y_all[order] = Y

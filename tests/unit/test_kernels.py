@@ -20,7 +20,7 @@ def _compiled_rhs(system):
 
     def f(t, y):
         dy = np.empty(2 * n)
-        K.rhs(t, np.ascontiguousarray(y, dtype=float), *p, dy, np.empty(2 * system.train.n_planets), np.empty(n))
+        K.rhs(t, np.ascontiguousarray(y, dtype=float), *p, dy, np.empty(3 * p.PG.shape[0]), np.empty(n))
         return dy
     return f
 
@@ -86,7 +86,7 @@ def test_compiled_dopri5_equals_python_twin(fan):
     system = _system(_smooth(fan).replace({"crack.length_mm": 20.0}))
     y0 = np.zeros(2 * system.n_dof)
     t_out = np.linspace(0, 1e-3, 11)
-    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, 1e-3, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0,
+    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, 1e-3, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0, False,
                                                    *system.params)
     Yp, acc, rej = stepping.dopri5(lambda t, y: rhs_python(system, t, y), 0.0, 1e-3, y0, t_out)
     assert code == K.SUCCESS and stats[0] == acc and stats[1] == rej
@@ -106,7 +106,8 @@ def test_compiled_rk4_equals_python_twin(fan):
 
 def _reference_state(system, T):
     y0 = np.zeros(2 * system.n_dof)
-    Y, code, *_ = K.dopri5_solve(y0, 0.0, T, np.array([T]), 1e-12, 1e-18, 1e-7, 1e-5, 10 ** 7, 1.0, *system.params)
+    Y, code, *_ = K.dopri5_solve(y0, 0.0, T, np.array([T]), 1e-12, 1e-18, 1e-7, 1e-5, 10 ** 7, 1.0, False,
+                                 *system.params)
     assert code == K.SUCCESS
     return Y[0]
 
@@ -123,25 +124,17 @@ def test_rk4_convergence_order_4(fan):
     assert np.all(np.abs(orders - 4) < 0.3), orders
 
 
-def test_compiled_dopri5_step_convergence_order_5(fan):
-    """Fixed steps of the compiled DOPRI5 step: global error ~ h^5."""
+def test_compiled_dopri5_convergence_order_5(fan):
+    """Fixed steps of the compiled DOPRI5 loop: global error ~ h^5."""
     system = _system(_smooth(fan))
-    p = system.params
-    n = system.n_dof
     T = 2e-3
     ref = _reference_state(system, T)
     errs = []
     for n_steps in (50, 100, 200):
         h = T / n_steps
-        y = np.zeros(2 * n)
-        k1 = np.empty(2 * n)
-        buf = [np.empty(2 * n) for _ in range(9)]
-        force, qdd = np.empty(2 * system.train.n_planets), np.empty(n)
-        K.rhs(0.0, y, *p, k1, force, qdd)
-        for i in range(n_steps):
-            ynew, err, k2, k3, k4, k5, k6, k7, tmp = buf
-            K.dopri5_step(i * h, y, k1, h, *p, ynew, err, k2, k3, k4, k5, k6, k7, tmp, force, qdd)
-            y, k1 = ynew.copy(), k7.copy()
-        errs.append(np.max(np.abs(y - ref)))
+        Y, code, t_stop, where, stats = K.dopri5_solve(np.zeros(2 * system.n_dof), 0.0, T, np.array([T]), 1e-6, 1e-12,
+                                                       h, 1.0, 10 ** 6, 1.0, True, *system.params)
+        assert code == K.SUCCESS and stats[0] >= n_steps and stats[1] == 0
+        errs.append(np.max(np.abs(Y[0] - ref)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(np.abs(orders - 5) < 0.4), orders
