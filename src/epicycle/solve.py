@@ -69,6 +69,7 @@ def simulate(config: Config, options: SolverOptions | None = None) -> Simulation
     y0 = np.zeros(2 * system.n_dof)
     method = options.method
     p = system.params
+    _warm_up(method, y0, p)            # compile (or load from numba's cache) outside the timing
     wall = time.perf_counter()
     if isinstance(method, RK4):
         Y, code, t_stop, where, stats = _kernels.rk4_solve(
@@ -89,6 +90,14 @@ def simulate(config: Config, options: SolverOptions | None = None) -> Simulation
         Periodicity("unknown", 0, float("nan"), "not checked: the solver failed")
     ds = build_dataset(system, config, t_samples[ok_s], Ys[ok_s], status, per, freqs, lead, notes)
     return Simulation(ds)
+
+
+def _warm_up(method, y0, p):
+    empty = np.empty(0)
+    if isinstance(method, RK4):
+        _kernels.rk4_solve(y0, 0.0, 0.0, empty, 1.0, 1, 1.0, *p)
+    else:
+        _kernels.dopri5_solve(y0, 0.0, 0.0, empty, 1e-6, 1e-12, 1e-6, 1e-3, 1, 1.0, False, *p)
 
 
 def _status(system, code, t_stop, where, stats, wall, method, options, Y):
