@@ -34,6 +34,12 @@ def _crack_args(p):
     p.add_argument("--formulation", choices=["lagrange", "paper"], help="equations of motion (default lagrange)")
 
 
+def _sensor_args(p):
+    p.add_argument("--sensor-angle", type=float, metavar="DEG", help="sensor position on the ring [deg] (default 0)")
+    p.add_argument("--noise-snr", type=float, metavar="DB", help="add white noise at this SNR [dB] to the sensor channels")
+    p.add_argument("--seed", type=int, help="noise seed (default 0)")
+
+
 def _parser():
     ap = argparse.ArgumentParser(prog="epicycle", description=(
         "Nonlinear dynamics of planetary gear trains and carrier-plate crack diagnosis "
@@ -50,9 +56,38 @@ def _parser():
     p.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate [Hz] (default 20000)")
     p.add_argument("--method", choices=["dopri5", "rk4"], help="time stepper (default dopri5)")
     p.add_argument("--rtol", type=float, help="relative tolerance of dopri5 (default 1e-6)")
-    p.add_argument("--out", metavar="FILE.nc", help="write the result as netCDF")
+    _sensor_args(p)
+    p.add_argument("--out", metavar="FILE.nc", help="write the result (with the sensor channels) as netCDF")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure of planet 1's mesh forces")
+    p.add_argument("--sensor-plot", metavar="PREFIX", help="write PREFIX-time.png (Fig. 11) and PREFIX-spectrum.png (Fig. 12)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+    p = sub.add_parser("features", help="N f_c feature curves over crack length x torque (Figs. 13-15)")
+    _source_args(p)
+    p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")
+    p.add_argument("--crack-post", type=int, metavar="K", help="cracked post 1..N")
+    p.add_argument("--formulation", choices=["lagrange", "paper"])
+    p.add_argument("--lengths", metavar="MM,MM,...", help="crack lengths [mm] (default: Table 4's 14 lengths)")
+    p.add_argument("--torques", metavar="PCT,PCT,...", default="25,50,75,100", help="torques [%% of rated] (default 25,50,75,100)")
+    p.add_argument("--revolutions", type=int, default=10, help="kept carrier revolutions per run (default 10)")
+    p.add_argument("--workers", type=int, help="processes (default: every core)")
+    p.add_argument("--out-dir", default="epicycle-features", metavar="DIR")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("diagnose", help="estimate crack length, severity and cracked post from a sensor signal")
+    p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV or WAV")
+    _source_args(p)
+    _operating_args(p)
+    p.add_argument("--crack-post", type=int, metavar="K", help="post used for the calibration runs (default 1)")
+    p.add_argument("--fs", type=float, metavar="HZ", help="sampling rate [Hz] (CSV without a time column)")
+    p.add_argument("--channel", help="signal column / variable / WAV channel")
+    p.add_argument("--tach", metavar="COLUMN", help="tach column (CSV name or index, WAV index)")
+    p.add_argument("--feature", choices=["fc", "nfc"], default="fc", help="calibrated feature (default fc; nfc = the paper's)")
+    p.add_argument("--sensor-angle", type=float, metavar="DEG", help="sensor position [deg] (default: the configuration's)")
+    p.add_argument("--workers", type=int, help="processes for the calibration runs")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("frequencies", help="ratios and characteristic frequencies (Table 1, Eq. 1-3)")
     _source_args(p)
@@ -99,7 +134,8 @@ def _load(args):
     if getattr(args, "formulation", None):
         changes["model.formulation"] = args.formulation
     for attr, key in (("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"), ("fs", "solver.fs_hz"),
-                      ("method", "solver.method"), ("rtol", "solver.rtol")):
+                      ("method", "solver.method"), ("rtol", "solver.rtol"), ("sensor_angle", "sensor.angle_deg"),
+                      ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed")):
         if getattr(args, attr, None) is not None:
             changes[key] = getattr(args, attr)
     return cfg.replace(changes) if changes else cfg
@@ -115,7 +151,18 @@ def _cmd_simulate(args, cfg=None):
     sim = simulate(cfg)
     summ = sim.summary()
     if args.out:
-        summ["netcdf"] = str(sim.to_netcdf(args.out))
+        summ["netcdf"] = str(sim.to_netcdf(args.out, sensor=cfg.sensor))
+    if getattr(args, "sensor_plot", None) and summ.get("samples"):
+        from .plotting import plot_sensor
+        from .spectrum import Spectrum, amplitude_spectrum, characteristic_lines
+        sig = sim.sensor(cfg.sensor)
+        plot_sensor(sig).savefig(f"{args.sensor_plot}-time.png", dpi=110)
+        f, A = amplitude_spectrum(sig.total.values, sig.attrs["fs_hz"])
+        fr0 = sim.frequencies
+        spec = Spectrum(f, A, lines=characteristic_lines(fr0, 2.2 * fr0["f_m"], n_planets=cfg.train.n_planets),
+                        meta={"title": "sensor channel (sun + ring), flat-top window"})
+        spec.plot(f_max=2.2 * fr0["f_m"]).savefig(f"{args.sensor_plot}-spectrum.png", dpi=110)
+        summ["sensor_figures"] = [f"{args.sensor_plot}-time.png", f"{args.sensor_plot}-spectrum.png"]
     if args.plot:
         fig = sim.plot(planet=1)
         fig.savefig(args.plot, dpi=110)
@@ -137,11 +184,58 @@ def _cmd_simulate(args, cfg=None):
             lines.append(f"{v} mean [N] per planet: " + ", ".join(f"{a:.1f}" for a in summ[f"{v}_mean_N"]))
         lines.append("contact loss (sun, ring) per planet: " + ", ".join(
             f"{a:.0%}/{b:.0%}" for a, b in zip(summ["contact_loss_fraction_sp"], summ["contact_loss_fraction_rp"])))
-    for key in ("netcdf", "figure"):
+    for key in ("netcdf", "figure", "sensor_figures"):
         if key in summ:
             lines.append(f"wrote {summ[key]}")
     _print(summ, args.json, "\n".join(lines))
     return 0 if sim.status.ok else 1
+
+
+def _floats(text, field):
+    from .errors import check_range
+    try:
+        return [check_range(field, v) for v in str(text).split(",") if v.strip()]
+    except ConfigError:
+        raise ConfigError(f"{field} = {text!r}: expected comma-separated numbers") from None
+
+
+def _cmd_features(args):
+    from .features import TABLE4_LENGTHS, feature_curves
+    cfg = _load(args)
+    lengths = _floats(args.lengths, "--lengths") if args.lengths else list(TABLE4_LENGTHS)
+    torques = _floats(args.torques, "--torques")
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fc = feature_curves(cfg, lengths, torques, sensor=cfg.sensor, revolutions=args.revolutions,
+                        workers=args.workers, progress=not args.no_progress)
+    fc.to_csv(out / "features.csv")
+    fc.to_netcdf(out / "features.nc")
+    names = []
+    for fig, name in zip(fc.plot(), ("fig13_amplitudes.png", "fig14_feature_curves.png", "fig15_total.png")):
+        fig.savefig(out / name, dpi=110)
+        names.append(str(out / name))
+    fits = fc.fits
+    res = {"out_dir": str(out), "files": [str(out / "features.csv"), str(out / "features.nc")] + names, "fits": fits,
+           "failed": int((fc.dataset.status != "success").sum())}
+    text = [f"wrote {f}" for f in res["files"]]
+    text.append("A_total (= A_sun + A_ring at N f_c) against crack length, linear fit per torque:")
+    text += [f"  {k:>5s} %: slope {v['slope']:.4g} N/mm, R^2 = {v['r2']:.3f}" for k, v in fits["against_length"].items()]
+    if res["failed"]:
+        text.append(f"{res['failed']} runs failed (see the status column)")
+    _print(res, args.json, "\n".join(text))
+    return 0
+
+
+def _cmd_diagnose(args):
+    from .diagnose import diagnose
+    from .io import read_signal
+    cfg = _load(args)
+    sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach)
+    angle = None if args.sensor_angle is None else __import__("math").radians(args.sensor_angle)
+    d = diagnose(sig, cfg, feature=args.feature, sensor_angle=angle, workers=args.workers,
+                 progress=not args.no_progress)
+    _print(d.to_dict(), args.json, d.text())
+    return 0
 
 
 def _cmd_frequencies(args):
@@ -195,7 +289,8 @@ def _cmd_demo(args):
     cfg = load_preset("fan2016").replace({"crack.length_mm": 60.0, "crack.post": 1,
                                            "operating.input_torque_percent": 50.0,
                                            "solver.duration_s": args.duration})
-    ns = argparse.Namespace(out=str(out / "demo.nc"), plot=str(out / "demo.png"), json=args.json)
+    ns = argparse.Namespace(out=str(out / "demo.nc"), plot=str(out / "demo.png"), json=args.json,
+                            sensor_plot=str(out / "demo-sensor"))
     return _cmd_simulate(ns, cfg)
 
 
@@ -206,7 +301,8 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
-               "preset": _cmd_preset, "demo": _cmd_demo}[args.command]
+               "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
+               "diagnose": _cmd_diagnose}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

@@ -1,7 +1,7 @@
 """Configurations: TOML files, presets, validation, and the objects they build.
 
 A configuration is a TOML document with the sections ``[meta] [gears] [masses] [mesh]
-[operating] [crack] [model] [solver]``; the presets in ``epicycle/presets`` use the same schema a
+[operating] [crack] [model] [solver] [sensor]``; the presets in ``epicycle/presets`` use the same schema a
 user writes (``epicycle preset show fan2016`` prints one to start from).  Keys carry their unit.
 Every value is checked here, and a bad one raises a one-line
 :class:`~epicycle.errors.ConfigError` naming ``section.key`` and the accepted range.
@@ -16,11 +16,13 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import tomli_w
 
 from .crack import PUBLISHED_COEFFICIENTS_DEG, CarrierCrack, ShiftLaw, fit_shift_law, read_shift_table
 from .errors import ConfigError, check_int, check_range
-from .mesh import MeshParameters, mean_mesh_stiffness, mesh_damping
+from .mesh import MeshParameters, mean_mesh_stiffness, mesh_damping, parker_lin_phases
+from .sensor import Sensor
 from .operating import OperatingPoint
 from .options import METHODS, SolverOptions
 from .train import GearTrain
@@ -59,6 +61,11 @@ SCHEMA = {
         "error_phase_sun_planet_deg": (_LIST, -3600, 3600, "deg"), "error_phase_ring_planet_deg": (_LIST, -3600, 3600, "deg"),
         "stiffness_phase_sun_planet_deg": (_LIST, -3600, 3600, "deg"),
         "stiffness_phase_ring_planet_deg": (_LIST, -3600, 3600, "deg"),
+        "phasing": (_STR,),
+    },
+    "sensor": {
+        "angle_deg": (_NUM, -3600, 3600, "deg"), "width_deg": (_NUM, 0.1, 360, "deg"),
+        "noise_snr_db": (_NUM, -40, 200, "dB"), "seed": (_INT, 0, 2 ** 32 - 1), "fs_hz": (_NUM, 1, 1e8, "Hz"),
     },
     "operating": {
         "sun_speed_rpm": (_NUM, 1e-3, 1e6, "r/min"), "input_torque_Nm": (_NUM, 0, 1e8, "N m"),
@@ -156,6 +163,7 @@ class Config:
     crack: CarrierCrack = field(init=False, repr=False)
     formulation: str = field(init=False)
     solver: SolverOptions = field(init=False, repr=False)
+    sensor: Sensor = field(init=False, repr=False)
 
     def __post_init__(self):
         d = validate_dict(self.data)
@@ -183,6 +191,11 @@ class Config:
             raise ConfigError(f"model.formulation = {formulation!r}: not known (accepted: 'lagrange', 'paper')")
         object.__setattr__(self, "formulation", formulation)
         object.__setattr__(self, "solver", self._build_solver(d.get("solver", {})))
+        sn = d.get("sensor", {})
+        object.__setattr__(self, "sensor", Sensor(
+            angle=math.radians(sn.get("angle_deg", 0.0)),
+            width=math.radians(sn["width_deg"]) if "width_deg" in sn else None,
+            noise_snr_db=sn.get("noise_snr_db"), seed=sn.get("seed", 0), fs=sn.get("fs_hz")))
 
     # ------------------------------------------------------------------ builders
     @staticmethod
@@ -201,7 +214,14 @@ class Config:
             c_sp = float(mesh_damping(m["damping_ratio"], k_sp, train.mass_sun, train.mass_planet))
             c_rp = float(mesh_damping(m["damping_ratio"], k_rp, train.mass_planet))
         um = 1e-6
-        deg = lambda key: [math.radians(v) for v in (m[key] if isinstance(m.get(key), list) else [m.get(key, 0.0)] * N)]  # noqa: E731
+        phasing = m.get("phasing", "in-phase")
+        if phasing not in ("in-phase", "parker-lin"):
+            raise ConfigError(f"mesh.phasing = {phasing!r}: not known (accepted: 'in-phase', 'parker-lin')")
+        extra = parker_lin_phases(train.teeth_sun, N) if phasing == "parker-lin" else np.zeros(N)
+
+        def deg(key):
+            vals = m[key] if isinstance(m.get(key), list) else [m.get(key, 0.0)] * N
+            return [math.radians(v) + float(x) for v, x in zip(vals, extra)]
         for key in ("error_phase_sun_planet_deg", "error_phase_ring_planet_deg",
                     "stiffness_phase_sun_planet_deg", "stiffness_phase_ring_planet_deg"):
             if isinstance(m.get(key), list) and len(m[key]) != N:

@@ -19,7 +19,7 @@ from .errors import ConfigError, check_int, check_range
 
 __all__ = [
     "mean_mesh_stiffness", "mesh_stiffness", "backlash", "mesh_damping", "transmission_error",
-    "transmission_error_rate", "MeshParameters",
+    "transmission_error_rate", "MeshParameters", "parker_lin_phases", "phasing_class",
 ]
 
 
@@ -149,6 +149,35 @@ def transmission_error(t, amplitude, omega_m, phase=0.0):
 def transmission_error_rate(t, amplitude, omega_m, phase=0.0):
     """Time derivative of :func:`transmission_error` [m/s]."""
     return np.asarray(amplitude) * omega_m * np.cos(omega_m * np.asarray(t) + np.asarray(phase))
+
+
+def parker_lin_phases(teeth_sun, n_planets):
+    """Mesh phases of equally spaced planets [rad], one per planet (Parker & Lin 2004).
+
+    Planet i trails planet 1 by 2 pi (i - 1)/N in the direction of carrier rotation; its sun mesh
+    then runs ahead of planet 1's by (i - 1) z_s / N mesh periods and, because (z_s + z_r)/N is a
+    whole number, so does its ring mesh.  Returns 2 pi frac((i - 1) z_s / N), the phase that
+    shifts harmonic h of the mesh functions by h times it.  The sun-to-ring phase of one planet
+    (which depends on tooth thickness) is not included: it is common to all planets.
+
+    References
+    ----------
+    Parker RG, Lin J. Mesh phasing relationships in planetary and epicyclic gears. J Mech Des
+    2004;126(2):365-370.
+    """
+    i = np.arange(n_planets)
+    return 2 * np.pi * np.mod(i * teeth_sun / n_planets, 1.0)
+
+
+def phasing_class(teeth_sun, n_planets, harmonic):
+    """Parker-Lin class of mesh harmonic ``harmonic``: "in-phase" (h z_s / N whole),
+    "sequential" (h z_s = +/-1 mod N), otherwise "counter-phase"."""
+    k = (harmonic * teeth_sun) % n_planets
+    if k == 0:
+        return "in-phase"
+    if k in (1, n_planets - 1):
+        return "sequential"
+    return "counter-phase"
 
 
 def _per_planet(field, value, n, lo=None, hi=None, unit=""):

@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 
 from .spectrum import amplitude_spectrum  # noqa: E402
 
-__all__ = ["plot_mesh_forces"]
+__all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves"]
 
 
 def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None):
@@ -48,3 +48,89 @@ def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None):
                  f"({a['crack_severity']}) | T_D {a['input_torque_Nm']:.1f} N m | {a['formulation']} | "
                  f"{a['periodicity']}", fontsize=9)
     return fig
+
+
+def plot_sensor(signals, revolutions=2.0):
+    """Sensor channels over ``revolutions`` carrier revolutions with planet passes marked (Fig. 11)."""
+    import json
+    fr = json.loads(signals.attrs["frequencies_json"])
+    N = int(signals.attrs["n_planets"])
+    t = signals.time.values
+    keep = t <= t[0] + revolutions / fr["f_c"]
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True, constrained_layout=True)
+    psi = float(signals.attrs["sensor_angle_rad"])
+    for ax, name, label in ((axes[0], "sun", "(a) sun gear / planet pairs"), (axes[1], "ring", "(b) ring gear / planet pairs")):
+        ax.plot(t[keep], signals[name].values[keep] * 1e-3, lw=0.5)
+        ax.set(ylabel="sensor signal [kN]", title=label)
+        k0 = np.ceil((t[0] * fr["f_c"] - psi / (2 * np.pi)) * N)
+        for k in np.arange(k0, k0 + revolutions * N + 1):
+            tp = (k / N + psi / (2 * np.pi)) / fr["f_c"]
+            if t[0] <= tp <= t[keep][-1]:
+                planet = int(k % N) + 1
+                ax.axvline(tp, color="C3" if planet == 1 else "0.6", lw=0.8 if planet == 1 else 0.5, ls="--")
+                ax.text(tp, ax.get_ylim()[1], f"P{planet}", fontsize=7, ha="center", va="bottom")
+    axes[1].set_xlabel("time [s]")
+    return fig
+
+
+def plot_spectrum(spec, ax=None, f_max=None, label_lines=True, log=True):
+    """A :class:`~epicycle.spectrum.Spectrum` with its characteristic lines labelled."""
+    fig, ax = (plt.subplots(figsize=(11, 4), constrained_layout=True) if ax is None else (ax.figure, ax))
+    sel = np.ones_like(spec.x, dtype=bool) if f_max is None else spec.x <= f_max
+    (ax.semilogy if log else ax.plot)(spec.x[sel], np.maximum(spec.amplitude[sel], 1e-12), lw=0.6)
+    if label_lines:
+        top = float(np.max(spec.amplitude[sel])) if sel.any() else 1.0
+        for pos, lab in spec.lines:
+            if f_max is None or pos <= f_max:
+                major = "+" not in lab and "-" not in lab
+                ax.axvline(pos, color="C3" if major else "C2", lw=0.5, ls="--" if major else ":")
+                if major:
+                    ax.text(pos, top, lab, fontsize=7, rotation=90, va="top", ha="right")
+    ax.set(xlabel="carrier order" if spec.kind == "order" else "frequency [Hz]", ylabel=f"amplitude [{spec.unit}]",
+           title=spec.meta.get("title", ""))
+    return fig
+
+
+def plot_feature_curves(curves):
+    """Figures in the manner of Fan et al. 2016 Figs. 13, 14 and 15; returns [fig13, fig14, fig15]."""
+    ds = curves.dataset
+    L = ds.length_mm.values
+    torques = ds.torque_percent.values
+    post = ds.attrs.get("crack_post", 1)
+    n = len(torques)
+    fig13, axes = plt.subplots(2, n, figsize=(3.2 * n, 6), squeeze=False, constrained_layout=True)
+    for j, tq in enumerate(torques):
+        for i, (var, pvar, label) in enumerate((("A_sun", "A_sun_planet", "sun"), ("A_ring", "A_ring_planet", "ring"))):
+            ax = axes[i, j]
+            ax.plot(L, ds[var].sel(torque_percent=tq), "o-", ms=3, label="sensor channel")
+            ax.plot(L, ds[pvar].sel(torque_percent=tq), "s--", ms=3, label=f"planet {post} alone")
+            ax.set(title=f"{label} side, {tq:g} % torque", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
+            ax.set_yscale("log")
+    axes[0, 0].legend(fontsize=7)
+    fig13.suptitle("Fig. 13 analogue: amplitude at N f_c against crack length", fontsize=10)
+    fig14, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+    for ax, var, title in zip(axes, ("A_sun", "A_ring", "A_fc"),
+                              ("sun side at N f_c", "ring side at N f_c", "summed channel at 1 x f_c")):
+        for tq in torques:
+            ax.plot(L, ds[var].sel(torque_percent=tq), "o-", ms=3, label=f"{tq:g} %")
+        ax.set(title=title, xlabel="crack length [mm]", ylabel="amplitude [N]")
+    axes[0].legend(fontsize=7)
+    fig14.suptitle("Fig. 14 analogue: feature curves for all torques", fontsize=10)
+    fits = curves.fits
+    fig15, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for tq in torques:
+        f = fits["against_length"][f"{tq:g}"]
+        p = axes[0].plot(L, ds.A_total.sel(torque_percent=tq), "o", ms=3)[0]
+        axes[0].plot(L, f["slope"] * L + f["intercept"], "-", color=p.get_color(), lw=0.8,
+                     label=f"{tq:g} %: R^2 = {f['r2']:.3f}")
+    axes[0].set(title="A_sun + A_ring against crack length", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
+    axes[0].legend(fontsize=7)
+    for l in L[:: max(1, len(L) // 5)]:
+        f = fits["against_torque"][f"{l:g}"]
+        p = axes[1].plot(torques, ds.A_total.sel(length_mm=l), "o", ms=3)[0]
+        axes[1].plot(torques, f["slope"] * torques + f["intercept"], "-", color=p.get_color(), lw=0.8,
+                     label=f"{l:g} mm: R^2 = {f['r2']:.3f}")
+    axes[1].set(title="A_sun + A_ring against torque", xlabel="torque [%]", ylabel="amplitude at N f_c [N]")
+    axes[1].legend(fontsize=7)
+    fig15.suptitle("Fig. 15 analogue: total response with linear fits", fontsize=10)
+    return [fig13, fig14, fig15]

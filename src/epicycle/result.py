@@ -167,10 +167,31 @@ class Simulation:
         from .plotting import plot_mesh_forces
         return plot_mesh_forces(self, planet=planet, **kwargs)
 
-    def to_netcdf(self, path) -> Path:
-        """Write the dataset to a netCDF file; returns the path."""
+    def sensor(self, sensor=None):
+        """The virtual ring sensor's channels (:func:`epicycle.sensor.sensor_signals`)."""
+        from .sensor import Sensor, sensor_signals
+        return sensor_signals(self.dataset, sensor or Sensor())
+
+    def to_netcdf(self, path, sensor=None) -> Path:
+        """Write the dataset to a netCDF file; returns the path.
+
+        With a :class:`~epicycle.sensor.Sensor` its channels are added as ``sensor_sun``,
+        ``sensor_ring``, ``sensor_total`` (same time axis) with ``sensor_*`` attributes, so that
+        ``epicycle diagnose`` can read the file.
+        """
         path = Path(path)
-        self.dataset.to_netcdf(path)
+        ds = self.dataset
+        if sensor is not None:
+            sig = self.sensor(sensor)
+            if sig.sizes["time"] != ds.sizes["time"]:
+                raise ValueError("sensor.fs_hz differs from the simulation's; write the sensor signal separately")
+            ds = ds.copy()
+            for name in ("sun", "ring", "total"):
+                ds[f"sensor_{name}"] = ("time", sig[name].values, sig[name].attrs)
+            for k, v in sig.attrs.items():
+                if k not in ("frequencies_json",):
+                    ds.attrs[f"sensor_{k}"] = v
+        ds.to_netcdf(path)
         return path
 
 

@@ -1,49 +1,146 @@
-"""Amplitude spectra of sampled signals.
+"""Spectra of sampled signals: amplitude spectra, order spectra, characteristic lines.
 
-Scaling: a sinusoid A sin(2 pi f t) whose frequency falls on a bin reads A.  A Hann window is
-applied and corrected by its coherent gain (mean of the window, 0.5), so the peak bin of a tone
-reads its amplitude within the Hann scalloping loss (at most -1.42 dB, 15 %, half-way between bins);
-record an integer number of periods to avoid it.
+Scaling: a sinusoid A sin(2 pi f t) reads A.
+
+* :func:`amplitude_spectrum` applies a flat-top window (default) and divides by its coherent gain,
+  so that a tone between two bins reads its amplitude within 0.1 % (the flat-top scalloping loss
+  is below 0.01 dB); ``window="hann"`` trades that for resolution (up to 15 % low half-way
+  between bins).
+* :func:`order_spectrum` uses the largest whole number K of carrier revolutions in the record and
+  evaluates the DFT exactly at carrier orders o f_c (no window): for a signal periodic in the
+  carrier revolution each order reads its amplitude; the only error is the record's mismatch with
+  K revolutions, under one sample (relative error below 1 / samples per revolution).
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.signal
 
 from .errors import SignalError
 
-__all__ = ["amplitude_spectrum"]
+__all__ = ["amplitude_spectrum", "order_amplitudes", "order_spectrum", "characteristic_lines", "Spectrum"]
 
 
-def amplitude_spectrum(x, fs, window="hann", axis=-1):
-    """Single-sided amplitude spectrum.
+def _check(x, fs):
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise SignalError(f"signal: expected one channel (1-D), got shape {x.shape}")
+    if x.size < 2:
+        raise SignalError(f"signal: {x.size} samples, a spectrum needs at least 2")
+    if not np.all(np.isfinite(x)):
+        raise SignalError("signal: contains NaN or infinite values")
+    if not (fs > 0 and math.isfinite(fs)):
+        raise SignalError(f"signal: sampling rate {fs!r} Hz (accepted: > 0)")
+    return x
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """A single-sided amplitude spectrum: ``x`` [Hz, or carrier orders when ``kind == "order"``],
+    ``amplitude`` [signal unit], ``lines``: (position, label) of characteristic frequencies."""
+
+    x: np.ndarray
+    amplitude: np.ndarray
+    kind: str = "frequency"
+    unit: str = "N"
+    lines: tuple = ()
+    meta: dict = field(default_factory=dict)
+
+    def plot(self, ax=None, **kwargs):
+        """Delegates to :func:`epicycle.plotting.plot_spectrum`; returns the figure."""
+        from .plotting import plot_spectrum
+        return plot_spectrum(self, ax=ax, **kwargs)
+
+
+def amplitude_spectrum(x, fs, window="flattop"):
+    """Single-sided amplitude spectrum of a real signal.
 
     Parameters
     ----------
-    x : array_like
-        Signal (any unit U), sampled along ``axis``.
+    x : array_like, 1-D
+        Signal [U].
     fs : float
         Sampling rate [Hz].
     window : str
-        A window name understood by :func:`scipy.signal.get_window` (``"boxcar"`` for none).
+        Window for :func:`scipy.signal.get_window`; the result is divided by its coherent gain.
 
     Returns
     -------
-    f : ndarray
-        Frequencies [Hz].
-    A : ndarray
-        Amplitude [U], corrected by the window's coherent gain.
+    f : ndarray [Hz]
+    A : ndarray [U]
     """
-    x = np.asarray(x, dtype=float)
-    n = x.shape[axis]
-    if n < 2:
-        raise SignalError(f"signal: {n} samples, a spectrum needs at least 2")
-    if not np.all(np.isfinite(x)):
-        raise SignalError("signal: contains NaN or infinite values")
-    w = scipy.signal.get_window(window, n, fftbins=True)
-    shape = [1] * x.ndim
-    shape[axis] = n
-    X = np.fft.rfft((x - x.mean(axis=axis, keepdims=True)) * w.reshape(shape), axis=axis)
+    x = _check(x, fs)
+    w = scipy.signal.get_window(window, x.size, fftbins=True)
+    X = np.fft.rfft((x - x.mean()) * w)
     A = 2 * np.abs(X) / w.sum()
-    return np.fft.rfftfreq(n, 1 / fs), A
+    return np.fft.rfftfreq(x.size, 1 / fs), A
+
+
+def _whole_revolutions(x, fs, f_c, t0):
+    n_per_rev = fs / f_c
+    K = int(math.floor(x.size / n_per_rev + 1e-9))
+    if K < 1:
+        raise SignalError(f"signal: {x.size / fs:.4g} s is shorter than one carrier revolution "
+                          f"({1 / f_c:.4g} s)")
+    M = int(round(K * n_per_rev))
+    M = min(M, x.size)
+    return x[:M], K, M
+
+
+def order_amplitudes(x, fs, f_c, orders, t0=0.0):
+    """Amplitudes at carrier orders ``orders`` (any real numbers) over whole carrier revolutions.
+
+    A(o) = 2 |sum_n x_n exp(-2 pi i o f_c (t0 + n/fs))| / M over the first M samples spanning the
+    largest whole number K of revolutions; the record's mean is removed first.
+
+    Returns
+    -------
+    amplitudes : ndarray
+    K : int
+        Number of revolutions used.
+    """
+    x = _check(x, fs)
+    xr_, K, M = _whole_revolutions(x, fs, f_c, t0)
+    xr_ = xr_ - xr_.mean()
+    t = t0 + np.arange(M) / fs
+    orders = np.atleast_1d(np.asarray(orders, dtype=float))
+    out = np.empty(orders.size)
+    for i, o in enumerate(orders):
+        out[i] = 2 * abs(np.dot(xr_, np.exp(-2j * np.pi * o * f_c * t))) / M
+    return out, K
+
+
+def order_spectrum(x, fs, f_c, max_order=None, resolution=1, t0=0.0):
+    """Order spectrum: amplitudes at o = 0, 1/r, 2/r, ... carrier orders (r = ``resolution``).
+
+    With ``resolution`` > 1 the in-between points (fractional orders) show the noise floor and any
+    non-synchronous content.  Uses :func:`scipy.signal.zoom_fft` (a chirp-z transform).
+    """
+    x = _check(x, fs)
+    xr_, K, M = _whole_revolutions(x, fs, f_c, t0)
+    max_order = max_order or int(fs / 2 / f_c)
+    n = int(max_order * resolution) + 1
+    X = scipy.signal.zoom_fft(xr_ - xr_.mean(), [0.0, max_order * f_c], m=n, fs=fs, endpoint=True)
+    phase = np.exp(-2j * np.pi * np.linspace(0, max_order, n) * f_c * t0)
+    orders = np.linspace(0, max_order, n)
+    return orders, 2 * np.abs(X * phase) / M, K
+
+
+def characteristic_lines(frequencies: dict, f_max: float, n_sidebands: int | None = None, n_planets: int = 5):
+    """(frequency [Hz], label) of f_c multiples up to N f_c, planet-pass harmonics, mesh
+    harmonics m f_m and their sidebands m f_m +/- k f_c (k = 1..n_sidebands, default N)."""
+    f_c, f_m, f_pp = frequencies["f_c"], frequencies["f_m"], frequencies["f_pp"]
+    k_sb = n_planets if n_sidebands is None else n_sidebands
+    lines = [(k * f_c, "f_c" if k == 1 else f"{k}f_c") for k in range(1, n_planets)]
+    lines += [(j * f_pp, "f_pp=Nf_c" if j == 1 else f"{j}f_pp") for j in range(1, int(f_max / f_pp) + 1)
+              if j <= 3]
+    for m in range(1, int(f_max / f_m) + 1):
+        lines.append((m * f_m, "f_m" if m == 1 else f"{m}f_m"))
+        for k in range(1, k_sb + 1):
+            for sgn in (-1, 1):
+                lines.append((m * f_m + sgn * k * f_c, f"{'' if m == 1 else m}f_m{'+' if sgn > 0 else '-'}{k}f_c"))
+    return tuple(sorted((f, lab) for f, lab in lines if 0 < f <= f_max))

@@ -1,0 +1,224 @@
+"""The carrier-crack feature (paper §4.2, Figs. 13-15) and its curves over crack length and torque.
+
+Estimator (one definition, used everywhere): the amplitude at N f_c of a sensor channel, computed
+by :func:`epicycle.spectrum.order_amplitudes` over the largest whole number of carrier revolutions
+in the kept window (no window function, the record's mean removed, DFT evaluated exactly at the
+order N).  For a signal periodic in the carrier revolution this reads the amplitude of the N-th
+carrier order exactly up to the record's sub-sample mismatch with whole revolutions.
+
+* ``A_sun``, ``A_ring``: amplitudes of the sun-side and ring-side channels (Fig. 13, 14);
+* ``A_total`` = A_sun + A_ring: "adding the vibration amplitude of sun gear to that of ring gear"
+  (Fig. 15, the paper's feature);
+* ``A_channel``: the amplitude of the summed channel, which is what a single transducer measures
+  (used by :mod:`epicycle.diagnose`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from .crack import table4
+from .errors import ConfigError, check_int
+from .options import SolverOptions
+from .sensor import Sensor, sensor_signals
+from .spectrum import order_amplitudes
+
+__all__ = ["CrackFeature", "crack_feature", "FeatureCurves", "feature_curves", "TABLE4_LENGTHS", "feature_options"]
+
+TABLE4_LENGTHS = tuple(float(v) for v in table4()[0])
+
+
+@dataclass(frozen=True)
+class CrackFeature:
+    """Amplitudes [N] at N f_c; ``revolutions`` whole carrier revolutions were used."""
+
+    A_sun: float
+    A_ring: float
+    A_total: float
+    A_channel: float
+    A_fc: float
+    A_sun_planet: float
+    A_ring_planet: float
+    order: int
+    revolutions: int
+
+    def to_dict(self):
+        return dict(self.__dict__)
+
+
+def crack_feature(signals: xr.Dataset, dataset: xr.Dataset | None = None, post: int = 1) -> CrackFeature:
+    """The N f_c feature of a sensor dataset (:func:`epicycle.sensor.sensor_signals`).
+
+    With the simulation ``dataset`` also the contribution of planet ``post`` alone is evaluated
+    (``A_sun_planet``, ``A_ring_planet``: the amplitude at N f_c of w_k F_spk and w_k F_rpk, "the
+    vibration caused by Planet gear 1" of Figs. 13-14); otherwise those are NaN.  ``A_fc`` is the
+    amplitude of the summed channel at 1 x f_c.
+    """
+    fr = json.loads(signals.attrs["frequencies_json"])
+    N = int(signals.attrs["n_planets"])
+    fs = float(signals.attrs["fs_hz"])
+    t0 = float(signals.time.values[0])
+    f_c = fr["f_c"]
+    amps = {}
+    for name in ("sun", "ring", "total"):
+        a, K = order_amplitudes(signals[name].values, fs, f_c, [N], t0=t0)
+        amps[name] = float(a[0])
+    a_fc = float(order_amplitudes(signals["total"].values, fs, f_c, [1], t0=t0)[0][0])
+    planet = [math.nan, math.nan]
+    if dataset is not None and dataset.sizes["time"] == signals.sizes["time"]:
+        w = signals.weight.values[:, post - 1]
+        for i, var in enumerate(("F_sp", "F_rp")):
+            planet[i] = float(order_amplitudes(w * dataset[var].values[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
+    return CrackFeature(amps["sun"], amps["ring"], amps["sun"] + amps["ring"], amps["total"], a_fc,
+                        planet[0], planet[1], N, K)
+
+
+def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:
+    """Solver options for feature runs: one revolution of lead time, ``revolutions`` kept."""
+    from .train import characteristic_frequencies
+    f_c = characteristic_frequencies(config.train, config.operating.sun_speed_rpm).f_c
+    base = config.solver
+    return SolverOptions(method=base.method, duration=(revolutions + 0.5 / fs * f_c) / f_c, lead_time=1 / f_c,
+                         fs=fs, max_steps=base.max_steps, divergence_limit=base.divergence_limit)
+
+
+def _run_case(task):
+    """One (torque, length) case; runs in a worker process."""
+    import warnings
+
+    from .config import Config
+    from .errors import EpicycleWarning
+    from .solve import simulate
+    data, source, changes, sensor, revolutions, fs = task
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EpicycleWarning)
+        cfg = Config(data, source).replace(changes)
+        sim = simulate(cfg, feature_options(cfg, revolutions, fs))
+    if not sim.status.ok or sim.dataset.sizes["time"] < 2:
+        return {"status": sim.status.message, "periodicity": "unknown"}
+    f = crack_feature(sensor_signals(sim.dataset, sensor), sim.dataset, cfg.crack.post)
+    means = sim.dataset.F_sp.mean("time").values
+    return dict(f.to_dict(), status="success", periodicity=sim.periodicity.verdict,
+                mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
+                mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
+
+
+def _linear_fit(x, y):
+    ok = np.isfinite(y)
+    if ok.sum() < 2:
+        return {"slope": math.nan, "intercept": math.nan, "r2": math.nan}
+    slope, intercept = np.polyfit(x[ok], y[ok], 1)
+    resid = y[ok] - (slope * x[ok] + intercept)
+    ss = np.sum((y[ok] - y[ok].mean()) ** 2)
+    return {"slope": float(slope), "intercept": float(intercept), "r2": float(1 - np.sum(resid ** 2) / ss) if ss > 0 else 1.0}
+
+
+class FeatureCurves:
+    """Feature amplitudes over crack length x torque: ``.dataset`` (dims ``torque_percent``,
+    ``length_mm``), ``.fits`` (linear fits of A_total against length for each torque and against
+    torque for each length, with R^2), ``.plot()`` (Figs. 13, 14, 15 analogues)."""
+
+    def __init__(self, dataset: xr.Dataset):
+        self.dataset = dataset
+
+    @property
+    def fits(self) -> dict:
+        return json.loads(self.dataset.attrs["fits_json"])
+
+    def plot(self):
+        """Three figures in the manner of Figs. 13, 14, 15; returns a list of figures."""
+        from .plotting import plot_feature_curves
+        return plot_feature_curves(self)
+
+    def to_csv(self, path):
+        df = self.dataset[["A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
+                           "mean_F_sp_cracked", "mean_F_sp_others", "periodicity", "status"]].to_dataframe()
+        df.to_csv(path)
+        return path
+
+    def to_netcdf(self, path):
+        self.dataset.to_netcdf(path)
+        return path
+
+
+def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 100), sensor=Sensor(),
+                   revolutions=10, fs=20000.0, workers=None, progress=True) -> FeatureCurves:
+    """Simulate every (torque, crack length) case and compute the N f_c feature.
+
+    Parameters
+    ----------
+    config : Config
+        Base configuration (needs ``operating.rated_torque_Nm``; the crack post is kept).
+    lengths : sequence of float
+        Crack lengths [mm] (default: Table 4's 14 lengths, 0-145 mm).
+    torques_percent : sequence of float or None
+        Input torques [% of rated]; ``None`` keeps the configuration's own torque.
+    workers : int or None
+        Processes (default: every core); 1 runs in this process.
+    progress : bool
+        Show a tqdm progress bar on stderr.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
+
+    from tqdm import tqdm
+
+    lengths = np.asarray(lengths, dtype=float)
+    own_torque = torques_percent is None
+    if own_torque:
+        pct = config.operating.torque_percent
+        torques = np.array([pct if pct is not None else math.nan])
+    else:
+        torques = np.asarray(torques_percent, dtype=float)
+        if config.operating.rated_torque is None:
+            raise ConfigError("features: operating.rated_torque_Nm is needed to sweep torque in %")
+    if lengths.size < 2 or torques.size < 1:
+        raise ConfigError("features: need at least 2 crack lengths and 1 torque")
+    check_int("features.revolutions", revolutions, 1, 10000)
+    for l in lengths:
+        config.replace({"crack.length_mm": float(l)})       # validate before running anything
+    workers = os.cpu_count() if workers is None else check_int("features.workers", workers, 1, 1024)
+    tasks, keys = [], []
+    for tq in torques:
+        for l in lengths:
+            changes = {"crack.length_mm": float(l)}
+            if not own_torque:
+                changes.update({"operating.input_torque_percent": float(tq), "operating.input_torque_Nm": None})
+            tasks.append((config.data, config.source, changes, sensor, revolutions, fs))
+            keys.append((tq, l))
+    bar = tqdm(total=len(tasks), desc="feature curves", unit="run", disable=not progress)
+    results = []
+    if workers == 1:
+        for t in tasks:
+            results.append(_run_case(t))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as ex:
+            for r in ex.map(_run_case, tasks):
+                results.append(r)
+                bar.update()
+    bar.close()
+    shape = (torques.size, lengths.size)
+    data = {}
+    for var in ("A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
+                "mean_F_sp_cracked", "mean_F_sp_others"):
+        data[var] = (("torque_percent", "length_mm"),
+                     np.array([r.get(var, math.nan) for r in results]).reshape(shape), {"units": "N"})
+    for var in ("status", "periodicity"):
+        data[var] = (("torque_percent", "length_mm"), np.array([r[var] for r in results], dtype=object).reshape(shape).astype(str))
+    A = data["A_total"][1]
+    fits = {"against_length": {f"{tq:g}": _linear_fit(lengths, A[i]) for i, tq in enumerate(torques)},
+            "against_torque": {f"{l:g}": _linear_fit(torques, A[:, j]) for j, l in enumerate(lengths)}}
+    attrs = {"config_toml": config.to_toml(), "order": int(config.train.n_planets),
+             "estimator": "amplitude at N f_c over whole carrier revolutions (epicycle.features)",
+             "revolutions": revolutions, "fs_hz": fs, "sensor_angle_rad": sensor.angle,
+             "sensor_width_rad": sensor.width if sensor.width is not None else 2 * math.pi / config.train.n_planets,
+             "crack_post": config.crack.post, "formulation": config.formulation, "fits_json": json.dumps(fits)}
+    ds = xr.Dataset(data, coords={"torque_percent": torques, "length_mm": lengths}, attrs=attrs)
+    return FeatureCurves(ds)

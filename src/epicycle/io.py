@@ -1,0 +1,206 @@
+"""Signal files in: epicycle netCDF, CSV and WAV, with an optional tach channel.
+
+Every problem with a file (missing, empty, wrong shape, NaN, no sampling rate, a tach with no
+pulses) raises a one-line :class:`~epicycle.errors.SignalError`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io as _io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SignalError
+
+__all__ = ["Signal", "read_signal", "tach_pulses", "write_signal_csv"]
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One measured channel ``x`` [any unit] sampled at ``fs`` [Hz] from time ``t0`` [s], and the
+    once-per-carrier-revolution ``tach_times`` [s] if known."""
+
+    x: np.ndarray
+    fs: float
+    t0: float = 0.0
+    tach_times: np.ndarray | None = None
+    source: str = ""
+    channel: str = ""
+
+    @property
+    def duration(self) -> float:
+        return self.x.size / self.fs
+
+
+def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
+    """Rising-edge times [s] of a tach channel (threshold with hysteresis).
+
+    The threshold defaults to the middle of the channel's range; an edge needs the signal to fall
+    below ``threshold - hysteresis * range`` before the next rise counts.
+    """
+    tach = np.asarray(tach, dtype=float)
+    if tach.size < 2 or not np.all(np.isfinite(tach)):
+        raise SignalError("tach: empty or not finite")
+    lo, hi = float(tach.min()), float(tach.max())
+    if hi - lo <= 0:
+        raise SignalError("tach: the channel is constant, no pulses found")
+    thr = (lo + hi) / 2 if threshold is None else threshold
+    low = thr - hysteresis * (hi - lo)
+    times, armed = [], tach[0] < thr
+    for n in range(1, tach.size):
+        if armed and tach[n] >= thr:
+            frac = (thr - tach[n - 1]) / (tach[n] - tach[n - 1]) if tach[n] != tach[n - 1] else 0.0
+            times.append(t0 + (n - 1 + frac) / fs)
+            armed = False
+        elif not armed and tach[n] < low:
+            armed = True
+    if not times:
+        raise SignalError("tach: no pulses found (no rising edge through the threshold)")
+    return np.array(times)
+
+
+def _finish(x, fs, source, channel, t0=0.0, tach=None, tach_times=None):
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise SignalError(f"{source}: expected one channel, got shape {x.shape}")
+    if x.size < 2:
+        raise SignalError(f"{source}: {x.size} samples")
+    if not np.all(np.isfinite(x)):
+        raise SignalError(f"{source}: channel {channel!r} contains NaN or infinite values")
+    if fs is None or not (fs > 0 and np.isfinite(fs)):
+        raise SignalError(f"{source}: no sampling rate (give --fs HZ or a time column)")
+    if tach is not None:
+        tach_times = tach_pulses(tach, fs, t0)
+    return Signal(x, float(fs), float(t0), tach_times, source, channel)
+
+
+def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
+    """Read a sensor signal.
+
+    * ``.nc``: an epicycle simulation written with sensor channels (``sensor_total`` by default,
+      or ``channel``: ``sensor_sun``, ``sensor_ring``), its tach times and sampling rate;
+    * ``.csv``: a header row (or none), delimiter sniffed; ``channel`` by name or 0-based index
+      (default: the first column that is not ``time``/``tach``); a ``time`` column gives fs;
+      ``tach_channel`` (default ``tach`` if present) gives the pulses;
+    * ``.wav``: channel index ``channel`` (default 0), fs from the file, ``tach_channel`` an index.
+    """
+    p = Path(path)
+    src = str(path)
+    if not p.is_file():
+        raise SignalError(f"signal {src!r}: no such file")
+    if p.stat().st_size == 0:
+        raise SignalError(f"signal {src!r}: empty file")
+    suffix = p.suffix.lower()
+    if suffix in (".nc", ".nc4", ".netcdf"):
+        import xarray as xr
+        try:
+            ds = xr.load_dataset(p)
+        except Exception as exc:  # noqa: BLE001
+            raise SignalError(f"signal {src!r}: not a readable netCDF file ({type(exc).__name__})") from None
+        name = channel or "sensor_total"
+        if name not in ds:
+            have = [v for v in ds.data_vars if str(v).startswith("sensor_")]
+            raise SignalError(f"signal {src!r}: no variable {name!r} (sensor channels here: {have or 'none'})")
+        t = ds[name].time.values if "time" in ds[name].coords else None
+        fs_file = 1.0 / (t[1] - t[0]) if t is not None and t.size > 1 else fs
+        tach = ds.attrs.get("sensor_tach_times_s")
+        tach = np.atleast_1d(np.asarray(tach, dtype=float)) if tach is not None else None
+        return _finish(ds[name].values, fs or fs_file, src, name, float(t[0]) if t is not None else 0.0,
+                       tach_times=tach)
+    if suffix == ".wav":
+        import scipy.io.wavfile
+        try:
+            rate, data = scipy.io.wavfile.read(p)
+        except Exception as exc:  # noqa: BLE001
+            raise SignalError(f"signal {src!r}: not a readable WAV file ({exc})") from None
+        data = np.asarray(data, dtype=float)
+        data = data[:, None] if data.ndim == 1 else data
+        col = int(channel or 0)
+        if col >= data.shape[1]:
+            raise SignalError(f"signal {src!r}: channel {col} requested, the file has {data.shape[1]}")
+        tach = data[:, int(tach_channel)] if tach_channel is not None else None
+        return _finish(data[:, col], float(fs or rate), src, str(col), tach=tach)
+    if suffix in (".csv", ".txt", ".tsv"):
+        return _read_csv(p, src, fs, channel, tach_channel)
+    raise SignalError(f"signal {src!r}: unknown format {suffix!r} (accepted: .nc, .csv, .wav)")
+
+
+def _read_csv(p, src, fs, channel, tach_channel):
+    text = p.read_text()
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise SignalError(f"signal {src!r}: no data rows")
+    sample = "\n".join(lines[:20])
+    try:
+        dialect = csv.Sniffer().sniff(sample, delimiters=",;\t ")
+        delim = dialect.delimiter
+    except csv.Error:
+        delim = ","
+    rows = list(csv.reader(_io.StringIO("\n".join(lines)), delimiter=delim, skipinitialspace=True))
+    try:
+        [float(v) for v in rows[0]]
+        header = [str(i) for i in range(len(rows[0]))]
+        body = rows
+    except ValueError:
+        header = [h.strip() for h in rows[0]]
+        body = rows[1:]
+    if not body:
+        raise SignalError(f"signal {src!r}: a header but no data rows")
+    try:
+        data = np.array([[float(v) for v in r] for r in body])
+    except ValueError as exc:
+        raise SignalError(f"signal {src!r}: non-numeric value ({exc})") from None
+    if data.ndim != 2 or data.shape[1] != len(header):
+        raise SignalError(f"signal {src!r}: rows of unequal length (expected {len(header)} columns)")
+
+    def col_index(c, what):
+        if isinstance(c, int) or (isinstance(c, str) and c.isdigit()):
+            i = int(c)
+            if i >= len(header):
+                raise SignalError(f"signal {src!r}: {what} column {i} requested, the file has {len(header)}")
+            return i
+        if c not in header:
+            raise SignalError(f"signal {src!r}: no {what} column {c!r} (columns: {', '.join(header)})")
+        return header.index(c)
+    lower = [h.lower() for h in header]
+    t0 = 0.0
+    if "time" in lower or "t" in lower:
+        ti = lower.index("time") if "time" in lower else lower.index("t")
+        t = data[:, ti]
+        if fs is None and t.size > 1:
+            dt = np.diff(t)
+            if np.any(dt <= 0) or np.ptp(dt) > 1e-6 * np.mean(dt):
+                raise SignalError(f"signal {src!r}: the time column is not uniformly increasing")
+            fs = 1.0 / np.mean(dt)
+        t0 = float(t[0])
+    else:
+        ti = None
+    if tach_channel is None and "tach" in lower:
+        tach_channel = header[lower.index("tach")]
+    tj = col_index(tach_channel, "tach") if tach_channel is not None else None
+    if channel is None:
+        candidates = [i for i in range(len(header)) if i not in (ti, tj)]
+        if not candidates:
+            raise SignalError(f"signal {src!r}: no signal column")
+        ci = candidates[0]
+    else:
+        ci = col_index(channel, "signal")
+    return _finish(data[:, ci], fs, src, header[ci], t0, tach=data[:, tj] if tj is not None else None)
+
+
+def write_signal_csv(path, x, fs, t0=0.0, tach_times=None, name="signal"):
+    """Write time, signal (and a 0/1 tach pulse column) as CSV."""
+    t = t0 + np.arange(len(x)) / fs
+    cols = [t, np.asarray(x)]
+    header = f"time,{name}"
+    if tach_times is not None:
+        tach = np.zeros(len(x))
+        idx = np.clip(np.round((np.asarray(tach_times) - t0) * fs).astype(int), 0, len(x) - 1)
+        tach[idx] = 1.0
+        cols.append(tach)
+        header += ",tach"
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="")
+    return path

@@ -1,0 +1,163 @@
+"""The virtual sensor: a transducer fixed on the ring that sees each planet through a window.
+
+In the torsional model nothing depends on the carrier angle: with in-phase planets the response
+is periodic with the mesh period and no raw mesh deflection carries a line at N f_c.  The paper's
+observations (Fig. 11: five peaks per carrier revolution, "sharp changes when Planet gear 1 passes
+by the virtual sensor"; the N f_c feature of Figs. 13-15) appear only through the measurement:
+each planet's mesh forces reach a transducer fixed on the ring through a transmission path whose
+weight depends on the planet's angular distance from it (McFadden & Smith 1985; Inalpolat &
+Kahraman 2009).  The sensor is therefore part of the model.
+
+Conventions: angles are measured in the direction of carrier rotation from planet 1's position at
+t = 0 (the start of the integration); planet i sits 2 pi (i - 1) / N *behind* planet 1, so the
+planets pass a fixed sensor in the order 1, 2, ..., N.  The channels are force-proportional
+[N]: sun-side  s_sun(t) = sum_i w(phi_i(t) - psi) F_spi(t), ring-side  s_ring(t) = sum_i w(...)
+F_rpi(t), and their sum.  The transmission path is the window only; housing dynamics are not
+modelled.
+
+References
+----------
+McFadden PD, Smith JD. An explanation for the asymmetry of the modulation sidebands about the
+tooth meshing frequency in epicyclic gear vibration. Proc IMechE C 1985;199(1):65-70.
+Inalpolat M, Kahraman A. A theoretical and experimental investigation of modulation sidebands of
+planetary gear sets. J Sound Vib 2009;323:677-696.
+Fan et al. 2016, assumption (1) of section 2.1 and Fig. 11.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Callable
+
+import numpy as np
+import scipy.signal
+import xarray as xr
+
+from .errors import ConfigError, check_range
+
+__all__ = ["Sensor", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times"]
+
+
+def hann_weight(delta, width):
+    """Hann window of total angular width ``width`` [rad] centred on the sensor.
+
+    w(delta) = cos^2(pi delta / width) for |delta| < width / 2, else 0; ``delta`` is the planet's
+    angular distance from the sensor [rad], wrapped to [-pi, pi).
+    """
+    d = np.asarray(delta)
+    return np.where(np.abs(d) < width / 2, np.cos(np.pi * d / width) ** 2, 0.0)
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A transducer fixed on the ring.
+
+    Parameters
+    ----------
+    angle : float
+        Position on the ring [rad] (see the module docstring for the origin).
+    width : float or None
+        Total width of the Hann window [rad]; ``None`` = one planet spacing 2 pi / N.
+    weight : callable or None
+        A user transmission-path weight ``w(delta_rad) -> array`` replacing the Hann window.
+    noise_snr_db : float or None
+        Add white Gaussian noise at this signal-to-noise ratio [dB] (AC power of each channel).
+    seed : int
+        Seed of the noise generator.
+    fs : float or None
+        The sensor's own sampling rate [Hz]; ``None`` keeps the simulation's.
+    """
+
+    angle: float = 0.0
+    width: float | None = None
+    weight: Callable | None = None
+    noise_snr_db: float | None = None
+    seed: int = 0
+    fs: float | None = None
+
+    def __post_init__(self):
+        check_range("sensor.angle_deg", math.degrees(self.angle), -3600, 3600, unit="deg")
+        if self.width is not None:
+            check_range("sensor.width_deg", math.degrees(self.width), 0, 360, lo_open=True, unit="deg")
+        if self.noise_snr_db is not None:
+            check_range("sensor.noise_snr_db", self.noise_snr_db, -40, 200, unit="dB")
+        if self.fs is not None:
+            check_range("sensor.fs_hz", self.fs, 1, 1e8, unit="Hz")
+        if self.weight is not None and not callable(self.weight):
+            raise ConfigError("sensor.weight: expected a function of the angular distance [rad]")
+
+    def weights(self, delta, n_planets):
+        if self.weight is not None:
+            return np.asarray(self.weight(delta), dtype=float)
+        return hann_weight(delta, self.width if self.width is not None else 2 * math.pi / n_planets)
+
+
+def planet_angles(t, f_c, n_planets):
+    """Nominal angular position of each planet [rad], shape (len(t), N): 2 pi f_c t - 2 pi (i-1)/N."""
+    t = np.asarray(t, dtype=float)[:, None]
+    return 2 * np.pi * f_c * t - 2 * np.pi * np.arange(n_planets)[None, :] / n_planets
+
+
+def tach_pulse_times(t0, t1, f_c):
+    """Once-per-carrier-revolution pulse times in [t0, t1): planet 1 at angle 0 (t = k / f_c)."""
+    k = np.arange(math.ceil(t0 * f_c - 1e-9), math.floor(t1 * f_c - 1e-9) + 1)
+    return k / f_c
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def sensor_signals(dataset: xr.Dataset, sensor: Sensor = Sensor()) -> xr.Dataset:
+    """The sensor's channels for a simulation result dataset.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``sun``, ``ring``, ``total`` [N] on ``time``, the per-planet ``weight`` and the
+        attribute ``tach_times_s`` (once-per-revolution reference); attributes record the
+        sensor settings and the characteristic frequencies.
+    """
+    import json
+
+    fr = json.loads(dataset.attrs["frequencies_json"])
+    N = dataset.sizes["planet"]
+    t = dataset.time.values
+    if t.size < 2:
+        raise ConfigError("sensor: the simulation has fewer than 2 samples")
+    w = sensor.weights(_wrap(planet_angles(t, fr["f_c"], N) - sensor.angle), N)
+    sun = np.sum(w * dataset.F_sp.values, axis=1)
+    ring = np.sum(w * dataset.F_rp.values, axis=1)
+    fs = 1.0 / (t[1] - t[0])
+    if sensor.fs is not None and not math.isclose(sensor.fs, fs, rel_tol=1e-9):
+        ratio = Fraction(sensor.fs / fs).limit_denominator(1000)
+        sun = scipy.signal.resample_poly(sun, ratio.numerator, ratio.denominator)
+        ring = scipy.signal.resample_poly(ring, ratio.numerator, ratio.denominator)
+        fs = fs * ratio.numerator / ratio.denominator
+        t = t[0] + np.arange(sun.size) / fs
+        w = sensor.weights(_wrap(planet_angles(t, fr["f_c"], N) - sensor.angle), N)
+    channels = {"sun": sun, "ring": ring, "total": sun + ring}
+    if sensor.noise_snr_db is not None:
+        rng = np.random.default_rng(sensor.seed)
+        for name in ("sun", "ring", "total"):
+            x = channels[name]
+            sigma = math.sqrt(np.var(x) / 10 ** (sensor.noise_snr_db / 10))
+            channels[name] = x + rng.normal(0.0, sigma, x.size)
+    attrs = {
+        "sensor_angle_rad": sensor.angle,
+        "sensor_window": "user function" if sensor.weight is not None else "hann",
+        "sensor_width_rad": sensor.width if sensor.width is not None else 2 * math.pi / N,
+        "noise_snr_db": sensor.noise_snr_db if sensor.noise_snr_db is not None else "none",
+        "noise_seed": sensor.seed,
+        "fs_hz": fs,
+        "tach_times_s": tach_pulse_times(t[0], t[-1] + 1 / fs, fr["f_c"]),
+        "frequencies_json": dataset.attrs["frequencies_json"],
+        "n_planets": N,
+    }
+    data = {k: ("time", v, {"units": "N", "long_name": f"{k}-side sensor channel" if k != "total" else "sun + ring"})
+            for k, v in channels.items()}
+    data["weight"] = (("time", "planet"), w, {"long_name": "transmission-path weight"})
+    return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "planet": dataset.planet.values},
+                      attrs=attrs)
