@@ -149,6 +149,10 @@ def _read_csv(p, src, fs, channel, tach_channel):
         body = rows[1:]
     if not body:
         raise SignalError(f"signal {src!r}: a header but no data rows")
+    bad = [i for i, r in enumerate(body) if len(r) != len(header)]
+    if bad:
+        raise SignalError(f"signal {src!r}: rows of unequal length (row {bad[0] + 2} has {len(body[bad[0]])} "
+                          f"values, expected {len(header)} columns)")
     try:
         data = np.array([[float(v) for v in r] for r in body])
     except ValueError as exc:

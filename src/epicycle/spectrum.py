@@ -3,8 +3,8 @@
 Scaling: a sinusoid A sin(2 pi f t) reads A.
 
 * :func:`amplitude_spectrum` applies a flat-top window (default) and divides by its coherent gain,
-  so that a tone between two bins reads its amplitude within 0.1 % (the flat-top scalloping loss
-  is below 0.01 dB); ``window="hann"`` trades that for resolution (up to 15 % low half-way
+  so that a tone between two bins reads its amplitude within 0.2 % (scipy's flat-top window
+  scallops by at most 0.012 dB, 0.13 %); ``window="hann"`` trades that for resolution (up to 15 % low half-way
   between bins).
 * :func:`order_spectrum` uses the largest whole number K of carrier revolutions in the record and
   evaluates the DFT exactly at carrier orders o f_c (no window): for a signal periodic in the
