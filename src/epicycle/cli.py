@@ -242,8 +242,11 @@ def _cmd_frequencies(args):
     from .train import characteristic_frequencies
     cfg = _load(args)
     fr = characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
+    from .mesh import phasing_class
+    classes = {h: phasing_class(cfg.train.teeth_sun, cfg.train.n_planets, h) for h in range(1, 7)}
     out = dict(fr.to_dict(), ratio_sun_carrier=cfg.train.ratio_sun_carrier, ratio_sun_planet=cfg.train.ratio_sun_planet,
-               n_planets=cfg.train.n_planets, teeth_ring=cfg.train.teeth_ring, train=cfg.train.summary())
+               n_planets=cfg.train.n_planets, teeth_ring=cfg.train.teeth_ring, train=cfg.train.summary(),
+               mesh_phasing_class={str(h): c for h, c in classes.items()})
     text = "\n".join([
         f"{cfg.name}: z_s/z_p/z_r = {cfg.train.teeth_sun}/{cfg.train.teeth_planet}/{cfg.train.teeth_ring}, N = {cfg.train.n_planets}",
         f"i_sc = (z_s + z_r)/z_s = {cfg.train.ratio_sun_carrier:.4f} (Eq. 1), i_sp = z_p/z_s = {cfg.train.ratio_sun_planet:.4f} (Eq. 2)",
@@ -255,6 +258,7 @@ def _cmd_frequencies(args):
         f"f_p-c = {fr.f_p_c:10.4f} Hz  planet relative to carrier",
         f"f_pp  = {fr.f_pp:10.4f} Hz  planet pass (N f_c)",
         f"f_m   = {fr.f_m:10.4f} Hz  mesh (z_r f_c, Eq. 3)",
+        "mesh phasing of Parker-Lin phased planets, harmonics 1-6: " + ", ".join(f"{h}: {c}" for h, c in classes.items()),
     ])
     _print(out, args.json, text)
     return 0
