@@ -5,9 +5,10 @@ The model enters as flat arrays (built by :func:`epicycle.equations.build_system
 ========== ======= ==============================================================================
 name       shape   meaning
 ========== ======= ==============================================================================
-gidx       (m, 4)  columns 0-2: the (at most 3) DOFs that mesh j couples (m = 2N meshes);
-                   column 3: its phase group
-P          (m, 12) per-mesh parameters, columns named by the constants below
+gidx       (m, w+1) columns 0..w-1: the DOFs that element j couples (w <= MAX_WIDTH; the
+                   elements are the 2N meshes, then N post springs for the compliant-post
+                   model); column w: its phase group
+P          (m, 14) per-mesh parameters, columns named by the constants below
 PG         (g, 4)  per phase group: cos, sin of the stiffness phase; cos, sin of the error phase
 Minv       (n, n)  inverse mass matrix
 torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carrier)
@@ -15,7 +16,7 @@ nharm      int     number of odd harmonics of Eq. (9)
 omega      float   mesh angular frequency [rad/s]
 ========== ======= ==============================================================================
 
-Columns of P: GVAL..GVAL+2 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t)); HVAL..HVAL+2 =
+Columns of P: GVAL..GVAL+w-1 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t)); HVAL.. =
 H[gidx[j], j] (generalised force Q = torque - H F, H = G^T for "lagrange"); KMEAN mean stiffness
 [N/m]; KVAR = 2 k_a / pi [N/m] (Eq. 9); BLASH half backlash [m]; DAMP [N s/m]; EAMP error
 amplitude [m]; CRACK imposed crack displacement amplitude [m].  One packed array keeps the compiled calls cheap
@@ -41,8 +42,9 @@ def njit(**kw):
     return _njit(error_model="numpy", fastmath=_FAST, **kw)
 
 SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
-GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK = 0, 3, 6, 7, 8, 9, 10, 11
-N_COLUMNS = 12
+MAX_WIDTH = 4   # DOFs one element may couple (4: a sun mesh with a compliant post)
+GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK = 0, 4, 8, 9, 10, 11, 12, 13
+N_COLUMNS = 14
 INV_ODD = 1.0 / (2.0 * np.arange(64) + 1.0)   # 1/h for the odd harmonics h = 1, 3, 5, ...
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Solving ODE I, II.5)
@@ -67,6 +69,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd):
     group (meshes with the same phases, e.g. all meshes of in-phase planets) are computed once.
     """
     m = gidx.shape[0]
+    width = gidx.shape[1] - 1
     n = Minv.shape[0]
     s = np.sin(omega * t)
     c = np.cos(omega * t)
@@ -91,10 +94,10 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd):
     for j in range(m):
         x = 0.0
         v = 0.0
-        for k in range(3):
+        for k in range(width):
             x += P[j, GVAL + k] * y[gidx[j, k]]
             v += P[j, GVAL + k] * y[n + gidx[j, k]]
-        g3 = 3 * gidx[j, 3]
+        g3 = 3 * gidx[j, width]
         # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
         x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
         v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
@@ -108,7 +111,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd):
         else:
             fe = 0.0
         f = kt * fe + P[j, DAMP] * v
-        for k in range(3):
+        for k in range(width):
             qdd[gidx[j, k]] -= P[j, HVAL + k] * f
     for k in range(n):
         acc = 0.0

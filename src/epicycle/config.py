@@ -75,6 +75,8 @@ SCHEMA = {
     "crack": {
         "length_mm": (_NUM, 0, 1000, "mm"), "post": (_INT, 1, 24), "coefficients_deg": ("list of 3 numbers",),
         "shift_table": (_STR,), "shift_table_post": (_INT, 1, 24), "model": (_STR,),
+        "post_force_N": (_NUM, 1e-3, 1e8, "N"), "post_shift0_deg": (_NUM, 1e-6, 45, "deg"),
+        "post_damping_ratio": (_NUM, 0, 1), "post_stiffness_N_per_m": (_NUM, 1.0, 1e14, "N/m"),
     },
     "model": {"formulation": (_STR,)},
     "solver": {
@@ -275,7 +277,10 @@ class Config:
             src = "Fan et al. 2016, Eq. (14)" if coef == PUBLISHED_COEFFICIENTS_DEG else "crack.coefficients_deg"
             law = ShiftLaw(coef, source=src)
         crack = CarrierCrack(length_mm=float(c.get("length_mm", 0.0)), post=c.get("post", 1), law=law,
-                             model=c.get("model", "imposed-shift"))
+                             model=c.get("model", "imposed-shift"), post_force=c.get("post_force_N", 5290.0),
+                             post_shift0_deg=c.get("post_shift0_deg", 0.17),
+                             post_damping_ratio=c.get("post_damping_ratio", 0.03),
+                             post_stiffness=c.get("post_stiffness_N_per_m"))
         crack.validate(train.n_planets)
         return crack
 

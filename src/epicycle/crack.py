@@ -25,7 +25,7 @@ from .errors import ConfigError, check_int, check_range
 
 __all__ = [
     "PUBLISHED_COEFFICIENTS_DEG", "ShiftLaw", "read_shift_table", "fit_shift_law", "breathing_shift",
-    "severity", "SEVERITY_CLASSES", "CarrierCrack", "table4",
+    "severity", "SEVERITY_CLASSES", "CarrierCrack", "table4", "post_stiffness", "CRACK_MODELS",
 ]
 
 #: Eq. (14): a_f = a1 l^3 + a2 l^2 + a3 l, l in mm, a_f in degrees.
@@ -163,28 +163,78 @@ def severity(length_mm) -> str:
     return "severe (beyond Table 2)"
 
 
+CRACK_MODELS = ("imposed-shift", "compliant-post")
+
+
+def post_stiffness(length_mm, law: ShiftLaw, carrier_radius, force=5290.0, shift0_deg=0.17):
+    """Tangential stiffness of a carrier post [N/m] from a static finite-element shift.
+
+    k_post(l) = F / (r_c * shift(l)), shift(l) = shift(0) + a_f(l) [rad]: the post shift under the
+    tangential force F (Table 3: 5290 N; Table 4: 0.17 deg uncracked) and the extra shift of the
+    shift law (Eq. (14)).  A cracked post is softer.
+
+    Parameters
+    ----------
+    length_mm : array_like
+        Crack length at this post [mm] (0 for a sound post).
+    law : ShiftLaw
+    carrier_radius : float
+        r_c [m].
+    force : float
+        Tangential force of the finite-element run [N].
+    shift0_deg : float
+        Shift of a sound post under that force [deg].
+    """
+    shift = np.deg2rad(shift0_deg + law.amplitude_deg(length_mm))
+    return force / (carrier_radius * shift)
+
+
 @dataclass(frozen=True)
 class CarrierCrack:
     """A crack at the root of carrier post ``post`` (1..N) of length ``length_mm``.
 
-    ``model`` is ``"imposed-shift"`` (Fan et al. 2016, Eq. (15)-(17)).
+    ``model`` is ``"imposed-shift"`` (Fan et al. 2016, Eq. (15)-(17): the post's shift is imposed as
+    a displacement breathing at f_m) or ``"compliant-post"`` (every post is a tangential spring
+    whose stiffness follows from the finite-element shifts, :func:`post_stiffness`; the crack
+    softens its post).  ``post_force``, ``post_shift0_deg``: the finite-element load case (Tables
+    3-4); ``post_damping_ratio``: damping of the post springs, c = 2 zeta sqrt(k m_p) (assumed);
+    ``post_stiffness``: an explicit sound-post stiffness [N/m] replacing the table's.
     """
 
     length_mm: float = 0.0
     post: int = 1
     law: ShiftLaw = ShiftLaw()
     model: str = "imposed-shift"
+    post_force: float = 5290.0
+    post_shift0_deg: float = 0.17
+    post_damping_ratio: float = 0.03
+    post_stiffness: float | None = None
 
     def validate(self, n_planets: int) -> None:
         check_range("crack.length_mm", self.length_mm, 0, 1000, unit="mm")
         check_int("crack.post", self.post, 1, n_planets)
-        if self.model != "imposed-shift":
-            raise ConfigError(f"crack.model = {self.model!r}: not known (accepted: 'imposed-shift')")
+        if self.model not in CRACK_MODELS:
+            raise ConfigError(f"crack.model = {self.model!r}: not known (accepted: {', '.join(map(repr, CRACK_MODELS))})")
+        check_range("crack.post_force_N", self.post_force, 0, 1e8, lo_open=True, unit="N")
+        check_range("crack.post_shift0_deg", self.post_shift0_deg, 0, 45, lo_open=True, unit="deg")
+        check_range("crack.post_damping_ratio", self.post_damping_ratio, 0, 1)
+        if self.post_stiffness is not None:
+            check_range("crack.post_stiffness_N_per_m", self.post_stiffness, 0, 1e14, lo_open=True, unit="N/m")
+
+    def post_stiffnesses(self, n_planets: int, carrier_radius: float) -> np.ndarray:
+        """Tangential stiffness of every post [N/m] for the compliant-post model."""
+        lengths = np.zeros(n_planets)
+        lengths[self.post - 1] = self.length_mm
+        k = post_stiffness(lengths, self.law, carrier_radius, self.post_force, self.post_shift0_deg)
+        if self.post_stiffness is not None:
+            k = k * (self.post_stiffness / post_stiffness(0.0, self.law, carrier_radius, self.post_force,
+                                                            self.post_shift0_deg))
+        return k
 
     @property
     def amplitude(self) -> float:
-        """a_f [rad] of this crack."""
-        return float(self.law.amplitude(self.length_mm))
+        """a_f [rad] of this crack (the imposed shift's amplitude; 0 for the compliant-post model)."""
+        return float(self.law.amplitude(self.length_mm)) if self.model == "imposed-shift" else 0.0
 
     @property
     def severity(self) -> str:

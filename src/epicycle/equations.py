@@ -82,13 +82,14 @@ class System:
     def params(self) -> KernelParams:
         """The packed arrays for :mod:`epicycle._kernels`."""
         a = self.arrays
-        gidx, gval, hval = sparse_rows(self.G, self.H)
+        width = 4 if self.compliant else 3
+        gidx, gval, hval = sparse_rows(self.G, self.H, width)
         phases = np.stack([a.kcos, a.ksin, a.ecos, a.esin], axis=1)
         PG, group = np.unique(phases, axis=0, return_inverse=True)
         gidx = np.concatenate([gidx, group.reshape(-1, 1).astype(np.int64)], axis=1)
         P = np.zeros((self.G.shape[0], _kernels.N_COLUMNS))
-        P[:, _kernels.GVAL:_kernels.GVAL + 3] = gval
-        P[:, _kernels.HVAL:_kernels.HVAL + 3] = hval
+        P[:, _kernels.GVAL:_kernels.GVAL + width] = gval
+        P[:, _kernels.HVAL:_kernels.HVAL + width] = hval
         for col, v in ((_kernels.KMEAN, a.kmean), (_kernels.KVAR, a.kvar), (_kernels.BLASH, a.blash),
                        (_kernels.DAMP, a.damp), (_kernels.EAMP, a.eamp), (_kernels.CRACK, a.crack)):
             P[:, col] = v
@@ -106,8 +107,19 @@ class System:
         return self.M.shape[0]
 
     @property
+    def compliant(self) -> bool:
+        """True for the compliant-post model (N extra DOFs u_i and N post springs)."""
+        return self.crack.model == "compliant-post"
+
+    @property
+    def n_meshes(self) -> int:
+        return 2 * self.train.n_planets
+
+    @property
     def dof_names(self) -> list[str]:
-        return ["sun", "carrier"] + [f"planet{i + 1}" for i in range(self.train.n_planets)]
+        N = self.train.n_planets
+        names = ["sun", "carrier"] + [f"planet{i + 1}" for i in range(N)]
+        return names + ([f"post{i + 1}_u" for i in range(N)] if self.compliant else [])
 
     @property
     def mean_stiffness_matrix(self) -> np.ndarray:
@@ -120,12 +132,16 @@ class System:
         return self.H @ (self.arrays.damp[:, None] * self.G)
 
 
-def _matrices(train: GearTrain, formulation: str):
-    """Return (M, G, H) for ``formulation``; see docs/model.md section 3 and 4."""
+def _matrices(train: GearTrain, formulation: str, compliant: bool = False):
+    """Return (M, G, H) for ``formulation``; see docs/model.md sections 3, 4 and 10.
+
+    With ``compliant`` the planet centres get a tangential DOF u_i each (q = (..., u_1..u_N)) and G
+    gets N more rows, the post springs' deflections x_post,i = u_i.
+    """
     N = train.n_planets
-    n = 2 + N
+    n = 2 + N + (N if compliant else 0)
     rbs, rbp, rbr = train.r_bs, train.r_bp, train.r_br
-    G = np.zeros((2 * N, n))
+    G = np.zeros((3 * N if compliant else 2 * N, n))
     M = np.zeros((n, n))
     M[0, 0] = train.I_s
     if formulation == "lagrange":
@@ -135,6 +151,14 @@ def _matrices(train: GearTrain, formulation: str):
             M[2 + i, 2 + i] = train.I_p
             M[1, 2 + i] = M[2 + i, 1] = -train.I_p                    # absolute planet rate = th_c' - th_p'
         M[1, 1] = train.I_c + N * (train.I_p + train.mass_planet * train.r_c ** 2)
+        if compliant:
+            ca = math.cos(train.pressure_angle)
+            for i in range(N):
+                u = 2 + N + i
+                G[i, u] = G[N + i, u] = -ca          # a planet moving forward relieves both meshes
+                G[2 * N + i, u] = 1.0                # post spring
+                M[u, u] = train.mass_planet          # planet centre speed r_c th_c' + u'
+                M[1, u] = M[u, 1] = train.mass_planet * train.r_c
         H = G.T.copy()
     elif formulation == "paper":
         ca = math.cos(train.pressure_angle)
@@ -147,6 +171,9 @@ def _matrices(train: GearTrain, formulation: str):
             H[1, i], H[1, N + i] = -rbs, -rbr * ca                    # Eq. (18), carrier (with cos alpha)
             M[2 + i, 2 + i] = train.I_p
         M[1, 1] = train.I_c + N * train.I_p + N * train.mass_planet * train.r_c ** 2   # Eq. (6) I_cp
+        if compliant:
+            raise ConfigError("crack.model = 'compliant-post': needs model.formulation = 'lagrange' "
+                              "(the printed equations have no post DOF)")
     else:
         raise ConfigError(f"model.formulation = {formulation!r}: not known (accepted: {', '.join(map(repr, FORMULATIONS))})")
     return M, G, H
@@ -165,7 +192,8 @@ def build_system(train: GearTrain, mesh: MeshParameters, operating: OperatingPoi
     crack.validate(train.n_planets)
     if mesh.n_planets != train.n_planets:
         raise ConfigError(f"mesh: built for {mesh.n_planets} planets, the train has {train.n_planets}")
-    M, G, H = _matrices(train, formulation)
+    compliant = crack.model == "compliant-post"
+    M, G, H = _matrices(train, formulation, compliant)
     N = train.n_planets
     freqs = characteristic_frequencies(train, operating.sun_speed_rpm)
     omega = 2 * math.pi * freqs.f_m
@@ -173,18 +201,25 @@ def build_system(train: GearTrain, mesh: MeshParameters, operating: OperatingPoi
     kmean = np.concatenate([mesh.k_sp * ones, mesh.k_rp * ones])
     kphase = np.concatenate([mesh.phase_sp, mesh.phase_rp])
     ephase = np.concatenate([mesh.error_phase_sp, mesh.error_phase_rp])
+    kvar = 2 * mesh.amplitude_ratio * kmean / math.pi
+    blash = np.concatenate([mesh.B_sp * ones, mesh.B_rp * ones])
+    damp = np.concatenate([mesh.c_sp * ones, mesh.c_rp * ones])
+    eamp = np.concatenate([mesh.E_sp * ones, mesh.E_rp * ones])
     d = np.zeros(2 * N)
     a_f = crack.amplitude
-    if crack.length_mm > 0:
+    if crack.length_mm > 0 and not compliant:
         k = crack.post - 1
         for j in (k, N + k):
             d[j] = G[j, 1] * a_f             # the post's shift acts as an extra carrier rotation, Eq. (17)
-    arrays = MeshArrays(
-        kmean=kmean, kvar=2 * mesh.amplitude_ratio * kmean / math.pi, kcos=np.cos(kphase), ksin=np.sin(kphase),
-        blash=np.concatenate([mesh.B_sp * ones, mesh.B_rp * ones]),
-        damp=np.concatenate([mesh.c_sp * ones, mesh.c_rp * ones]),
-        eamp=np.concatenate([mesh.E_sp * ones, mesh.E_rp * ones]),
-        ecos=np.cos(ephase), esin=np.sin(ephase), crack=d)
+    if compliant:                              # N post springs: constant stiffness, no backlash, no error
+        k_post = crack.post_stiffnesses(N, train.r_c)
+        zeros = np.zeros(N)
+        kmean, kvar = np.concatenate([kmean, k_post]), np.concatenate([kvar, zeros])
+        kphase, ephase = np.concatenate([kphase, zeros]), np.concatenate([ephase, zeros])
+        blash, eamp, d = np.concatenate([blash, zeros]), np.concatenate([eamp, zeros]), np.concatenate([d, zeros])
+        damp = np.concatenate([damp, 2 * crack.post_damping_ratio * np.sqrt(k_post * train.mass_planet)])
+    arrays = MeshArrays(kmean=kmean, kvar=kvar, kcos=np.cos(kphase), ksin=np.sin(kphase), blash=blash, damp=damp,
+                        eamp=eamp, ecos=np.cos(ephase), esin=np.sin(ephase), crack=d)
     system = System(train, mesh, operating, crack, formulation, M, G, H, arrays, omega)
     if warn:
         for w in warnings_for(system):
@@ -245,8 +280,9 @@ def mesh_response(system: System, t, q, qdot):
 
     Returns
     -------
-    dict of ndarrays of shape (T, 2N): ``x`` deflection [m], ``xdot`` [m/s], ``k`` stiffness [N/m],
-    ``F_elastic`` = k f(x, B) [N], ``F_damping`` = c xdot [N], ``F`` their sum.
+    dict of ndarrays of shape (T, m): ``x`` deflection [m], ``xdot`` [m/s], ``k`` stiffness [N/m],
+    ``F_elastic`` = k f(x, B) [N], ``F_damping`` = c xdot [N], ``F`` their sum; columns are the
+    sun meshes 1..N, the ring meshes 1..N and, for the compliant-post model, the post springs.
     """
     p = system.arrays
     omega = system.omega_m
@@ -259,8 +295,7 @@ def mesh_response(system: System, t, q, qdot):
     crack_rate = omega * np.sin(omega * t) * p.crack
     x = q @ system.G.T + crack - e
     xdot = qdot @ system.G.T + crack_rate - edot
-    ratio = system.mesh.amplitude_ratio
-    k = mesh_models.mesh_stiffness(t, p.kmean, omega, ratio, system.mesh.n_harmonics, phase)
+    k = p.kmean + p.kvar * mesh_models.square_wave_series(omega * t + phase, system.mesh.n_harmonics)
     f_el = k * mesh_models.backlash(x, p.blash)
     f_d = p.damp * xdot
     return {"x": x, "xdot": xdot, "k": k, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}

@@ -19,7 +19,7 @@ from .errors import ConfigError, check_int, check_range
 
 __all__ = [
     "mean_mesh_stiffness", "mesh_stiffness", "backlash", "mesh_damping", "transmission_error",
-    "transmission_error_rate", "MeshParameters", "parker_lin_phases", "phasing_class",
+    "transmission_error_rate", "MeshParameters", "square_wave_series", "parker_lin_phases", "phasing_class",
 ]
 
 
@@ -81,9 +81,14 @@ def mesh_stiffness(t, k_mean, omega_m, amplitude_ratio=0.5, n_harmonics=3, phase
     Fan et al. 2016, Eq. (9), (11).
     """
     x = omega_m * np.asarray(t) + np.asarray(phase)
-    series = sum(np.sin(h * x) / h for h in range(1, 2 * n_harmonics, 2)) if n_harmonics else 0.0
     k_mean = np.asarray(k_mean)
-    return k_mean + 2 * amplitude_ratio * k_mean / np.pi * series
+    return k_mean + 2 * amplitude_ratio * k_mean / np.pi * square_wave_series(x, n_harmonics)
+
+
+def square_wave_series(x, n_harmonics):
+    """sum_{h = 1, 3, ..., 2 n_harmonics - 1} sin(h x) / h, the shape of Eq. (9) (pi/4 x a square wave)."""
+    x = np.asarray(x, dtype=float)
+    return sum(np.sin(h * x) / h for h in range(1, 2 * n_harmonics, 2)) if n_harmonics else np.zeros_like(x)
 
 
 def backlash(x, half_backlash):

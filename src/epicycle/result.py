@@ -57,6 +57,7 @@ def build_dataset(system, config, t, Y, status, per, freqs, lead, notes):
     N = system.train.n_planets
     q, qdot = Y[:, :n], Y[:, n:]
     r = mesh_response(system, t, q, qdot)
+    nr = 2 + N                                    # rotational DOFs
     planets = np.arange(1, N + 1)
     dims = ("time", "planet")
 
@@ -64,9 +65,12 @@ def build_dataset(system, config, t, Y, status, per, freqs, lead, notes):
         return np.where(x > b, 0, np.where(x < -b, 2, 1)).astype(np.int8)
 
     data = {
-        "theta": (("time", "dof"), q, {"units": "rad", "long_name": "deviation from nominal rotation"}),
-        "omega": (("time", "dof"), qdot, {"units": "rad/s", "long_name": "deviation of angular velocity"}),
+        "theta": (("time", "dof"), q[:, :nr], {"units": "rad", "long_name": "deviation from nominal rotation"}),
+        "omega": (("time", "dof"), qdot[:, :nr], {"units": "rad/s", "long_name": "deviation of angular velocity"}),
     }
+    if system.compliant:
+        data["u_post"] = (dims, q[:, nr:], {"units": "m", "long_name": "tangential displacement of the planet centre on its post"})
+        data["F_post"] = (dims, r["F"][:, 2 * N:], {"units": "N", "long_name": "post spring force (elastic + damping)"})
     for name, sl in (("sp", slice(0, N)), ("rp", slice(N, 2 * N))):
         label = "sun-planet" if name == "sp" else "ring-planet"
         data[f"x_{name}"] = (dims, r["x"][:, sl], {"units": "m", "long_name": f"{label} mesh deflection"})
@@ -91,6 +95,7 @@ def build_dataset(system, config, t, Y, status, per, freqs, lead, notes):
         "lead_time_s": lead,
         "crack_length_mm": system.crack.length_mm,
         "crack_post": system.crack.post,
+        "crack_model": system.crack.model,
         "crack_severity": system.crack.severity,
         "crack_amplitude_rad": system.crack.amplitude,
         "input_torque_Nm": system.operating.input_torque,
@@ -100,7 +105,7 @@ def build_dataset(system, config, t, Y, status, per, freqs, lead, notes):
         "warnings": "\n".join(notes),
     }
     return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "planet": planets,
-                                    "dof": system.dof_names}, attrs=attrs)
+                                    "dof": system.dof_names[:nr]}, attrs=attrs)
 
 
 class Simulation:

@@ -86,7 +86,8 @@ def simulate(config: Config, options: SolverOptions | None = None) -> Simulation
     n = system.n_dof
     ok_s = np.all(np.isfinite(Ys), axis=1)
     ok_p = np.all(np.isfinite(Yp), axis=1)
-    per = periodicity(system, t_sec[ok_p], Yp[ok_p, :n], Yp[ok_p, n:]) if status.ok else \
+    tol = min(1e-3, max(1e-7, 300 * method.rtol)) if hasattr(method, "rtol") else 1e-4
+    per = periodicity(system, t_sec[ok_p], Yp[ok_p, :n], Yp[ok_p, n:], tol=tol) if status.ok else \
         Periodicity("unknown", 0, float("nan"), "not checked: the solver failed")
     ds = build_dataset(system, config, t_samples[ok_s], Ys[ok_s], status, per, freqs, lead, notes)
     return Simulation(ds)
@@ -128,7 +129,8 @@ def periodicity(system, t_sec, q_sec, qdot_sec, max_period=8, tol=None):
     Compares mesh deflections and their rates (which do not see the rigid-body mode) at sections
     k and k + n.  The mismatch d_n is the largest difference over the window, relative to the
     largest value of that quantity; the verdict is period-n for the smallest n <= ``max_period``
-    with d_n < ``tol`` (default 1e-4), otherwise "not periodic".
+    with d_n < ``tol`` (default 1e-4; :func:`simulate` uses 300 rtol within [1e-7, 1e-3], the
+    level of the solver's own error at the sections), otherwise "not periodic".
 
     Returns
     -------

@@ -13,12 +13,16 @@ import epicycle
 
 DATA = Path(__file__).parent / "data"
 
-#: name -> changes applied to the fan2016 preset.  Short windows keep chaotic cases comparable.
+#: name -> changes applied to the fan2016 preset.  Only cases whose response is periodic and stable
+#: are used: the 50 % torque healthy train is chaotic (round-off differences grow to O(1) within
+#: 20 ms), so no stored time history of it can be reproduced across compilers.  rtol = 1e-10 makes
+#: the stored solution independent of the step sequence.
+_RUN = {"solver.lead_time_s": 0.05, "solver.duration_s": 0.01, "solver.rtol": 1e-10, "solver.atol": 1e-15}
 CASES = {
-    "fan2016_healthy_50pct": {"solver.lead_time_s": 0.01, "solver.duration_s": 0.01},
-    "fan2016_crack60_post1_50pct": {"crack.length_mm": 60.0, "solver.lead_time_s": 0.01, "solver.duration_s": 0.01},
-    "fan2016_crack100_post3_100pct": {"crack.length_mm": 100.0, "crack.post": 3, "operating.input_torque_percent": 100.0,
-                                      "solver.lead_time_s": 0.01, "solver.duration_s": 0.01},
+    "fan2016_healthy_200pct": {**_RUN, "operating.input_torque_percent": 200.0},
+    "fan2016_crack60_post1_200pct": {**_RUN, "crack.length_mm": 60.0, "operating.input_torque_percent": 200.0},
+    "fan2016_compliant_crack60_post2_200pct": {**_RUN, "crack.model": "compliant-post", "crack.length_mm": 60.0,
+                                               "crack.post": 2, "operating.input_torque_percent": 200.0},
 }
 
 

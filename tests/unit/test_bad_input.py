@@ -20,7 +20,7 @@ def _cli(capsys, *argv):
 
 def _config_file(tmp_path, old, new):
     text = preset_text("fan2016")
-    assert old in text
+    assert text.count(old) == 1, old
     p = tmp_path / "bad.toml"
     p.write_text(text.replace(old, new))
     return str(p)
@@ -47,11 +47,11 @@ def test_cli_bad_arguments(capsys, argv, field):
 
 @pytest.mark.parametrize("old,new,field", [
     ("teeth_ring = 132", "teeth_ring = 131", "gears.teeth_ring = 131"),
-    ("planet_kg = 12.24", "planet_kg = -12.24", "masses.planet_kg"),
+    ("\nplanet_kg = 12.24", "\nplanet_kg = -12.24", "masses.planet_kg"),
     ("n_planets = 5", "n_planets = 4", "gears.n_planets = 4"),
     ("n_planets = 5", "n_planets = 10", "gears.n_planets = 10"),
-    ("damping_ratio = 0.03", "damping_ratio = \"low\"", "mesh.damping_ratio"),
-    ("damping_ratio = 0.03", "damping_ratioo = 0.03", "mesh.damping_ratioo: unknown key"),
+    ("\ndamping_ratio = 0.03", "\ndamping_ratio = \"low\"", "mesh.damping_ratio"),
+    ("\ndamping_ratio = 0.03", "\ndamping_ratioo = 0.03", "mesh.damping_ratioo: unknown key"),
     ("formulation = \"lagrange\"", "formulation = \"newton\"", "model.formulation"),
     ("method = \"dopri5\"", "method = \"euler\"", "solver.method"),
     ("module_mm = 2.75", "module_mm = 2.75\nbase_radius_ring_mm = 180.0", "gears.base_radius_ring_mm = 180"),
