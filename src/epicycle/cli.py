@@ -31,6 +31,8 @@ def _operating_args(p):
 def _crack_args(p):
     p.add_argument("--crack-length", type=float, metavar="MM", help="carrier crack length [mm] (0 = healthy)")
     p.add_argument("--crack-post", type=int, metavar="K", help="cracked post 1..N")
+    p.add_argument("--crack-model", choices=["imposed-shift", "compliant-post"],
+                   help="crack model (default imposed-shift, the paper's)")
     p.add_argument("--formulation", choices=["lagrange", "paper"], help="equations of motion (default lagrange)")
 
 
@@ -67,6 +69,8 @@ def _parser():
     p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")
     p.add_argument("--crack-post", type=int, metavar="K", help="cracked post 1..N")
     p.add_argument("--formulation", choices=["lagrange", "paper"])
+    p.add_argument("--crack-model", choices=["imposed-shift", "compliant-post", "both"],
+                   help="crack model; 'both' draws the two on the same figures (default imposed-shift)")
     p.add_argument("--lengths", metavar="MM,MM,...", help="crack lengths [mm] (default: Table 4's 14 lengths)")
     p.add_argument("--torques", metavar="PCT,PCT,...", default="25,50,75,100", help="torques [%% of rated] (default 25,50,75,100)")
     p.add_argument("--revolutions", type=int, default=10, help="kept carrier revolutions per run (default 10)")
@@ -80,6 +84,7 @@ def _parser():
     _source_args(p)
     _operating_args(p)
     p.add_argument("--crack-post", type=int, metavar="K", help="post used for the calibration runs (default 1)")
+    p.add_argument("--crack-model", choices=["imposed-shift", "compliant-post"], help="crack model of the calibration")
     p.add_argument("--fs", type=float, metavar="HZ", help="sampling rate [Hz] (CSV without a time column)")
     p.add_argument("--channel", help="signal column / variable / WAV channel")
     p.add_argument("--tach", metavar="COLUMN", help="tach column (CSV name or index, WAV index)")
@@ -131,6 +136,8 @@ def _load(args):
         changes["crack.length_mm"] = args.crack_length
     if getattr(args, "crack_post", None) is not None:
         changes["crack.post"] = args.crack_post
+    if getattr(args, "crack_model", None) in ("imposed-shift", "compliant-post"):
+        changes["crack.model"] = args.crack_model
     if getattr(args, "formulation", None):
         changes["model.formulation"] = args.formulation
     for attr, key in (("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"), ("fs", "solver.fs_hz"),
@@ -206,20 +213,30 @@ def _cmd_features(args):
     torques = _floats(args.torques, "--torques")
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fc = feature_curves(cfg, lengths, torques, sensor=cfg.sensor, revolutions=args.revolutions,
-                        workers=args.workers, progress=not args.no_progress)
-    fc.to_csv(out / "features.csv")
-    fc.to_netcdf(out / "features.nc")
-    names = []
-    for fig, name in zip(fc.plot(), ("fig13_amplitudes.png", "fig14_feature_curves.png", "fig15_total.png")):
+    models = ["imposed-shift", "compliant-post"] if args.crack_model == "both" else [cfg.crack.model]
+    curves, files = [], []
+    for model in models:
+        fc = feature_curves(cfg.replace({"crack.model": model}), lengths, torques, sensor=cfg.sensor,
+                            revolutions=args.revolutions, workers=args.workers, progress=not args.no_progress)
+        suffix = "" if len(models) == 1 else f"-{model}"
+        fc.to_csv(out / f"features{suffix}.csv")
+        fc.to_netcdf(out / f"features{suffix}.nc")
+        files += [str(out / f"features{suffix}.csv"), str(out / f"features{suffix}.nc")]
+        curves.append(fc)
+    from .plotting import plot_feature_curves
+    for fig, name in zip(plot_feature_curves(curves[0], others=curves[1:]),
+                         ("fig13_amplitudes.png", "fig14_feature_curves.png", "fig15_total.png")):
         fig.savefig(out / name, dpi=110)
-        names.append(str(out / name))
-    fits = fc.fits
-    res = {"out_dir": str(out), "files": [str(out / "features.csv"), str(out / "features.nc")] + names, "fits": fits,
-           "failed": int((fc.dataset.status != "success").sum())}
-    text = [f"wrote {f}" for f in res["files"]]
-    text.append("A_total (= A_sun + A_ring at N f_c) against crack length, linear fit per torque:")
-    text += [f"  {k:>5s} %: slope {v['slope']:.4g} N/mm, R^2 = {v['r2']:.3f}" for k, v in fits["against_length"].items()]
+        files.append(str(out / name))
+    res = {"out_dir": str(out), "files": files, "models": models, "fits": {m: c.fits for m, c in zip(models, curves)},
+           "failed": int(sum((c.dataset.status != "success").sum() for c in curves))}
+    text = [f"wrote {f}" for f in files]
+    for m, c in zip(models, curves):
+        text.append(f"{m}: A_total (= A_sun + A_ring at N f_c) against crack length, linear fit per torque:")
+        text += [f"  {k:>5s} %: slope {v['slope']:.4g} N/mm, R^2 = {v['r2']:.3f}" for k, v in c.fits["against_length"].items()]
+        share = c.dataset.mean_F_sp_cracked / c.dataset.mean_F_sp_others
+        text.append(f"  load of the cracked planet / the others' mean, at the longest crack: " + ", ".join(
+            f"{tq:g} %: {float(v):.3g}" for tq, v in zip(c.dataset.torque_percent.values, share.values[:, -1])))
     if res["failed"]:
         text.append(f"{res['failed']} runs failed (see the status column)")
     _print(res, args.json, "\n".join(text))

@@ -31,7 +31,7 @@ from .mesh import MeshParameters
 from .operating import OperatingPoint
 from .train import GearTrain, characteristic_frequencies
 
-__all__ = ["FORMULATIONS", "KernelParams", "System", "build_system", "rhs_python", "mesh_response"]
+__all__ = ["FORMULATIONS", "KernelParams", "System", "build_system", "rhs_python", "mesh_response", "static_equilibrium"]
 
 FORMULATIONS = ("lagrange", "paper")
 
@@ -299,6 +299,24 @@ def mesh_response(system: System, t, q, qdot):
     f_el = k * mesh_models.backlash(x, p.blash)
     f_d = p.damp * xdot
     return {"x": x, "xdot": xdot, "k": k, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}
+
+
+def static_equilibrium(system: System):
+    """Static load sharing: mean stiffness, no error, no crack forcing, every mesh in contact.
+
+    Solves H diag(k) G q = tau + H diag(k) B (the backlash offsets x - B of Eq. (12) with x > B) in
+    the least-norm sense (the rigid-body mode is free) and returns ``(q, F)``, F the 2N (or 3N)
+    element forces [N].  Raises if a mesh would not be in contact.
+    """
+    a = system.arrays
+    K = system.H @ (a.kmean[:, None] * system.G)
+    rhs = system.torque + system.H @ (a.kmean * a.blash)
+    q, *_ = np.linalg.lstsq(K, rhs, rcond=None)
+    x = system.G @ q
+    m = system.n_meshes
+    if np.any(x[:m] < a.blash[:m]):
+        raise ValueError("static_equilibrium: some meshes are not in contact at this load")
+    return q, a.kmean * (x - a.blash)
 
 
 def rhs_python(system: System, t: float, y: np.ndarray) -> np.ndarray:

@@ -219,6 +219,7 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
              "estimator": "amplitude at N f_c over whole carrier revolutions (epicycle.features)",
              "revolutions": revolutions, "fs_hz": fs, "sensor_angle_rad": sensor.angle,
              "sensor_width_rad": sensor.width if sensor.width is not None else 2 * math.pi / config.train.n_planets,
-             "crack_post": config.crack.post, "formulation": config.formulation, "fits_json": json.dumps(fits)}
+             "crack_post": config.crack.post, "crack_model": config.crack.model, "formulation": config.formulation,
+             "fits_json": json.dumps(fits)}
     ds = xr.Dataset(data, coords={"torque_percent": torques, "length_mm": lengths}, attrs=attrs)
     return FeatureCurves(ds)

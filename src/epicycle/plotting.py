@@ -91,45 +91,65 @@ def plot_spectrum(spec, ax=None, f_max=None, label_lines=True, log=True):
     return fig
 
 
-def plot_feature_curves(curves):
-    """Figures in the manner of Fan et al. 2016 Figs. 13, 14 and 15; returns [fig13, fig14, fig15]."""
+def plot_feature_curves(curves, others=()):
+    """Figures in the manner of Fan et al. 2016 Figs. 13, 14 and 15; returns [fig13, fig14, fig15].
+
+    ``others``: further :class:`~epicycle.features.FeatureCurves` (another crack model) drawn on the
+    same axes with hollow markers and dotted lines.
+    """
+    figs = _feature_figures(curves)
+    for other in others:
+        _feature_figures(other, figs, style=":", mfc="none")
+    return figs
+
+
+def _feature_figures(curves, figs=None, style="-", mfc=None):
     ds = curves.dataset
+    model = ds.attrs.get("crack_model", "")
+    tag = f" [{model}]" if figs is not None or model else ""
     L = ds.length_mm.values
     torques = ds.torque_percent.values
     post = ds.attrs.get("crack_post", 1)
     n = len(torques)
-    fig13, axes = plt.subplots(2, n, figsize=(3.2 * n, 6), squeeze=False, constrained_layout=True)
+    if figs is None:
+        fig13, axes13 = plt.subplots(2, n, figsize=(3.2 * n, 6), squeeze=False, constrained_layout=True)
+        fig14, axes14 = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+        fig15, axes15 = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    else:
+        fig13, fig14, fig15 = figs
+        axes13 = np.array(fig13.axes).reshape(2, n)
+        axes14, axes15 = fig14.axes, fig15.axes
     for j, tq in enumerate(torques):
         for i, (var, pvar, label) in enumerate((("A_sun", "A_sun_planet", "sun"), ("A_ring", "A_ring_planet", "ring"))):
-            ax = axes[i, j]
-            ax.plot(L, ds[var].sel(torque_percent=tq), "o-", ms=3, label="sensor channel")
-            ax.plot(L, ds[pvar].sel(torque_percent=tq), "s--", ms=3, label=f"planet {post} alone")
+            ax = axes13[i, j]
+            ax.plot(L, ds[var].sel(torque_percent=tq), "o" + style, ms=3, mfc=mfc, label=f"sensor channel{tag}")
+            ax.plot(L, ds[pvar].sel(torque_percent=tq), "s" + (style if figs is not None else "--"), ms=3, mfc=mfc,
+                    label=f"planet {post} alone{tag}")
             ax.set(title=f"{label} side, {tq:g} % torque", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
             ax.set_yscale("log")
-    axes[0, 0].legend(fontsize=7)
+    axes13[0, 0].legend(fontsize=6)
     fig13.suptitle("Fig. 13 analogue: amplitude at N f_c against crack length", fontsize=10)
-    fig14, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
-    for ax, var, title in zip(axes, ("A_sun", "A_ring", "A_fc"),
+    for ax, var, title in zip(axes14, ("A_sun", "A_ring", "A_fc"),
                               ("sun side at N f_c", "ring side at N f_c", "summed channel at 1 x f_c")):
-        for tq in torques:
-            ax.plot(L, ds[var].sel(torque_percent=tq), "o-", ms=3, label=f"{tq:g} %")
-        ax.set(title=title, xlabel="crack length [mm]", ylabel="amplitude [N]")
-    axes[0].legend(fontsize=7)
+        for k, tq in enumerate(torques):
+            ax.plot(L, ds[var].sel(torque_percent=tq), "o" + style, ms=3, mfc=mfc, color=f"C{k}", label=f"{tq:g} %{tag}")
+        ax.set(title=title, xlabel="crack length [mm]", ylabel="amplitude [N]", yscale="log" if var == "A_fc" else "linear")
+    axes14[0].legend(fontsize=6)
     fig14.suptitle("Fig. 14 analogue: feature curves for all torques", fontsize=10)
     fits = curves.fits
-    fig15, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
-    for tq in torques:
+    axes = axes15
+    for k, tq in enumerate(torques):
         f = fits["against_length"][f"{tq:g}"]
-        p = axes[0].plot(L, ds.A_total.sel(torque_percent=tq), "o", ms=3)[0]
-        axes[0].plot(L, f["slope"] * L + f["intercept"], "-", color=p.get_color(), lw=0.8,
-                     label=f"{tq:g} %: R^2 = {f['r2']:.3f}")
+        p = axes[0].plot(L, ds.A_total.sel(torque_percent=tq), "o", ms=3, mfc=mfc, color=f"C{k}")[0]
+        axes[0].plot(L, f["slope"] * L + f["intercept"], style, color=p.get_color(), lw=0.8,
+                     label=f"{tq:g} %{tag}: R^2 = {f['r2']:.3f}")
     axes[0].set(title="A_sun + A_ring against crack length", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
     axes[0].legend(fontsize=7)
-    for l in L[:: max(1, len(L) // 5)]:
+    for k, l in enumerate(L[:: max(1, len(L) // 5)]):
         f = fits["against_torque"][f"{l:g}"]
-        p = axes[1].plot(torques, ds.A_total.sel(length_mm=l), "o", ms=3)[0]
-        axes[1].plot(torques, f["slope"] * torques + f["intercept"], "-", color=p.get_color(), lw=0.8,
-                     label=f"{l:g} mm: R^2 = {f['r2']:.3f}")
+        p = axes[1].plot(torques, ds.A_total.sel(length_mm=l), "o", ms=3, mfc=mfc, color=f"C{k}")[0]
+        axes[1].plot(torques, f["slope"] * torques + f["intercept"], style, color=p.get_color(), lw=0.8,
+                     label=f"{l:g} mm{tag}: R^2 = {f['r2']:.3f}")
     axes[1].set(title="A_sun + A_ring against torque", xlabel="torque [%]", ylabel="amplitude at N f_c [N]")
     axes[1].legend(fontsize=7)
     fig15.suptitle("Fig. 15 analogue: total response with linear fits", fontsize=10)
