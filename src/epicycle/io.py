@@ -63,15 +63,8 @@ def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
 
 
 def _finish(x, fs, source, channel, t0=0.0, tach=None, tach_times=None):
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1:
-        raise SignalError(f"{source}: expected one channel, got shape {x.shape}")
-    if x.size < 2:
-        raise SignalError(f"{source}: {x.size} samples")
-    if not np.all(np.isfinite(x)):
-        raise SignalError(f"{source}: channel {channel!r} contains NaN or infinite values")
-    if fs is None or not (fs > 0 and np.isfinite(fs)):
-        raise SignalError(f"{source}: no sampling rate (give --fs HZ or a time column)")
+    from .spectrum import check_signal
+    x = check_signal(x, fs, source, channel)
     if tach is not None:
         tach_times = tach_pulses(tach, fs, t0)
     return Signal(x, float(fs), float(t0), tach_times, source, channel)

@@ -22,20 +22,26 @@ import scipy.signal
 
 from .errors import SignalError
 
-__all__ = ["amplitude_spectrum", "order_amplitudes", "order_spectrum", "characteristic_lines", "Spectrum"]
+__all__ = ["check_signal", "amplitude_spectrum", "order_amplitudes", "order_spectrum", "characteristic_lines", "Spectrum"]
 
 
-def _check(x, fs):
+def check_signal(x, fs, source="signal", channel=None):
+    """``x`` as a 1-D float array, or a one-line :class:`SignalError` (shape, length, NaN, fs)."""
     x = np.asarray(x, dtype=float)
     if x.ndim != 1:
-        raise SignalError(f"signal: expected one channel (1-D), got shape {x.shape}")
+        raise SignalError(f"{source}: expected one channel (1-D), got shape {x.shape}")
     if x.size < 2:
-        raise SignalError(f"signal: {x.size} samples, a spectrum needs at least 2")
+        raise SignalError(f"{source}: {x.size} samples, at least 2 needed")
     if not np.all(np.isfinite(x)):
-        raise SignalError("signal: contains NaN or infinite values")
+        what = f"channel {channel!r}" if channel else "the signal"
+        raise SignalError(f"{source}: {what} contains NaN or infinite values")
+    if fs is None:
+        raise SignalError(f"{source}: no sampling rate (give --fs HZ or a time column)")
     if not (fs > 0 and math.isfinite(fs)):
-        raise SignalError(f"signal: sampling rate {fs!r} Hz (accepted: > 0)")
+        raise SignalError(f"{source}: sampling rate {fs!r} Hz (accepted: > 0)")
     return x
+
+
 
 
 @dataclass(frozen=True)
@@ -73,7 +79,7 @@ def amplitude_spectrum(x, fs, window="flattop"):
     f : ndarray [Hz]
     A : ndarray [U]
     """
-    x = _check(x, fs)
+    x = check_signal(x, fs)
     w = scipy.signal.get_window(window, x.size, fftbins=True)
     X = np.fft.rfft((x - x.mean()) * w)
     A = 2 * np.abs(X) / w.sum()
@@ -103,7 +109,7 @@ def order_amplitudes(x, fs, f_c, orders, t0=0.0):
     K : int
         Number of revolutions used.
     """
-    x = _check(x, fs)
+    x = check_signal(x, fs)
     xr_, K, M = _whole_revolutions(x, fs, f_c, t0)
     xr_ = xr_ - xr_.mean()
     t = t0 + np.arange(M) / fs
@@ -120,7 +126,7 @@ def order_spectrum(x, fs, f_c, max_order=None, resolution=1, t0=0.0):
     With ``resolution`` > 1 the in-between points (fractional orders) show the noise floor and any
     non-synchronous content.  Uses :func:`scipy.signal.zoom_fft` (a chirp-z transform).
     """
-    x = _check(x, fs)
+    x = check_signal(x, fs)
     xr_, K, M = _whole_revolutions(x, fs, f_c, t0)
     max_order = max_order or int(fs / 2 / f_c)
     n = int(max_order * resolution) + 1
