@@ -18,7 +18,13 @@ module             owns
 ``solve``          :func:`simulate`: lead time, sampling, periodicity verdict, status
 ``result``         :class:`Simulation` (xarray Dataset + status), netCDF I/O
 ``modal``          natural frequencies and mode shapes of the mean linear system
-``spectrum``       amplitude spectra
+``sensor``         the virtual ring sensor (transmission-path windows, noise, tach)
+``features``       the N f_c crack feature and its curves over crack length and torque
+``diagnose``       the inverse problem: crack length, interval, severity, cracked post
+``io``             signal files in (netCDF, CSV, WAV), tach pulses
+``periodic``       periodic orbits by shooting, Floquet multipliers, synthesised signals
+``frequency_response`` sun-speed sweeps up and down by continuation (Fig. 10)
+``spectrum``       amplitude and order spectra, characteristic lines
 ``plotting``       figures (the only module that imports matplotlib)
 ``cli``            the ``epicycle`` command
 ================== ===========================================================================
@@ -48,6 +54,12 @@ _LAZY = {
     "RK4": ("options", "RK4"),
     "modes": ("modal", "modes"),
     "build_system": ("equations", "build_system"),
+    "simulate_periodic": ("periodic", "simulate_periodic"),
+    "feature_curves": ("features", "feature_curves"),
+    "sweep_speed": ("frequency_response", "sweep_speed"),
+    "diagnose": ("diagnose", "diagnose"),
+    "read_signal": ("io", "read_signal"),
+    "Sensor": ("sensor", "Sensor"),
     "ConfigError": ("errors", "ConfigError"),
     "EpicycleWarning": ("errors", "EpicycleWarning"),
 }

@@ -94,6 +94,25 @@ def _parser():
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("sweep-speed", help="frequency response: sun-speed sweep up and down by shooting (Fig. 10)")
+    _source_args(p)
+    p.add_argument("--fig10", action="store_true", help="the paper's Fig. 10 setting: alshyyab2007, N = 4, l = 0, "
+                   "100-15000 r/min, 300 speeds, up and down")
+    p.add_argument("--from", dest="speed_from", type=float, metavar="RPM", default=500.0)
+    p.add_argument("--to", dest="speed_to", type=float, metavar="RPM", default=15000.0)
+    p.add_argument("--points", type=int, default=300)
+    p.add_argument("--direction", choices=["up", "down", "both"], default="both")
+    p.add_argument("--torque", metavar="T", help="input torque: N m or '50%%'")
+    p.add_argument("--out-dir", default="epicycle-sweep", metavar="DIR")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("periodic", help="the periodic steady state by shooting, with Floquet stability")
+    _source_args(p)
+    _operating_args(p)
+    _crack_args(p)
+    p.add_argument("--period", type=int, default=1, help="look for a period-n orbit (n mesh periods; default 1)")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("frequencies", help="ratios and characteristic frequencies (Table 1, Eq. 1-3)")
     _source_args(p)
     p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")
@@ -255,6 +274,64 @@ def _cmd_diagnose(args):
     return 0
 
 
+def _cmd_sweep_speed(args):
+    import numpy as np
+
+    from .errors import check_int, check_range
+    from .frequency_response import FIG10_SPEEDS, sweep_speed
+    if args.fig10:
+        from .config import load_preset
+        cfg = load_preset("alshyyab2007").replace({"crack.length_mm": 0.0})
+        lo, hi, n = FIG10_SPEEDS[0], FIG10_SPEEDS[1], 300
+    else:
+        cfg = _load(args)
+        lo = check_range("--from", args.speed_from, 0, 1e6, lo_open=True, unit="r/min")
+        hi = check_range("--to", args.speed_to, lo, 1e6, lo_open=True, unit="r/min")
+        n = check_int("--points", args.points, 2, 100000)
+    dirs = ("up", "down") if args.direction == "both" else (args.direction,)
+    sw = sweep_speed(cfg, np.linspace(lo, hi, n), dirs)
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sw.dataset.to_netcdf(out / "sweep.nc")
+    sw.dataset.drop_attrs().to_dataframe().to_csv(out / "sweep.csv")
+    sw.plot().savefig(out / "sweep.png", dpi=110)
+    ds = sw.dataset
+    jumps = {}
+    for d in ds.direction.values:
+        y = ds.rms_sp.sel(direction=d).values
+        dy = np.abs(np.diff(y))
+        k = int(np.nanargmax(dy)) if np.isfinite(dy).any() else 0
+        jumps[str(d)] = {"largest_step_between_rpm": [float(ds.speed_rpm[k]), float(ds.speed_rpm[k + 1])],
+                         "step": float(dy[k]) if np.isfinite(dy).any() else None}
+    res = {"files": [str(out / f) for f in ("sweep.nc", "sweep.csv", "sweep.png")], "jumps": jumps,
+           "not_converged": int(ds.attrs["n_not_converged"]), "unstable": int((ds.converged - ds.stable).sum()),
+           "resonances_rpm": [{"speed_rpm": r[0], "harmonic": r[1], "natural_hz": r[2], "mode": r[3]}
+                              for r in sw.resonances if lo <= r[0] <= hi]}
+    text = [f"wrote {f}" for f in res["files"]]
+    text += [f"sweep {d}: largest jump of RMS F_sp_bar ({v['step']:.3g}) between {v['largest_step_between_rpm'][0]:.0f} "
+             f"and {v['largest_step_between_rpm'][1]:.0f} r/min" for d, v in jumps.items()]
+    text.append(f"{res['unstable']} unstable orbits, {res['not_converged']} speeds without a periodic orbit")
+    _print(res, args.json, "\n".join(text))
+    return 0
+
+
+def _cmd_periodic(args):
+    import warnings as _w
+
+    from .equations import build_system
+    from .periodic import find_periodic_orbit, steps_for
+    cfg = _load(args)
+    with _w.catch_warnings():
+        _w.simplefilter("ignore", EpicycleWarning)
+        s = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation)
+    o = find_periodic_orbit(s, n=args.period, steps_per_period=steps_for(s, 1))
+    res = {"converged": o.converged, "stable": o.stable, "period_s": o.period, "mesh_periods": o.n,
+           "iterations": o.iterations, "residual": o.residual, "message": o.message,
+           "floquet_multipliers_abs": sorted((float(abs(m)) for m in o.multipliers), reverse=True)}
+    _print(res, args.json, o.message)
+    return 0 if o.converged else 1
+
+
 def _cmd_frequencies(args):
     from .train import characteristic_frequencies
     cfg = _load(args)
@@ -323,7 +400,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
-               "diagnose": _cmd_diagnose}[args.command]
+               "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

@@ -154,3 +154,29 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
     axes[1].legend(fontsize=7)
     fig15.suptitle("Fig. 15 analogue: total response with linear fits", fontsize=10)
     return [fig13, fig14, fig15]
+
+
+def plot_speed_sweep(sweep):
+    """RMS dimensionless mesh forces against sun speed, up (line) and down (markers); hollow markers
+    are unstable orbits; dashed lines mark resonances h f_m = f_n."""
+    ds = sweep.dataset
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True, constrained_layout=True)
+    for ax, var, title in ((axes[0], "rms_sp", "sun-planet: RMS of sum F_sp / (k_sp b_0)"),
+                           (axes[1], "rms_rp", "ring-planet: RMS of sum F_rp / (k_rp b_0)")):
+        for k, d in enumerate(ds.direction.values):
+            y = ds[var].sel(direction=d).values
+            st = ds.stable.sel(direction=d).values.astype(bool)
+            sp = ds.speed_rpm.values
+            ls = "-" if d == "up" else "--"
+            ax.plot(sp, y, ls, color=f"C{k}", lw=0.8, label=f"sweep {d}")
+            ax.plot(sp[~st], y[~st], "o", mfc="none", ms=3, color=f"C{k}")
+        top = np.nanmax(ds[var].values) if np.isfinite(ds[var].values).any() else 1.0
+        for speed, h, f, kind in sweep.resonances:
+            if ds.speed_rpm.values[0] <= speed <= ds.speed_rpm.values[-1]:
+                ax.axvline(speed, color="0.7", lw=0.6, ls=":")
+                ax.text(speed, top, f"{h}f_m={f:.0f}Hz", rotation=90, fontsize=6, va="top", ha="right", color="0.4")
+        ax.set(title=title, ylabel="RMS [-]")
+        ax.legend(fontsize=7)
+    axes[1].set_xlabel("sun speed [r/min]")
+    fig.suptitle("Fig. 10 analogue: hollow markers = unstable orbits (Floquet)", fontsize=9)
+    return fig

@@ -1,0 +1,247 @@
+"""Periodic steady states by shooting, Floquet stability, and signals synthesised from one period.
+
+The model is periodic with the mesh period T_m (every forcing is a function of omega_m t), so a
+steady state is a fixed point of the period map y(0) -> y(n T_m).  Newton's method on
+r(y0) = y(n T_m) - y0 uses the monodromy matrix Phi = dy(n T_m)/dy0 from the variational equations,
+integrated in the compiled core (:func:`epicycle._kernels.rk4_monodromy`; readable twin:
+:func:`monodromy_python`).  The rigid-body mode (Willis kinematics) makes Phi - I singular: the
+Newton step is the least-norm solution, and the Floquet multipliers are those of the monodromy
+restricted to a complement of the rigid-body mode (on which the mesh forces do not depend).
+
+References
+----------
+Nayfeh AH, Balachandran B. Applied Nonlinear Dynamics. Wiley 1995, ch. 7 (shooting, Floquet theory).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _kernels as K
+
+__all__ = ["PeriodicOrbit", "shoot", "floquet_multipliers", "monodromy_python", "gear_period_map",
+           "find_periodic_orbit", "rigid_mode"]
+
+
+@dataclass(frozen=True)
+class PeriodicOrbit:
+    """A periodic orbit: initial state ``y0`` at t = 0 (mod the period), ``period`` [s] (``n``
+    mesh periods), Floquet ``multipliers``, ``stable``, Newton ``iterations``, ``converged``,
+    ``residual`` (relative) and a human ``message``; ``trajectory`` holds the states at the RK4
+    steps over one period."""
+
+    y0: np.ndarray
+    period: float
+    n: int
+    multipliers: np.ndarray
+    stable: bool
+    iterations: int
+    converged: bool
+    residual: float
+    message: str
+    trajectory: np.ndarray | None = None
+
+    @property
+    def max_multiplier(self) -> float:
+        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
+
+
+def rigid_mode(G):
+    """Unit null vector of G (the rigid-body mode), or None if G has full column rank."""
+    _, s, vt = np.linalg.svd(G)
+    if s.size < G.shape[1] or s[-1] < 1e-10 * s[0]:
+        v = vt[-1]
+        return v / np.linalg.norm(v)
+    return None
+
+
+def floquet_multipliers(Phi, null=None):
+    """Eigenvalues of the monodromy ``Phi`` (2n x 2n, state (q, qdot)), without the rigid-body pair.
+
+    With ``null`` (the rigid-body mode in q) the monodromy is written in a basis (z, s, zdot, sdot)
+    with q = Q z + null s; since the forces depend on neither s nor sdot, the (z, zdot) block carries
+    every other multiplier exactly.
+    """
+    if null is None:
+        return np.linalg.eigvals(Phi)
+    n = null.size
+    Q, _ = np.linalg.qr(np.column_stack([null, np.eye(n)]))
+    B = np.concatenate([Q[:, 1:n], Q[:, :1]], axis=1)           # complement first, then the null vector
+    T = np.zeros((2 * n, 2 * n))
+    T[:n, :n] = B
+    T[n:, n:] = B
+    P = np.linalg.solve(T, Phi @ T)
+    keep = np.r_[0:n - 1, n:2 * n - 1]
+    return np.linalg.eigvals(P[np.ix_(keep, keep)])
+
+
+def shoot(period_map, y0, scale=None, tol=1e-9, max_iter=25, null=None):
+    """Newton iteration for y(T) = y0 on ``period_map(y0) -> (yT, Phi, trajectory)``.
+
+    Returns (y0, converged, iterations, residual, Phi, trajectory).  The residual is
+    max |y(T) - y0| / scale per component group; steps are halved while they do not reduce it.
+    """
+    y = np.asarray(y0, dtype=float).copy()
+    nn = y.size
+    scale = np.ones(nn) if scale is None else np.maximum(scale, 1e-300)
+    yT, Phi, traj = period_map(y)
+    res = float(np.max(np.abs(yT - y) / scale))
+    it = 0
+    while res > tol and it < max_iter:
+        it += 1
+        step, *_ = np.linalg.lstsq(Phi - np.eye(nn), -(yT - y), rcond=1e-12)
+        lam = 1.0
+        while lam > 1e-3:
+            y_try = y + lam * step
+            yT_try, Phi_try, traj_try = period_map(y_try)
+            res_try = float(np.max(np.abs(yT_try - y_try) / scale))
+            if np.isfinite(res_try) and res_try < res:
+                break
+            lam /= 2
+        else:
+            break
+        y, yT, Phi, traj, res = y_try, yT_try, Phi_try, traj_try, res_try
+    return y, res <= tol, it, res, Phi, traj
+
+
+def monodromy_python(f, jac, y0, t0, T, n_steps):
+    """Readable twin of :func:`epicycle._kernels.rk4_monodromy` for any ``f(t, y)``, ``jac(t, y)``."""
+    h = T / n_steps
+    y = np.asarray(y0, dtype=float).copy()
+    Phi = np.eye(y.size)
+    traj = [y.copy()]
+    t = t0
+    for _ in range(n_steps):
+        k1, P1 = f(t, y), jac(t, y) @ Phi
+        k2, P2 = f(t + h / 2, y + h / 2 * k1), jac(t + h / 2, y + h / 2 * k1) @ (Phi + h / 2 * P1)
+        k3, P3 = f(t + h / 2, y + h / 2 * k2), jac(t + h / 2, y + h / 2 * k2) @ (Phi + h / 2 * P2)
+        k4, P4 = f(t + h, y + h * k3), jac(t + h, y + h * k3) @ (Phi + h * P3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        Phi = Phi + h / 6 * (P1 + 2 * P2 + 2 * P3 + P4)
+        t += h
+        traj.append(y.copy())
+    return y, Phi, np.array(traj)
+
+
+def gear_period_map(system, n=1, steps_per_period=1000):
+    """The compiled period map of an assembled system over ``n`` mesh periods, starting at t = 0."""
+    if system.formulation != "lagrange":
+        from .errors import ConfigError
+        raise ConfigError("periodic orbits need model.formulation = 'lagrange' (the printed equations diverge)")
+    p = system.params
+    Cd = -np.linalg.solve(system.M, system.damping_matrix)
+    T = n * 2 * math.pi / system.omega_m
+
+    def period_map(y0):
+        traj, Phi = K.rk4_monodromy(np.ascontiguousarray(y0), 0.0, T, n * steps_per_period, Cd, *p)
+        return traj[-1].copy(), Phi, traj
+    return period_map, T
+
+
+def _scale(system, y):
+    n = system.n_dof
+    sq = max(float(np.max(np.abs(y[:n]))), 1e-9)
+    sv = max(float(np.max(np.abs(y[n:]))), 1e-6)
+    return np.r_[np.full(n, sq), np.full(n, sv)]
+
+
+def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=1000, tol=1e-8, max_iter=25,
+                        march_periods=60):
+    """Periodic orbit of ``n`` mesh periods; falls back to time-marching when Newton fails.
+
+    Without a guess (or when Newton from the guess fails) the system is first marched
+    ``march_periods`` mesh periods from the guess (zero deviation by default) and Newton restarts
+    from there.  The message says which route was taken.
+    """
+    period_map, T = gear_period_map(system, n, steps_per_period)
+    null = rigid_mode(system.G)
+    nn = 2 * system.n_dof
+    tries = []
+    y0 = np.zeros(nn) if y_guess is None else np.asarray(y_guess, dtype=float)
+    if y_guess is not None:
+        tries.append(("continuation from the previous orbit", y0))
+    tries.append((f"after time-marching {march_periods} mesh periods", None))
+    msgs = []
+    for label, start in tries:
+        if start is None:
+            start = _march(system, y0, march_periods * 2 * math.pi / system.omega_m)
+            if start is None:
+                msgs.append("time-marching failed")
+                break
+        y, ok, it, res, Phi, traj = shoot(period_map, start, _scale(system, start), tol, max_iter)
+        if ok:
+            mult = floquet_multipliers(Phi, null)
+            stable = bool(np.max(np.abs(mult)) < 1 + 1e-6)
+            msg = (f"period-{n} orbit found by shooting ({label}): {it} Newton iterations, residual {res:.1e}; "
+                   f"{'stable' if stable else 'unstable'} (largest Floquet multiplier {np.max(np.abs(mult)):.4f})")
+            return PeriodicOrbit(y, T, n, mult, stable, it, True, res, msg, traj)
+        msgs.append(f"Newton {label} did not converge ({it} iterations, residual {res:.1e})")
+        y0 = y
+    return PeriodicOrbit(y0, T, n, np.array([]), False, 0, False, math.nan,
+                         "; ".join(msgs) + f": no period-{n} orbit found; use simulate() (time-marching)")
+
+
+def _march(system, y0, duration):
+    p = system.params
+    Y, code, *_ = K.dopri5_solve(np.ascontiguousarray(y0), 0.0, duration, np.array([duration]), 1e-9, 1e-14,
+                                 1e-7, 1e-4, 10 ** 7, 1.0, False, *p)
+    return Y[0].copy() if code == K.SUCCESS else None
+
+
+def steps_for(system, n=1, per_fastest_period=40, minimum=400):
+    """RK4 steps for n mesh periods: ``per_fastest_period`` steps per period of the fastest mode."""
+    from .modal import system_modes
+    f_max = float(np.max(np.abs(system_modes(system).frequencies)))
+    T = n * 2 * math.pi / system.omega_m
+    return max(minimum, int(math.ceil(T * f_max * per_fastest_period / n)))
+
+
+def simulate_periodic(config, n=1, duration=None, fs=None, lead_time=None):
+    """The steady state by shooting, synthesised as a time signal; a :class:`~epicycle.result.Simulation`.
+
+    The orbit is sampled at t = lead + k / fs (the same time axis as :func:`epicycle.simulate`), the
+    state at t being the orbit's at t mod (n T_m).  Falls back to :func:`epicycle.simulate` (with
+    the reason in its periodicity message) when no orbit is found.
+    """
+    import warnings
+
+    from .equations import build_system, warnings_for
+    from .errors import EpicycleWarning
+    from .result import Periodicity, Simulation, SolverStatus, build_dataset
+    from .solve import simulate
+    from .train import characteristic_frequencies
+
+    opts = config.solver
+    duration = opts.duration if duration is None else duration
+    fs = opts.fs if fs is None else fs
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EpicycleWarning)
+        system = build_system(config.train, config.mesh, config.operating, config.crack, config.formulation)
+    freqs = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
+    lead = (config.train.teeth_ring / freqs.f_m) if lead_time is None else lead_time
+    import time as _time
+    wall = _time.perf_counter()
+    orbit = find_periodic_orbit(system, n=n, steps_per_period=steps_for(system, 1))
+    if not orbit.converged:
+        sim = simulate(config)
+        sim.dataset.attrs["periodicity_message"] = orbit.message + "; " + sim.dataset.attrs["periodicity_message"]
+        return sim
+    t = lead + np.arange(int(round(duration * fs))) / fs
+    tau = np.mod(t, orbit.period)
+    order = np.argsort(tau)
+    p = system.params
+    Y, code, t_stop, where, stats = K.dopri5_solve(orbit.y0, 0.0, orbit.period, tau[order], 1e-10, 1e-15, 1e-7, 1e-4,
+                                                   10 ** 7, 1.0, False, *p)
+    Ys = np.empty_like(Y)
+    Ys[order] = Y
+    wall = _time.perf_counter() - wall
+    status = SolverStatus(True, "success", f"success (periodic route): {orbit.message}; synthesised {t.size} samples "
+                          f"in {wall * 1e3:.0f} ms", {"method": "shooting", "wall_time_s": wall,
+                                                       "newton_iterations": orbit.iterations,
+                                                       "max_floquet_multiplier": orbit.max_multiplier})
+    per = Periodicity(f"period-{n}", n, orbit.residual, orbit.message)
+    ds = build_dataset(system, config, t, Ys, status, per, freqs, lead, warnings_for(system))
+    return Simulation(ds)
