@@ -3,31 +3,31 @@
 Implements the torsional (2+N)-DOF model of Fan et al. (Chin. J. Aeronaut. 2016) in a
 consistent Lagrangian form (and as printed, for comparison), compiled with numba.
 
-================== ===========================================================================
-module             owns
-================== ===========================================================================
-``train``          gear geometry and inertias; ratios Eq. (1)-(2); Table 1 frequencies, Eq. (3)
-``mesh``           mesh stiffness Eq. (9)-(11), backlash Eq. (12), damping Eq. (13), errors Eq. (8)
-``crack``          shift law Eq. (14), Table 4 refit, breathing Eq. (16), severity Table 2
-``operating``      sun speed and torque pair (balanced T_L = T_D i by default)
-``config``         TOML configurations and presets, validation with one-line errors
-``options``        solver methods (:class:`Dopri5`, :class:`RK4`) and :class:`SolverOptions`
-``equations``      model -> flat arrays (G, H, M); readable right-hand side (the kernels' twin)
-``_kernels``       every ``@njit`` function: right-hand side, DOPRI5, RK4
-``stepping``       readable pure-Python twins of the compiled steppers
-``solve``          :func:`simulate`: lead time, sampling, periodicity verdict, status
-``result``         :class:`Simulation` (xarray Dataset + status), netCDF I/O
-``modal``          natural frequencies and mode shapes of the mean linear system
-``sensor``         the virtual ring sensor (transmission-path windows, noise, tach)
-``features``       the N f_c crack feature and its curves over crack length and torque
-``diagnose``       the inverse problem: crack length, interval, severity, cracked post
-``io``             signal files in (netCDF, CSV, WAV), tach pulses
-``periodic``       periodic orbits by shooting, Floquet multipliers, synthesised signals
-``frequency_response`` sun-speed sweeps up and down by continuation (Fig. 10)
-``spectrum``       amplitude and order spectra, characteristic lines
-``plotting``       figures (the only module that imports matplotlib)
-``cli``            the ``epicycle`` command
-================== ===========================================================================
+======================== ========================================================================
+module                   owns
+======================== ========================================================================
+``train``                gear geometry and inertias; ratios Eq. (1)-(2); Table 1 frequencies, Eq. (3)
+``mesh``                 mesh stiffness Eq. (9)-(11), backlash Eq. (12), damping Eq. (13), errors Eq. (8)
+``crack``                shift law Eq. (14), Table 4 refit, breathing Eq. (16), severity Table 2
+``operating``            sun speed and torque pair (balanced T_L = T_D i by default)
+``config``               TOML configurations and presets, validation with one-line errors
+``options``              solver methods (:class:`Dopri5`, :class:`RK4`) and :class:`SolverOptions`
+``equations``            model -> flat arrays (G, H, M); readable right-hand side (the kernels' twin)
+``_kernels``             every ``@njit`` function: right-hand side, DOPRI5, RK4, RK4 monodromy
+``stepping``             readable pure-Python twins of the compiled steppers
+``solve``                :func:`simulate`: lead time, sampling, periodicity verdict, status
+``result``               :class:`Simulation` (xarray Dataset + status), netCDF I/O
+``modal``                natural frequencies and mode shapes of the mean linear system
+``sensor``               the virtual ring sensor (transmission-path windows, noise, tach)
+``features``             the N f_c crack feature and its curves over crack length and torque
+``diagnose``             the inverse problem: crack length, interval, severity, cracked post
+``io``                   signal files in (netCDF, CSV, WAV), tach pulses
+``periodic``             periodic orbits by shooting, Floquet multipliers, synthesised signals
+``frequency_response``   sun-speed sweeps up and down by continuation (Fig. 10)
+``spectrum``             amplitude and order spectra, characteristic lines
+``plotting``             figures (the only module that imports matplotlib)
+``cli``                  the ``epicycle`` command
+======================== ========================================================================
 
 Quick start::
 
