@@ -287,15 +287,17 @@ def mesh_response(system: System, t, q, qdot):
     p = system.arrays
     omega = system.omega_m
     t = np.asarray(t)[:, None]
-    phase = np.arctan2(p.ksin, p.kcos)
-    ephase = np.arctan2(p.esin, p.ecos)
-    e = mesh_models.transmission_error(t, p.eamp, omega, ephase)
-    edot = mesh_models.transmission_error_rate(t, p.eamp, omega, ephase)
+    # the periodic functions once per distinct phase (all meshes share one for in-phase planets)
+    phase, kinv = np.unique(np.arctan2(p.ksin, p.kcos), return_inverse=True)
+    ephase, einv = np.unique(np.arctan2(p.esin, p.ecos), return_inverse=True)
+    series = mesh_models.square_wave_series(omega * t + phase, system.mesh.n_harmonics)[:, kinv]
+    e = p.eamp * mesh_models.transmission_error(t, 1.0, omega, ephase)[:, einv]
+    edot = p.eamp * mesh_models.transmission_error_rate(t, 1.0, omega, ephase)[:, einv]
     crack = breathing_shift(t, 1.0, omega) * p.crack
     crack_rate = omega * np.sin(omega * t) * p.crack
     x = q @ system.G.T + crack - e
     xdot = qdot @ system.G.T + crack_rate - edot
-    k = p.kmean + p.kvar * mesh_models.square_wave_series(omega * t + phase, system.mesh.n_harmonics)
+    k = p.kmean + p.kvar * series
     f_el = k * mesh_models.backlash(x, p.blash)
     f_d = p.damp * xdot
     return {"x": x, "xdot": xdot, "k": k, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}

@@ -186,8 +186,8 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=1000, tol=1e
 
 def _march(system, y0, duration):
     p = system.params
-    Y, code, *_ = K.dopri5_solve(np.ascontiguousarray(y0), 0.0, duration, np.array([duration]), 1e-9, 1e-14,
-                                 1e-7, 1e-4, 10 ** 7, 1.0, False, *p)
+    Y, code, *_ = K.dopri5_solve(np.ascontiguousarray(y0), 0.0, duration, np.array([duration]), 1e-6, 1e-12,
+                                 1e-7, 1e-3, 10 ** 7, 1.0, False, *p)
     return Y[0].copy() if code == K.SUCCESS else None
 
 
