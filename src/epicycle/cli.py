@@ -106,6 +106,13 @@ def _parser():
     p.add_argument("--out-dir", default="epicycle-sweep", metavar="DIR")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("reproduce", help="everything the paper shows: figures, data, an HTML report with verdicts")
+    p.add_argument("--out", default="epicycle-report", metavar="DIR")
+    p.add_argument("--quick", action="store_true", help="coarse grids (a smoke test, not results)")
+    p.add_argument("--workers", type=int)
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("periodic", help="the periodic steady state by shooting, with Floquet stability")
     _source_args(p)
     _operating_args(p)
@@ -296,21 +303,33 @@ def _cmd_sweep_speed(args):
     sw.dataset.drop_attrs().to_dataframe().to_csv(out / "sweep.csv")
     sw.plot().savefig(out / "sweep.png", dpi=110)
     ds = sw.dataset
-    jumps = {}
-    for d in ds.direction.values:
-        y = ds.rms_sp.sel(direction=d).values
-        dy = np.abs(np.diff(y))
-        k = int(np.nanargmax(dy)) if np.isfinite(dy).any() else 0
-        jumps[str(d)] = {"largest_step_between_rpm": [float(ds.speed_rpm[k]), float(ds.speed_rpm[k + 1])],
-                         "step": float(dy[k]) if np.isfinite(dy).any() else None}
-    res = {"files": [str(out / f) for f in ("sweep.nc", "sweep.csv", "sweep.png")], "jumps": jumps,
+    hy = sw.hysteresis()
+    res = {"files": [str(out / f) for f in ("sweep.nc", "sweep.csv", "sweep.png")], "hysteresis": hy,
            "not_converged": int(ds.attrs["n_not_converged"]), "unstable": int((ds.converged - ds.stable).sum()),
            "resonances_rpm": [{"speed_rpm": r[0], "harmonic": r[1], "natural_hz": r[2], "mode": r[3]}
                               for r in sw.resonances if lo <= r[0] <= hi]}
     text = [f"wrote {f}" for f in res["files"]]
-    text += [f"sweep {d}: largest jump of RMS F_sp_bar ({v['step']:.3g}) between {v['largest_step_between_rpm'][0]:.0f} "
-             f"and {v['largest_step_between_rpm'][1]:.0f} r/min" for d, v in jumps.items()]
+    if hy["softening"] is not None:
+        text.append(f"up and down sweeps differ between {hy['from_rpm']:.0f} and {hy['to_rpm']:.0f} r/min (largest gap "
+                    f"{hy['gap']:.3g} in RMS F_sp_bar): {'softening' if hy['softening'] else 'hardening'} jump with hysteresis")
+    else:
+        text.append("the up and down sweeps agree: no hysteresis found")
     text.append(f"{res['unstable']} unstable orbits, {res['not_converged']} speeds without a periodic orbit")
+    _print(res, args.json, "\n".join(text))
+    return 0
+
+
+def _cmd_reproduce(args):
+    from .report import write_report
+    from .reproduce import reproduce
+    rep = reproduce(quick=args.quick, workers=args.workers, progress=not args.no_progress)
+    path = write_report(rep, args.out)
+    counts = {}
+    for c in rep.claims:
+        counts[c.verdict] = counts.get(c.verdict, 0) + 1
+    res = {"report": str(path), "verdicts": counts, "claims": [c.__dict__ for c in rep.claims], "timings_s": rep.timings}
+    text = [f"wrote {path}"] + [f"[{c.verdict}] {c.item}: {c.epicycle}" for c in rep.claims]
+    text.append("verdicts: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     _print(res, args.json, "\n".join(text))
     return 0
 
@@ -400,7 +419,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
-               "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic}[args.command]
+               "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,
+               "reproduce": _cmd_reproduce}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

@@ -86,6 +86,22 @@ class SpeedSweep:
         from .plotting import plot_speed_sweep
         return plot_speed_sweep(self)
 
+    def hysteresis(self, var="rms_sp"):
+        """Where the up and down sweeps disagree: ``gap`` (largest |down - up|), the speed range
+        [r/min] in which they differ by more than 20 % of it, and ``softening`` (the down sweep rides
+        the upper branch there, i.e. the resonance leans towards lower speeds)."""
+        ds = self.dataset
+        if set(ds.direction.values) != {"up", "down"}:
+            return {"gap": math.nan, "from_rpm": math.nan, "to_rpm": math.nan, "softening": None}
+        sep = ds[var].sel(direction="down").values - ds[var].sel(direction="up").values
+        gap = float(np.nanmax(np.abs(sep))) if np.isfinite(sep).any() else math.nan
+        region = np.flatnonzero(np.abs(np.nan_to_num(sep)) > 0.2 * gap) if np.isfinite(gap) else np.array([], int)
+        sp = ds.speed_rpm.values
+        if not region.size:
+            return {"gap": gap, "from_rpm": math.nan, "to_rpm": math.nan, "softening": None}
+        return {"gap": gap, "from_rpm": float(sp[region[0]]), "to_rpm": float(sp[region[-1]]),
+                "softening": bool(np.nanmean(sep[region]) > 0)}
+
 
 def sweep_speed(config, speeds_rpm, directions=("up", "down"), steps_factor=40, workers=None, progress=True):
     """Sweep the sun speed up and/or down with continuation; one process per direction."""

@@ -180,3 +180,17 @@ def plot_speed_sweep(sweep):
     axes[1].set_xlabel("sun speed [r/min]")
     fig.suptitle("Fig. 10 analogue: hollow markers = unstable orbits (Floquet)", fontsize=9)
     return fig
+
+
+def plot_shift_law(lengths, shifts_deg, published, refit):
+    """Fig. 8 analogue: Table 4's post shifts, the Eq. (14) curve of post 1 and a least-squares refit."""
+    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    for k in range(shifts_deg.shape[1]):
+        ax.plot(lengths, shifts_deg[:, k], "o-" if k == 0 else "o:", ms=3, lw=0.8, label=f"Table 4, post {k + 1}")
+    L = np.linspace(0, lengths.max(), 200)
+    base = shifts_deg[0, 0]
+    ax.plot(L, base + published.amplitude_deg(L), "k--", lw=1.2, label="0.17 deg + Eq. (14)")
+    ax.plot(L, base + refit.amplitude_deg(L), "C3-", lw=1.0, label="0.17 deg + least-squares cubic")
+    ax.set(xlabel="crack length [mm]", ylabel="shift angle [deg]", title="Fig. 8 analogue: post shifts and fits")
+    ax.legend(fontsize=7)
+    return fig
