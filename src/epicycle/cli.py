@@ -106,6 +106,18 @@ def _parser():
     p.add_argument("--out-dir", default="epicycle-sweep", metavar="DIR")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("indicators", help="gear condition indicators of a signal (TSA on the carrier, planetary methods)")
+    p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV, WAV, MATLAB .mat (v5, v7.3) or HDF5")
+    _source_args(p)
+    p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min] (when there is no tach)")
+    p.add_argument("--fs", type=float, metavar="HZ")
+    p.add_argument("--channel")
+    p.add_argument("--tach", metavar="COLUMN")
+    p.add_argument("--records", type=int, default=1, help="split into K consecutive records for NA4/NB4 (default 1)")
+    p.add_argument("--baseline", metavar="FILE", help="a healthy signal: adds NA4*")
+    p.add_argument("--plot", metavar="FILE.png", help="figure of the TSA and its residual")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("reproduce", help="everything the paper shows: figures, data, an HTML report with verdicts")
     p.add_argument("--out", default="epicycle-report", metavar="DIR")
     p.add_argument("--quick", action="store_true", help="coarse grids (a smoke test, not results)")
@@ -319,6 +331,30 @@ def _cmd_sweep_speed(args):
     return 0
 
 
+def _cmd_indicators(args):
+    from .indicators import indicator_table
+    from .io import read_signal
+    from .train import characteristic_frequencies
+    cfg = _load(args)
+    sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach)
+    base = read_signal(args.baseline, fs=args.fs, channel=args.channel, tach_channel=args.tach) if args.baseline else None
+    tr = cfg.train
+    rpm_c = characteristic_frequencies(tr, cfg.operating.sun_speed_rpm).carrier_speed_rpm
+    phasing = cfg.data.get("mesh", {}).get("phasing", "in-phase")
+    table = indicator_table(sig, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets, carrier_rpm=rpm_c,
+                            records=args.records, baseline=base, sensor_angle=cfg.sensor.angle, phasing=phasing)
+    if args.plot:
+        from .indicators import residual_signal, tsa
+        from .plotting import plot_tsa
+        A = tsa(sig.x, sig.fs, pulse_times=sig.tach_times, rpm=None if sig.tach_times is not None else rpm_c, t0=sig.t0)
+        plot_tsa(A.signal, residual_signal(A.signal, [tr.teeth_ring])).savefig(args.plot, dpi=110)
+        table["figure"] = args.plot
+    width = max(len(k) for k in table)
+    text = [f"{k:{width}s}  {v:.6g}" if isinstance(v, float) else f"{k:{width}s}  {v}" for k, v in table.items()]
+    _print(table, args.json, "\n".join(text))
+    return 0
+
+
 def _cmd_reproduce(args):
     from .report import write_report
     from .reproduce import reproduce
@@ -420,7 +456,7 @@ def main(argv=None) -> int:
     handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
                "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,
-               "reproduce": _cmd_reproduce}[args.command]
+               "reproduce": _cmd_reproduce, "indicators": _cmd_indicators}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

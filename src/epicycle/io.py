@@ -39,7 +39,8 @@ def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
     """Rising-edge times [s] of a tach channel (threshold with hysteresis).
 
     The threshold defaults to the middle of the channel's range; an edge needs the signal to fall
-    below ``threshold - hysteresis * range`` before the next rise counts.
+    below ``threshold - hysteresis * range`` before the next rise counts.  A channel that starts high
+    gets a pulse at its first sample only if that pulse lies one median interval before the next.
     """
     tach = np.asarray(tach, dtype=float)
     if tach.size < 2 or not np.all(np.isfinite(tach)):
@@ -57,6 +58,11 @@ def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
             armed = False
         elif not armed and tach[n] < low:
             armed = True
+    if tach[0] >= thr:
+        # a channel that starts high: count a pulse at its first sample if that fits the pulse train
+        intervals = np.diff(times)
+        if len(times) >= 2 and abs((times[0] - t0) - np.median(intervals)) <= 0.2 * np.median(intervals):
+            times.insert(0, t0)
     if not times:
         raise SignalError("tach: no pulses found (no rising edge through the threshold)")
     return np.array(times)
@@ -78,7 +84,9 @@ def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
     * ``.csv``: a header row (or none), delimiter sniffed; ``channel`` by name or 0-based index
       (default: the first column that is not ``time``/``tach``); a ``time`` column gives fs;
       ``tach_channel`` (default ``tach`` if present) gives the pulses;
-    * ``.wav``: channel index ``channel`` (default 0), fs from the file, ``tach_channel`` an index.
+    * ``.wav``: channel index ``channel`` (default 0), fs from the file, ``tach_channel`` an index;
+    * ``.mat`` (MATLAB v5 through scipy, v7.3 through h5py) and ``.h5``: variables by name, ``fs``
+      from a variable ``fs`` (or a ``t``/``time`` vector), a ``tach`` variable if present.
     """
     p = Path(path)
     src = str(path)
@@ -118,7 +126,74 @@ def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
         return _finish(data[:, col], float(fs or rate), src, str(col), tach=tach)
     if suffix in (".csv", ".txt", ".tsv"):
         return _read_csv(p, src, fs, channel, tach_channel)
-    raise SignalError(f"signal {src!r}: unknown format {suffix!r} (accepted: .nc, .csv, .wav)")
+    if suffix == ".mat":
+        return _read_mat(p, src, fs, channel, tach_channel)
+    if suffix in (".h5", ".hdf5"):
+        return _read_h5(p, src, fs, channel, tach_channel)
+    raise SignalError(f"signal {src!r}: unknown format {suffix!r} (accepted: .nc, .csv, .wav, .mat, .h5)")
+
+
+def _pick(variables, src, channel, tach_channel, fs):
+    """Choose the signal, tach and sampling rate from a name -> array mapping."""
+    names = [k for k, v in variables.items() if np.asarray(v).size > 1]
+    if channel is None:
+        cands = [k for k in names if k.lower() not in ("t", "time", "tach", "fs")]
+        if not cands:
+            raise SignalError(f"signal {src!r}: no signal variable (variables: {', '.join(variables) or 'none'})")
+        channel = cands[0]
+    if channel not in variables:
+        raise SignalError(f"signal {src!r}: no variable {channel!r} (variables: {', '.join(variables)})")
+    x = np.asarray(variables[channel], dtype=float).squeeze()
+    if fs is None:
+        for key in ("fs", "Fs", "FS", "sample_rate"):
+            if key in variables:
+                fs = float(np.asarray(variables[key]).squeeze())
+                break
+    t0 = 0.0
+    for key in ("t", "time"):
+        if key in variables:
+            t = np.asarray(variables[key], dtype=float).squeeze()
+            if fs is None and t.size > 1:
+                fs = 1.0 / float(np.mean(np.diff(t)))
+            t0 = float(t.flat[0])
+    if tach_channel is None and "tach" in variables:
+        tach_channel = "tach"
+    tach = None
+    if tach_channel is not None:
+        if tach_channel not in variables:
+            raise SignalError(f"signal {src!r}: no tach variable {tach_channel!r}")
+        tach = np.asarray(variables[tach_channel], dtype=float).squeeze()
+    return _finish(x, fs, src, channel, t0, tach=tach)
+
+
+def _read_mat(p, src, fs, channel, tach_channel):
+    import scipy.io
+    with open(p, "rb") as fh:
+        head = fh.read(128)
+    if b"MATLAB 7.3" in head or head[:8] == b"\x89HDF\r\n\x1a\n":
+        try:
+            import h5py  # noqa: F401
+        except ImportError:
+            raise SignalError(f"signal {src!r}: a MATLAB v7.3 file needs h5py (pip install h5py)") from None
+        return _read_h5(p, src, fs, channel, tach_channel)
+    try:
+        data = scipy.io.loadmat(p)
+    except Exception as exc:  # noqa: BLE001
+        raise SignalError(f"signal {src!r}: not a readable MATLAB file ({exc})") from None
+    return _pick({k: v for k, v in data.items() if not k.startswith("__")}, src, channel, tach_channel, fs)
+
+
+def _read_h5(p, src, fs, channel, tach_channel):
+    try:
+        import h5py
+    except ImportError:
+        raise SignalError(f"signal {src!r}: HDF5 files need h5py (pip install h5py)") from None
+    try:
+        with h5py.File(p, "r") as f:
+            variables = {k: f[k][()] for k in f.keys() if isinstance(f[k], h5py.Dataset)}
+    except OSError as exc:
+        raise SignalError(f"signal {src!r}: not a readable HDF5 / MATLAB v7.3 file ({exc})") from None
+    return _pick(variables, src, channel, tach_channel, fs)
 
 
 def _read_csv(p, src, fs, channel, tach_channel):
@@ -195,8 +270,8 @@ def write_signal_csv(path, x, fs, t0=0.0, tach_times=None, name="signal"):
     header = f"time,{name}"
     if tach_times is not None:
         tach = np.zeros(len(x))
-        idx = np.clip(np.round((np.asarray(tach_times) - t0) * fs).astype(int), 0, len(x) - 1)
-        tach[idx] = 1.0
+        idx = np.round((np.asarray(tach_times) - t0) * fs).astype(int)
+        tach[idx[(idx >= 0) & (idx < len(x))]] = 1.0
         cols.append(tach)
         header += ",tach"
     np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="")

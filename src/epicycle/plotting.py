@@ -194,3 +194,14 @@ def plot_shift_law(lengths, shifts_deg, published, refit):
     ax.set(xlabel="crack length [mm]", ylabel="shift angle [deg]", title="Fig. 8 analogue: post shifts and fits")
     ax.legend(fontsize=7)
     return fig
+
+
+def plot_tsa(average, residual):
+    """A one-revolution time-synchronous average and its residual signal."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True, constrained_layout=True)
+    ang = np.arange(average.size) / average.size * 360
+    axes[0].plot(ang, average, lw=0.6)
+    axes[0].set(title="time-synchronous average (one carrier revolution)", ylabel="signal")
+    axes[1].plot(ang, residual, lw=0.6, color="C1")
+    axes[1].set(title="residual (shaft and mesh harmonics removed)", xlabel="carrier angle [deg]", ylabel="signal")
+    return fig

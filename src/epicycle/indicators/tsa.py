@@ -1,0 +1,148 @@
+"""Time-synchronous averaging and the regular, residual and difference signals.
+
+Semantics compared with MATLAB's Predictive Maintenance Toolbox (documented in docs/indicators.md):
+
+* :func:`tsa` resamples every revolution (between consecutive tach pulses, or of a constant speed)
+  onto ``n_points`` equally spaced angles by linear interpolation and averages them; MATLAB's
+  ``tsa`` interpolates in the frequency domain ('fft' method) or linearly ('linear'): ours equals the
+  'linear' method.
+* :func:`regular_signal` keeps the shaft order and its first ``n_shaft_harmonics`` harmonics (default
+  1: for a carrier average the higher carrier orders include the planet-pass orders, which carry the
+  crack) and the mesh orders with ``n_mesh_harmonics`` harmonics (as ``tsaregular``);
+  :func:`residual_signal` removes exactly those and the mean (as ``tsaresidual``);
+  :func:`difference_signal` also removes ``n_sidebands`` sidebands on each side of every mesh
+  harmonic (as ``tsadifference``, default first-order).  MATLAB takes one order list and one
+  harmonic count for all of them; ours counts shaft and mesh harmonics separately.  Orders are exact
+  DFT bins of the one-revolution average.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SignalError
+from ..spectrum import check_signal
+
+__all__ = ["TSA", "tsa", "regular_signal", "residual_signal", "difference_signal", "order_mask"]
+
+
+@dataclass(frozen=True)
+class TSA:
+    """One-revolution average ``signal`` (``n_points`` samples per revolution), the ``revolutions``
+    matrix it was averaged from (M x n_points) and ``n_revolutions`` = M."""
+
+    signal: np.ndarray
+    revolutions: np.ndarray
+
+    @property
+    def n_revolutions(self) -> int:
+        return self.revolutions.shape[0]
+
+    @property
+    def n_points(self) -> int:
+        return self.signal.size
+
+
+def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0):
+    """Time-synchronous average over whole revolutions.
+
+    Parameters
+    ----------
+    x : array_like
+        Signal [U].
+    fs : float
+        Sampling rate [Hz].
+    pulse_times : array_like, optional
+        Once-per-revolution times [s] (a tach); revolution k spans [pulse_k, pulse_k+1).
+    rpm : float, optional
+        Constant shaft speed [r/min], used when there is no tach (revolutions start at ``t0``).
+    n_points : int, optional
+        Points per revolution (default: the next power of two above the samples per revolution).
+    """
+    x = check_signal(x, fs)
+    t = t0 + np.arange(x.size) / fs
+    if pulse_times is not None:
+        p = np.asarray(pulse_times, dtype=float)
+        p = p[(p >= t[0]) & (p <= t[-1])]
+        if p.size < 2:
+            raise SignalError("tach: fewer than 2 pulses inside the signal (need a whole revolution)")
+        starts, ends = p[:-1], p[1:]
+    elif rpm is not None:
+        if not rpm > 0:
+            raise SignalError(f"--rpm {rpm!r}: out of range (accepted: > 0 r/min)")
+        period = 60.0 / rpm
+        M = int(np.floor((t[-1] - t[0] + 1 / fs) / period + 1e-9))
+        if M < 1:
+            raise SignalError(f"signal: {x.size / fs:.4g} s is shorter than one revolution ({period:.4g} s)")
+        starts = t[0] + period * np.arange(M)
+        ends = starts + period
+    else:
+        raise SignalError("tsa: give a tach (pulse times) or a speed (rpm)")
+    per_rev = float(np.mean(ends - starts)) * fs
+    P = int(n_points or 2 ** int(np.ceil(np.log2(max(per_rev, 8)))))
+    revs = np.empty((starts.size, P))
+    for k, (a, b) in enumerate(zip(starts, ends)):
+        revs[k] = np.interp(a + (b - a) * np.arange(P) / P, t, x)
+    return TSA(revs.mean(axis=0), revs)
+
+
+def order_mask(n_points, shaft_orders=(1,), n_shaft_harmonics=1, mesh_orders=(), n_mesh_harmonics=3,
+               n_sidebands=0):
+    """Boolean masks over the rfft bins (bin k = order k) of a one-revolution average.
+
+    Returns (shaft, mesh, sidebands): shaft orders times 1..``n_shaft_harmonics`` (``None``: all up to
+    Nyquist), mesh orders times 1..``n_mesh_harmonics``, and +/- 1..``n_sidebands``
+    around every mesh harmonic (excluding bins already in the other two).
+    """
+    nb = n_points // 2 + 1
+    shaft = np.zeros(nb, bool)
+    mesh = np.zeros(nb, bool)
+    side = np.zeros(nb, bool)
+    for so in shaft_orders:
+        so = int(so)
+        top = nb - 1 if n_shaft_harmonics is None else min(nb - 1, so * n_shaft_harmonics)
+        shaft[so:top + 1:so] = True
+    for mo in mesh_orders:
+        for h in range(1, n_mesh_harmonics + 1):
+            k = int(round(h * mo))
+            if k < nb:
+                mesh[k] = True
+                for j in range(1, n_sidebands + 1):
+                    for kk in (k - j, k + j):
+                        if 0 < kk < nb:
+                            side[kk] = True
+    side &= ~(mesh | shaft)
+    return shaft & ~mesh, mesh, side
+
+
+def _filter(signal, keep):
+    X = np.fft.rfft(signal)
+    X[~keep] = 0
+    return np.fft.irfft(X, n=signal.size)
+
+
+def regular_signal(signal, mesh_orders, shaft_orders=(1,), n_shaft_harmonics=1, n_mesh_harmonics=3):
+    """Shaft harmonics plus mesh harmonics of a one-revolution average (MATLAB ``tsaregular``)."""
+    s, m, _ = order_mask(signal.size, shaft_orders, n_shaft_harmonics, mesh_orders, n_mesh_harmonics)
+    return _filter(np.asarray(signal, float), s | m)
+
+
+def residual_signal(signal, mesh_orders, shaft_orders=(1,), n_shaft_harmonics=1, n_mesh_harmonics=3):
+    """The average minus its shaft and mesh harmonics (MATLAB ``tsaresidual``)."""
+    sig = np.asarray(signal, float)
+    s, m, _ = order_mask(sig.size, shaft_orders, n_shaft_harmonics, mesh_orders, n_mesh_harmonics)
+    keep = ~(s | m)
+    keep[0] = False                                  # the mean goes too
+    return _filter(sig, keep)
+
+
+def difference_signal(signal, mesh_orders, shaft_orders=(1,), n_shaft_harmonics=1, n_mesh_harmonics=3,
+                      n_sidebands=1):
+    """The residual minus ``n_sidebands`` sidebands of every mesh harmonic (MATLAB ``tsadifference``)."""
+    sig = np.asarray(signal, float)
+    s, m, sb = order_mask(sig.size, shaft_orders, n_shaft_harmonics, mesh_orders, n_mesh_harmonics, n_sidebands)
+    keep = ~(s | m | sb)
+    keep[0] = False
+    return _filter(sig, keep)
