@@ -64,7 +64,19 @@ def test_indicators_against_straightforward_implementations():
     A = 2 * np.abs(np.fft.rfft(sig)) / P
     assert sideband_index(sig, 40) == pytest.approx((A[39] + A[41]) / 2, rel=1e-12)
     assert sideband_level_factor(sig, 40) == pytest.approx((A[39] + A[41]) / np.std(sig), rel=1e-12)
-    assert nb4([sig, sig * 1.1], (35, 45)) > 0
+    # NB4 by hand: band-pass in the two-sided spectrum, analytic signal from doubled positive orders
+    def envelope(v, lo, hi):
+        V = np.fft.fft(v)
+        k = np.abs(np.fft.fftfreq(v.size, 1 / v.size))
+        V[(k < lo) | (k > hi)] = 0
+        f = np.fft.fftfreq(v.size, 1 / v.size)
+        return np.abs(np.fft.ifft(V * np.where(f > 0, 2.0, 0.0)))
+    recs2 = [sig, sig * 1.1 + 0.05 * rng.normal(size=P)]
+    env = [list(map(float, envelope(r, 35, 45))) for r in recs2]
+    e = env[-1]
+    me = sum(e) / P
+    mean_var2 = sum(sum((v - sum(r) / P) ** 2 for v in r) for r in env) / 2
+    assert nb4(recs2, (35, 45)) == pytest.approx(P * sum((v - me) ** 4 for v in e) / mean_var2 ** 2, rel=1e-9)
 
 
 def test_tsa_reduces_noise_by_sqrt_m_and_comb_filters_a_non_synchronous_tone():
