@@ -24,6 +24,7 @@ module                   owns
 ``io``                   signal files in (netCDF, CSV, WAV), tach pulses
 ``periodic``             periodic orbits by shooting, Floquet multipliers, synthesised signals
 ``frequency_response``   sun-speed sweeps up and down by continuation (Fig. 10)
+``sweep``                Dask sweeps into a Zarr store, resume, status
 ``indicators``           TSA, regular/residual/difference, condition indicators, planetary methods
 ``reproduce``            every table and figure of the paper with verdicts; ``report``: the HTML page
 ``spectrum``             amplitude and order spectra, characteristic lines

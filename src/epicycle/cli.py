@@ -106,6 +106,18 @@ def _parser():
     p.add_argument("--out-dir", default="epicycle-sweep", metavar="DIR")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("sweep", help="parameter sweep on Dask into a Zarr store ('epicycle sweep status STORE': counts)")
+    p.add_argument("spec", metavar="SPEC", help="sweep spec TOML (or the word 'status')")
+    p.add_argument("store", nargs="?", metavar="STORE", help="with 'status': the store to inspect")
+    p.add_argument("--out", metavar="STORE", help="Zarr store to write")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep: run only missing cases")
+    p.add_argument("--retry-failed", action="store_true", help="with --resume: also rerun failed cases")
+    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--threads", action="store_true", help="one process with worker threads (debugging)")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("indicators", help="gear condition indicators of a signal (TSA on the carrier, planetary methods)")
     p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV, WAV, MATLAB .mat (v5, v7.3) or HDF5")
     _source_args(p)
@@ -331,6 +343,27 @@ def _cmd_sweep_speed(args):
     return 0
 
 
+def _cmd_sweep(args):
+    from .sweep import load_spec, run_sweep, sweep_status
+    if args.spec == "status":
+        if not args.store:
+            raise ConfigError("sweep status: give the STORE")
+        st = sweep_status(args.store)
+        _print(st, args.json, ", ".join(f"{k} {v}" for k, v in st.items()))
+        return 0
+    if not args.out:
+        raise ConfigError("sweep: --out STORE is required")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: out of range (accepted: >= 1)")
+    spec = load_spec(args.spec)
+    run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+              retry_failed=args.retry_failed, progress=not args.no_progress, threads=args.threads)
+    st = sweep_status(args.out)
+    _print(st, args.json, f"wrote {args.out}: " + ", ".join(f"{k} {v}" for k, v in st.items()) +
+           "\nopen it with: epicycle.sweep.open_sweep(" + repr(args.out) + ")")
+    return 0 if st["missing"] == 0 else 1
+
+
 def _cmd_indicators(args):
     from .indicators import indicator_table
     from .io import read_signal
@@ -447,8 +480,14 @@ def _cmd_demo(args):
     return _cmd_simulate(ns, cfg)
 
 
+_PLAIN_SHOWWARNING = warnings.showwarning
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None):
-    print(f"epicycle: warning: {message}", file=sys.stderr)
+    if issubclass(category, EpicycleWarning):
+        print(f"epicycle: warning: {message}", file=sys.stderr)
+    else:                                   # other libraries' warnings keep their own form
+        _PLAIN_SHOWWARNING(message, category, filename, lineno, file, line)
 
 
 def main(argv=None) -> int:
@@ -456,7 +495,8 @@ def main(argv=None) -> int:
     handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
                "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,
-               "reproduce": _cmd_reproduce, "indicators": _cmd_indicators}[args.command]
+               "reproduce": _cmd_reproduce, "indicators": _cmd_indicators,
+               "sweep": _cmd_sweep}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

@@ -1,0 +1,288 @@
+"""Parameter sweeps at scale: Dask execution, a Zarr store, resume after any kill.
+
+A sweep spec (TOML) names a base configuration and the axes::
+
+    [base]
+    preset = "fan2016"              # or: config = "my-train.toml"
+    [axes]                          # Cartesian product; each key is a dotted configuration path
+    "crack.length_mm" = [0, 30, 60, 90]
+    "operating.input_torque_percent" = [25, 50, 100]
+    [random]                        # optional: seeded random samples (a "sample" dimension)
+    seed = 1
+    samples = 8
+    "mesh.error_phase_sun_planet_deg" = [0, 360]     # uniform in [lo, hi]
+    [run]
+    revolutions = 10                # kept carrier revolutions per case
+    fs_hz = 20000.0
+
+Every case runs :func:`epicycle.features._run_case` (simulate, sensor, N f_c feature) as one Dask
+task, on a LocalCluster with one process per core by default or on an existing scheduler.  The
+client is the only writer: each finished case is written into its own chunk of the Zarr store
+(chunks of one case along every sweep dimension), values first and its ``done`` flag last, so a
+kill at any moment leaves either a finished case or a missing one.  ``resume`` runs only the cases
+whose flag is not set; a failed case is stored with its message (flag 2) and not retried unless
+asked.  Results are deterministic, so a resumed sweep is bit-identical to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .errors import ConfigError
+
+__all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", "OUTPUTS"]
+
+#: per-case scalar outputs (from epicycle.features._run_case)
+OUTPUTS = ("A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
+           "mean_F_sp_cracked", "mean_F_sp_others")
+PERIODICITY = ("unknown", "not periodic") + tuple(f"period-{n}" for n in range(1, 9))
+MESSAGE_LEN = 240
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep: base configuration, axes (name -> values), random fields, run options."""
+
+    base: object
+    axes: dict
+    random: dict
+    seed: int
+    samples: int
+    revolutions: int
+    fs: float
+
+    @property
+    def dims(self):
+        return list(self.axes) + (["sample"] if self.random else [])
+
+    @property
+    def shape(self):
+        return tuple(len(v) for v in self.axes.values()) + ((self.samples,) if self.random else ())
+
+    def changes(self, index):
+        """Configuration changes of case ``index`` (a tuple over :attr:`dims`)."""
+        ch = {name: float(vals[i]) for (name, vals), i in zip(self.axes.items(), index)}
+        if self.random:
+            s = index[-1]
+            rng = np.random.default_rng([self.seed, s])          # a stream per sample: order-independent
+            for name, (lo, hi) in sorted(self.random.items()):
+                ch[name] = float(rng.uniform(lo, hi))
+        return ch
+
+
+def load_spec(path) -> SweepSpec:
+    """Read and validate a sweep spec; every axis value is checked against the configuration
+    schema before anything runs (one-line :class:`ConfigError` naming the path)."""
+    from .config import load_config, load_preset
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"sweep spec {str(path)!r}: no such file")
+    try:
+        d = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"sweep spec {str(path)!r}: not valid TOML ({exc})") from None
+    unknown = set(d) - {"base", "axes", "random", "run"}
+    if unknown:
+        raise ConfigError(f"sweep spec: unknown section [{sorted(unknown)[0]}] (accepted: base, axes, random, run)")
+    b = d.get("base", {})
+    if "config" in b:
+        cp = Path(b["config"])
+        base = load_config(cp if cp.is_absolute() else p.parent / cp)
+    else:
+        base = load_preset(b.get("preset", "fan2016"))
+    axes = {}
+    for name, vals in d.get("axes", {}).items():
+        if not isinstance(vals, list) or not vals:
+            raise ConfigError(f"axes.{name}: expected a non-empty list of values")
+        for v in vals:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ConfigError(f"axes.{name} = {v!r}: expected numbers")
+            base.replace({name: v})                      # unknown path or out of range -> ConfigError
+        axes[name] = [float(v) for v in vals]
+    rnd = dict(d.get("random", {}))
+    seed = int(rnd.pop("seed", 0))
+    samples = int(rnd.pop("samples", 0))
+    random = {}
+    for name, rng_ in rnd.items():
+        if not (isinstance(rng_, list) and len(rng_) == 2 and all(isinstance(v, (int, float)) for v in rng_)):
+            raise ConfigError(f"random.{name}: expected [low, high]")
+        for v in rng_:
+            base.replace({name: float(v)})
+        random[name] = (float(rng_[0]), float(rng_[1]))
+    if random and samples < 1:
+        raise ConfigError("random.samples: expected a whole number >= 1 with random fields")
+    if not axes and not random:
+        raise ConfigError("sweep spec: no [axes] and no [random] fields: nothing to sweep")
+    run = d.get("run", {})
+    rev = run.get("revolutions", 10)
+    if isinstance(rev, bool) or not isinstance(rev, int) or rev < 1:
+        raise ConfigError(f"run.revolutions = {rev!r}: expected a whole number >= 1")
+    fs = run.get("fs_hz", 20000.0)
+    if isinstance(fs, bool) or not isinstance(fs, (int, float)) or fs <= 0:
+        raise ConfigError(f"run.fs_hz = {fs!r}: expected a number > 0")
+    return SweepSpec(base, axes, random, seed, samples, int(rev), float(fs))
+
+
+def _case(task):
+    """One case on a worker: returns (index, outputs dict, seconds)."""
+    from .features import _run_case
+    index, data, source, changes, sensor, revolutions, fs = task
+    t0 = time.perf_counter()
+    try:
+        out = _run_case((data, source, changes, sensor, revolutions, fs))
+    except Exception as exc:  # noqa: BLE001 - a failed case is recorded, not fatal
+        out = {"status": f"{type(exc).__name__}: {exc}", "periodicity": "unknown", "error": True}
+    return index, out, time.perf_counter() - t0
+
+
+def _warm_worker():
+    """Import epicycle and load the compiled kernels once on a worker (numba's cache)."""
+    import warnings
+
+    from .config import load_preset
+    from .options import SolverOptions
+    from .solve import simulate
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        simulate(load_preset("fan2016"), SolverOptions(duration=0.001))
+    return True
+
+
+def _template(spec: SweepSpec) -> xr.Dataset:
+    shape, dims = spec.shape, spec.dims
+    coords = {name: vals for name, vals in spec.axes.items()}
+    if spec.random:
+        coords["sample"] = np.arange(spec.samples)
+    data = {v: (dims, np.full(shape, np.nan)) for v in OUTPUTS}
+    data["done"] = (dims, np.zeros(shape, dtype=np.int8))
+    data["periodicity"] = (dims, np.zeros(shape, dtype=np.int8))
+    data["message"] = (dims, np.full(shape, b"", dtype=f"S{MESSAGE_LEN}"))
+    data["seconds"] = (dims, np.full(shape, np.nan))
+    for name in spec.random:
+        data[name] = (dims, np.full(shape, np.nan))
+    attrs = {"config_toml": spec.base.to_toml(), "done_meaning": "0 missing, 1 done, 2 failed",
+             "periodicity_meaning": ", ".join(f"{i} {v}" for i, v in enumerate(PERIODICITY)),
+             "revolutions": spec.revolutions, "fs_hz": spec.fs, "seed": spec.seed}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _encoding(ds):
+    return {v: {"chunks": tuple(1 for _ in ds[v].dims)} for v in ds.data_vars}
+
+
+def _write_case(store, spec, index, out, seconds):
+    """Values of one case, then its done flag (a separate write: the commit point)."""
+    dims = spec.dims
+    region = {d: slice(i, i + 1) for d, i in zip(dims, index)}
+    shape = (1,) * len(dims)
+    vals = {v: (dims, np.full(shape, out.get(v, np.nan), dtype=float)) for v in OUTPUTS}
+    per = out.get("periodicity", "unknown")
+    vals["periodicity"] = (dims, np.full(shape, PERIODICITY.index(per) if per in PERIODICITY else 0, dtype=np.int8))
+    vals["message"] = (dims, np.full(shape, str(out.get("status", ""))[:MESSAGE_LEN].encode(), dtype=f"S{MESSAGE_LEN}"))
+    vals["seconds"] = (dims, np.full(shape, seconds))
+    for name in spec.random:
+        vals[name] = (dims, np.full(shape, spec.changes(index)[name]))
+    xr.Dataset(vals).to_zarr(store, region=region, mode="r+", zarr_format=2)
+    ok = out.get("status") == "success" and not out.get("error")
+    xr.Dataset({"done": (dims, np.full(shape, 1 if ok else 2, dtype=np.int8))}).to_zarr(
+        store, region=region, mode="r+", zarr_format=2)
+
+
+def _done_flags(store, spec):
+    try:
+        return xr.open_zarr(store)["done"].values
+    except Exception:  # noqa: BLE001 - an unreadable flag counts as missing
+        return np.zeros(spec.shape, dtype=np.int8)
+
+
+def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False, retry_failed=False,
+              progress=True, threads=False):
+    """Run (or resume) a sweep into the Zarr ``store``; returns the opened dataset.
+
+    ``workers``: processes of a LocalCluster (default: every core); ``scheduler``: address of an
+    existing Dask scheduler (then ``workers`` is ignored); ``threads``: a LocalCluster of threads in
+    this process (for tests and debugging).
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+    import os
+
+    store = str(store)
+    exists = Path(store).exists()
+    if exists and not resume:
+        raise ConfigError(f"--out {store}: the store exists (use --resume to continue it, or another --out)")
+    if not exists:
+        _template(spec).to_zarr(store, mode="w", encoding=_encoding(_template(spec)), zarr_format=2)
+    else:
+        have = xr.open_zarr(store)
+        if any(d not in have.sizes for d in spec.dims) or tuple(have.sizes[d] for d in spec.dims) != spec.shape:
+            raise ConfigError(f"--resume {store}: the store was made by another sweep spec (dimensions differ)")
+    flags = _done_flags(store, spec)
+    todo = [idx for idx in itertools.product(*(range(n) for n in spec.shape))
+            if flags[idx] == 0 or (retry_failed and flags[idx] == 2)]
+    bar = tqdm(total=int(np.prod(spec.shape)), initial=int(np.prod(spec.shape)) - len(todo), desc="sweep",
+               unit="case", disable=not progress)
+    if todo:
+        if scheduler:
+            client = Client(scheduler)
+            cluster = None
+        else:
+            n = workers or os.cpu_count() or 1
+            cluster = LocalCluster(n_workers=1 if threads else n, threads_per_worker=n if threads else 1,
+                                   processes=not threads, dashboard_address=None)
+            client = Client(cluster)
+        try:
+            client.run(_warm_worker)
+            t_start = time.perf_counter()
+            data, source, sensor = spec.base.data, spec.base.source, spec.base.sensor
+            futures = [client.submit(_case, (idx, data, source, spec.changes(idx), sensor, spec.revolutions, spec.fs),
+                                     pure=False, retries=2) for idx in todo]
+            for fut in as_completed(futures):
+                idx, out, sec = fut.result()
+                _write_case(store, spec, idx, out, sec)
+                bar.update()
+                fut.release()
+            run_seconds = time.perf_counter() - t_start
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    bar.close()
+    ds = open_sweep(store)
+    ds.attrs["last_run_cases"] = len(todo)
+    ds.attrs["last_run_seconds"] = run_seconds if todo else 0.0     # first submit to last write
+    return ds
+
+
+def open_sweep(store) -> xr.Dataset:
+    """The sweep as an xarray Dataset (messages decoded)."""
+    p = Path(store)
+    if not p.exists():
+        raise ConfigError(f"sweep store {str(store)!r}: no such store")
+    try:
+        ds = xr.open_zarr(str(store)).load()
+    except Exception as exc:  # noqa: BLE001
+        raise ConfigError(f"sweep store {str(store)!r}: not a readable Zarr store ({type(exc).__name__})") from None
+    if "done" not in ds:
+        raise ConfigError(f"sweep store {str(store)!r}: not an epicycle sweep (no 'done' flags)")
+    ds["message"] = ds["message"].astype(str)
+    return ds
+
+
+def sweep_status(store) -> dict:
+    """Counts of done, failed and missing cases, and the first failure's message."""
+    ds = open_sweep(store)
+    done = ds["done"].values
+    out = {"total": int(done.size), "done": int((done == 1).sum()), "failed": int((done == 2).sum()),
+           "missing": int((done == 0).sum())}
+    if out["failed"]:
+        out["first_failure"] = str(ds["message"].values[done == 2][0])
+    return out

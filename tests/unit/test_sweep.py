@@ -1,0 +1,147 @@
+"""Sweeps on Dask into Zarr: resume after SIGKILL, a killed worker, failed cases, bad specs."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from epicycle.cli import main
+from epicycle.sweep import OUTPUTS, load_spec, open_sweep, run_sweep, sweep_status
+
+SPEC = """
+[base]
+preset = "fan2016"
+[axes]
+"crack.length_mm" = [0, 20, 40, 60]
+"operating.input_torque_percent" = [25, 100]
+[run]
+revolutions = 2
+"""
+
+
+def _spec(tmp_path, text=SPEC):
+    p = tmp_path / "spec.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ref")
+    spec = load_spec(_spec(d))
+    return run_sweep(spec, d / "ref.zarr", threads=True, workers=2, progress=False)
+
+
+def _cli(*args):
+    return subprocess.Popen([sys.executable, "-m", "epicycle.cli", "sweep", *map(str, args), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_sigkill_and_resume_is_bit_identical(tmp_path, reference):
+    """Kill the sweep with SIGKILL at random moments (several times), resume until done: every case
+    is present exactly once and every value equals the uninterrupted run's, bit for bit."""
+    spec = _spec(tmp_path)
+    store = tmp_path / "s.zarr"
+    rng = random.Random(4)
+    kills = 0
+    for attempt in range(12):
+        args = [spec, "--out", store, "--threads", "--workers", "2"] + (["--resume"] if store.exists() else [])
+        proc = _cli(*args)
+        if kills < 3:
+            time.sleep(rng.uniform(2.0, 5.0))
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGKILL)
+                kills += 1
+            proc.wait()
+            continue
+        out, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err[-2000:]
+        break
+    assert kills == 3
+    st = sweep_status(store)
+    assert st == {"total": 8, "done": 8, "failed": 0, "missing": 0}
+    ds = open_sweep(store)
+    for v in OUTPUTS:
+        np.testing.assert_array_equal(ds[v].values, reference[v].values, err_msg=v)
+    assert (ds["done"].values == 1).all()
+
+
+def _descendants(pid):
+    kids = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            kids.setdefault(ppid, []).append(int(d.name))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for c in kids.get(p, []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def test_killed_worker_loses_nothing(tmp_path, reference):
+    spec = _spec(tmp_path)
+    store = tmp_path / "w.zarr"
+    proc = _cli(spec, "--out", store, "--workers", "2")
+    deadline = time.time() + 120
+    victim = None
+    while time.time() < deadline and proc.poll() is None:
+        time.sleep(0.5)
+        if store.exists():
+            try:
+                if sweep_status(store)["done"] >= 1:
+                    cmd = {p: Path(f"/proc/{p}/cmdline").read_bytes() for p in _descendants(proc.pid)}
+                    workers = [p for p, c in cmd.items() if b"spawn_main" in c]
+                    if workers:
+                        victim = workers[-1]
+                        os.kill(victim, signal.SIGKILL)
+                        break
+            except Exception:  # noqa: BLE001 - the store may be mid-write
+                continue
+    out, err = proc.communicate(timeout=300)
+    assert victim is not None, "no worker process found to kill"
+    assert proc.returncode == 0, err[-2000:]
+    ds = open_sweep(store)
+    for v in OUTPUTS:
+        np.testing.assert_array_equal(ds[v].values, reference[v].values, err_msg=v)
+
+
+def test_failing_case_is_recorded(tmp_path):
+    # a divergence limit so low that the heaviest case fails; the others complete
+    text = SPEC.replace('"operating.input_torque_percent" = [25, 100]', '"solver.divergence_limit_rad" = [1.0, 1e-7]')
+    store = tmp_path / "f.zarr"
+    run_sweep(load_spec(_spec(tmp_path, text)), store, threads=True, workers=2, progress=False)
+    st = sweep_status(store)
+    assert st["failed"] >= 1 and st["done"] + st["failed"] == 8 and st["missing"] == 0
+    assert "divergence" in st["first_failure"] or "diverged" in st["first_failure"]
+
+
+@pytest.mark.parametrize("text,field", [
+    (SPEC.replace('"crack.length_mm"', '"crack.lenght_mm"'), "crack.lenght_mm: unknown key"),
+    (SPEC.replace("[0, 20, 40, 60]", "[]"), "axes.crack.length_mm: expected a non-empty list"),
+    (SPEC.replace("[0, 20, 40, 60]", '["a"]'), "expected numbers"),
+    (SPEC.replace("[0, 20, 40, 60]", "[0, -5]"), "crack.length_mm = -5"),
+    (SPEC.replace("revolutions = 2", "revolutions = 0"), "run.revolutions"),
+    ("[base]\npreset = 'fan2016'\n", "nothing to sweep"),
+])
+def test_bad_specs(tmp_path, capsys, text, field):
+    assert main(["sweep", str(_spec(tmp_path, text)), "--out", str(tmp_path / "x.zarr")]) == 2
+    err = [e for e in capsys.readouterr().err.splitlines() if e.startswith("epicycle: error:")]
+    assert len(err) == 1 and field in err[0], err
+    assert not (tmp_path / "x.zarr").exists()
+
+
+def test_status_of_missing_store(capsys, tmp_path):
+    assert main(["sweep", "status", str(tmp_path / "none.zarr")]) == 2
+    assert "no such store" in capsys.readouterr().err
