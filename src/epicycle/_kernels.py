@@ -167,7 +167,6 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     """
     nn = y0.size
     n = nn // 2
-    m = gidx.shape[0]
     Y = np.full((t_out.size, nn), np.nan)
     y = y0.copy()
     ynew = np.empty(nn)
@@ -284,7 +283,6 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     """Classical fixed-step RK4 with cubic Hermite output at ``t_out``; same returns as dopri5_solve."""
     nn = y0.size
     n = nn // 2
-    m = gidx.shape[0]
     Y = np.full((t_out.size, nn), np.nan)
     y = y0.copy()
     ynew = np.empty(nn)

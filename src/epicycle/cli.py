@@ -285,7 +285,7 @@ def _cmd_features(args):
         text.append(f"{m}: A_total (= A_sun + A_ring at N f_c) against crack length, linear fit per torque:")
         text += [f"  {k:>5s} %: slope {v['slope']:.4g} N/mm, R^2 = {v['r2']:.3f}" for k, v in c.fits["against_length"].items()]
         share = c.dataset.mean_F_sp_cracked / c.dataset.mean_F_sp_others
-        text.append(f"  load of the cracked planet / the others' mean, at the longest crack: " + ", ".join(
+        text.append("  load of the cracked planet / the others' mean, at the longest crack: " + ", ".join(
             f"{tq:g} %: {float(v):.3g}" for tq, v in zip(c.dataset.torque_percent.values, share.values[:, -1])))
     if res["failed"]:
         text.append(f"{res['failed']} runs failed (see the status column)")

@@ -9,7 +9,6 @@ diverge) a claim states both.
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 
@@ -136,7 +135,6 @@ def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
     rep.figures["fig10_speed_sweep"] = ("Fig. 10 analogue: RMS dimensionless mesh forces, swept up and down "
                                         "(alshyyab2007 preset; its parameters are assumptions).", sw.plot())
     rep.data["fig10_speed_sweep.nc"] = sw.dataset
-    ds = sw.dataset
     hy = sw.hysteresis()
     gap, lo_rpm, hi_rpm, soft = hy["gap"], hy["from_rpm"], hy["to_rpm"], bool(hy["softening"])
     rep.claims.append(Claim("Fig. 10: resonances, jumps, softening", "peaks, jump discontinuities and softening, "

@@ -27,7 +27,6 @@ asked.  Results are deterministic, so a resumed sweep is bit-identical to an uni
 from __future__ import annotations
 
 import itertools
-import math
 import time
 import tomllib
 from dataclasses import dataclass

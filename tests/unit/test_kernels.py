@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 import scipy.integrate._ivp.rk as scipy_rk
 
-import epicycle
 from epicycle import _kernels as K
 from epicycle import stepping
 from epicycle.equations import build_system, rhs_python
