@@ -62,13 +62,14 @@ D5, D6, D7 = 701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29
 
 
 @njit(cache=True)
-def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt, want_jac):
+def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt):
     """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
 
     ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
     group (meshes with the same phases, e.g. all meshes of in-phase planets) are computed once.
-    With ``want_jac`` the tangent stiffness Kt = H diag(k(t) [|x| > B]) G (n x n) is also
-    assembled (the damping part H diag(c) G is constant); otherwise ``Kt`` is not touched.
+    With an (n x n) array ``Kt`` the tangent stiffness Kt = H diag(k(t) [|x| > B]) G is also
+    assembled (the damping part H diag(c) G is constant); with ``Kt=None`` numba compiles a
+    version without that code (dead-branch pruning on the None argument).
     """
     m = gidx.shape[0]
     width = gidx.shape[1] - 1
@@ -93,7 +94,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt, want_j
         work[3 * g + 2] = c * PG[g, 2] - s * PG[g, 3]
     for k in range(n):
         qdd[k] = torque[k]
-    if want_jac:
+    if Kt is not None:
         for a in range(n):
             for b in range(n):
                 Kt[a, b] = 0.0
@@ -110,15 +111,13 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt, want_j
         kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
         # backlash (Eq. 12)
         b = P[j, BLASH]
-        in_contact = True
         if x > b:
             fe = x - b
         elif x < -b:
             fe = x + b
         else:
             fe = 0.0
-            in_contact = False
-        if want_jac and in_contact:
+        if Kt is not None and fe != 0.0:
             for a in range(width):
                 for c_ in range(width):
                     Kt[gidx[j, a], gidx[j, c_]] += P[j, HVAL + a] * kt * P[j, GVAL + c_]
@@ -181,12 +180,11 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     tmp = np.empty(nn)
     r5 = np.empty(nn)
     work = np.empty(3 * PG.shape[0])
-    KT0 = np.empty((1, 1))
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
     h = min(h0, t_end - t0)
-    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, KT0, False)
+    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -210,22 +208,22 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         # one Dormand-Prince step from (t, y) with k1 = f(t, y) (inlined: a call costs ~25 %)
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
-        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, KT0, False)
+        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, KT0, False)
+        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, KT0, False)
+        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k5, work, qdd, KT0, False)
+        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k5, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-        rhs(t + h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k6, work, qdd, KT0, False)
+        rhs(t + h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k6, work, qdd, None)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
-        rhs(t + h, ynew, gidx, P, PG, Minv, torque, nharm, omega, k7, work, qdd, KT0, False)
+        rhs(t + h, ynew, gidx, P, PG, Minv, torque, nharm, omega, k7, work, qdd, None)
         for i in range(nn):
             err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
@@ -293,11 +291,10 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     k4 = np.empty(nn)
     tmp = np.empty(nn)
     work = np.empty(3 * PG.shape[0])
-    KT0 = np.empty((1, 1))
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
-    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, f0, work, qdd, KT0, False)
+    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, f0, work, qdd, None)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -314,16 +311,16 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         hh = min(h, t_end - t)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, KT0, False)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, KT0, False)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
-        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, KT0, False)
+        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, None)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, nharm, omega, f1, work, qdd, KT0, False)
+        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, nharm, omega, f1, work, qdd, None)
         stats[2] += 4
         stats[0] += 1
         t_new = t + hh
@@ -386,7 +383,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, nharm, omeg
                     ys[i] = y[i] + fac * h * ky[stage - 1, i]
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
-            rhs(tt, ys, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt, True)
+            rhs(tt, ys, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt)
             for i in range(nn):
                 ky[stage, i] = dy[i]
             for a in range(n):

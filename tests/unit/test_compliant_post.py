@@ -90,6 +90,6 @@ def test_compliant_rhs_twin(fan):
     for _ in range(20):
         y = np.concatenate([rng.normal(0, 2e-4, n), rng.normal(0, 2.0, n)])
         dy = np.empty(2 * n)
-        K.rhs(0.01, y, *p, dy, np.empty(3 * p.PG.shape[0]), np.empty(n), np.empty((1, 1)), False)
+        K.rhs(0.01, y, *p, dy, np.empty(3 * p.PG.shape[0]), np.empty(n), None)
         b = rhs_python(s, 0.01, y)
         assert np.max(np.abs(dy - b)) <= 1e-9 * np.max(np.abs(b))

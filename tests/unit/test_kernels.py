@@ -19,7 +19,7 @@ def _compiled_rhs(system):
 
     def f(t, y):
         dy = np.empty(2 * n)
-        K.rhs(t, np.ascontiguousarray(y, dtype=float), *p, dy, np.empty(3 * p.PG.shape[0]), np.empty(n), np.empty((1, 1)), False)
+        K.rhs(t, np.ascontiguousarray(y, dtype=float), *p, dy, np.empty(3 * p.PG.shape[0]), np.empty(n), None)
         return dy
     return f
 
