@@ -477,6 +477,14 @@ def _cmd_demo(args):
                                            "solver.duration_s": args.duration})
     ns = argparse.Namespace(out=str(out / "demo.nc"), plot=str(out / "demo.png"), json=args.json,
                             sensor_plot=str(out / "demo-sensor"))
+    if not args.json:
+        from .modal import modes
+        from .train import characteristic_frequencies
+        fr = characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
+        print(f"characteristic frequencies (Table 1, Eq. 3): f_s {fr.f_s:.3f}, f_c {fr.f_c:.4f}, f_s-c {fr.f_s_c:.3f}, "
+              f"f_p-c {fr.f_p_c:.3f}, f_pp {fr.f_pp:.3f}, f_m {fr.f_m:.2f} Hz")
+        print("natural frequencies of the mean linear system: " + ", ".join(
+            f"{m.frequency:.1f} Hz ({m.kind})" for m in modes(cfg).modes if m.kind != "rigid-body"))
     return _cmd_simulate(ns, cfg)
 
 
