@@ -406,3 +406,58 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, nharm, omeg
         t = t0 + (step + 1) * h
         traj[step + 1] = y
     return traj, Phi
+
+
+@njit(cache=True)
+def element_response(t_arr, Y, gidx, P, PG, nharm, omega):
+    """Deflections x, elastic forces k f(x, B) and damping forces c xdot of every element at the
+    sampled states ``Y`` (T x 2n) and times ``t_arr``: the compiled twin of
+    :func:`epicycle.equations.mesh_response` (which the tests hold it to)."""
+    T = t_arr.size
+    m = gidx.shape[0]
+    width = gidx.shape[1] - 1
+    n = Y.shape[1] // 2
+    g = PG.shape[0]
+    X = np.empty((T, m))
+    Fe = np.empty((T, m))
+    Fd = np.empty((T, m))
+    work = np.empty(3 * g)
+    for r in range(T):
+        t = t_arr[r]
+        s = np.sin(omega * t)
+        c = np.cos(omega * t)
+        for q in range(g):
+            sk = s * PG[q, 0] + c * PG[q, 1]
+            c2 = 1.0 - 2.0 * sk * sk
+            prev = -sk
+            cur = sk
+            series = 0.0
+            for i in range(nharm):
+                series += cur * INV_ODD[i]
+                nxt = 2.0 * c2 * cur - prev
+                prev = cur
+                cur = nxt
+            work[3 * q] = series
+            work[3 * q + 1] = s * PG[q, 2] + c * PG[q, 3]
+            work[3 * q + 2] = c * PG[q, 2] - s * PG[q, 3]
+        for j in range(m):
+            x = 0.0
+            v = 0.0
+            for k in range(width):
+                x += P[j, GVAL + k] * Y[r, gidx[j, k]]
+                v += P[j, GVAL + k] * Y[r, n + gidx[j, k]]
+            g3 = 3 * gidx[j, width]
+            x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
+            v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
+            kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
+            b = P[j, BLASH]
+            if x > b:
+                fe = x - b
+            elif x < -b:
+                fe = x + b
+            else:
+                fe = 0.0
+            X[r, j] = x
+            Fe[r, j] = kt * fe
+            Fd[r, j] = P[j, DAMP] * v
+    return X, Fe, Fd

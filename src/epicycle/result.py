@@ -51,12 +51,15 @@ def _version():
 
 def build_dataset(system, config, t, Y, status, per, freqs, lead, notes):
     """Assemble the result Dataset from sampled states (see :class:`Simulation`)."""
-    from .equations import mesh_response
+    from ._kernels import element_response
 
     n = system.n_dof
     N = system.train.n_planets
     q, qdot = Y[:, :n], Y[:, n:]
-    r = mesh_response(system, t, q, qdot)
+    p = system.params
+    x, f_el, f_d = element_response(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(Y), p.gidx, p.P,
+                                    p.PG, p.nharm, p.omega)
+    r = {"x": x, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}
     nr = 2 + N                                    # rotational DOFs
     planets = np.arange(1, N + 1)
     dims = ("time", "planet")

@@ -137,3 +137,18 @@ def test_compiled_dopri5_convergence_order_5(fan):
         errs.append(np.max(np.abs(Y[0] - ref)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(np.abs(orders - 5) < 0.4), orders
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_element_response_equals_mesh_response(fan, case):
+    from epicycle.equations import mesh_response
+    system = _system(fan.replace(CASES[case]))
+    rng = np.random.default_rng(3)
+    n = system.n_dof
+    t = rng.uniform(0, 0.1, 50)
+    Y = np.concatenate([rng.normal(0, 2e-4, (50, n)), rng.normal(0, 2.0, (50, n))], axis=1)
+    p = system.params
+    x, fe, fd = K.element_response(t, Y, p.gidx, p.P, p.PG, p.nharm, p.omega)
+    r = mesh_response(system, t, Y[:, :n], Y[:, n:])
+    for a, b in ((x, r["x"]), (fe, r["F_elastic"]), (fd, r["F_damping"])):
+        assert np.max(np.abs(a - b)) <= 1e-9 * max(np.max(np.abs(b)), 1e-300)
