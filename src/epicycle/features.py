@@ -88,8 +88,13 @@ def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:
                          fs=fs, max_steps=base.max_steps, divergence_limit=base.divergence_limit)
 
 
-def _run_case(task):
-    """One (torque, length) case; runs in a worker process."""
+def _run_case(task, indicators=False, signal_samples=None):
+    """One case (a configuration change set); runs in a worker process.
+
+    Returns the feature amplitudes, status, periodicity and mean loads; with ``indicators`` also
+    the condition-indicator table of the sensor's summed channel (``"indicators"``), with
+    ``signal_samples`` the first that many samples of that channel (``"signal"``).
+    """
     import warnings
 
     from .config import Config
@@ -102,11 +107,26 @@ def _run_case(task):
         sim = simulate(cfg, feature_options(cfg, revolutions, fs))
     if not sim.status.ok or sim.dataset.sizes["time"] < 2:
         return {"status": sim.status.message, "periodicity": "unknown"}
-    f = crack_feature(sensor_signals(sim.dataset, sensor), sim.dataset, cfg.crack.post)
+    sig = sensor_signals(sim.dataset, sensor)
+    f = crack_feature(sig, sim.dataset, cfg.crack.post)
     means = sim.dataset.F_sp.mean("time").values
-    return dict(f.to_dict(), status="success", periodicity=sim.periodicity.verdict,
-                mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
-                mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
+    out = dict(f.to_dict(), status="success", periodicity=sim.periodicity.verdict,
+               mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
+               mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
+    if indicators:
+        from .indicators import indicator_table
+        from .io import Signal
+        tr = cfg.train
+        s = Signal(sig.total.values, float(sig.attrs["fs_hz"]), float(sig.time.values[0]),
+                   np.asarray(sig.attrs["tach_times_s"]))
+        out["indicators"] = indicator_table(s, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets,
+                                            sensor_angle=sensor.angle)
+    if signal_samples:
+        x = np.full(signal_samples, np.nan)
+        v = sig.total.values[:signal_samples]
+        x[:v.size] = v
+        out["signal"] = x
+    return out
 
 
 def _linear_fit(x, y):

@@ -34,6 +34,24 @@ class Signal:
     def duration(self) -> float:
         return self.x.size / self.fs
 
+    def speed_profile(self):
+        """(mid-revolution times [s], shaft speed [r/min]) from the tach pulses."""
+        if self.tach_times is None or len(self.tach_times) < 2:
+            raise SignalError("speed profile: needs at least 2 tach pulses")
+        p = np.asarray(self.tach_times, dtype=float)
+        return (p[:-1] + p[1:]) / 2, 60.0 / np.diff(p)
+
+    def resample(self, fs):
+        """The signal at another sampling rate (polyphase filtering, rational ratio within 1e-3)."""
+        from fractions import Fraction
+
+        import scipy.signal
+        if not fs > 0:
+            raise SignalError(f"resample: fs = {fs!r} Hz (accepted: > 0)")
+        r = Fraction(fs / self.fs).limit_denominator(1000)
+        y = scipy.signal.resample_poly(self.x, r.numerator, r.denominator)
+        return Signal(y, self.fs * r.numerator / r.denominator, self.t0, self.tach_times, self.source, self.channel)
+
 
 def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
     """Rising-edge times [s] of a tach channel (threshold with hysteresis).

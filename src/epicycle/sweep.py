@@ -14,6 +14,16 @@ A sweep spec (TOML) names a base configuration and the axes::
     [run]
     revolutions = 10                # kept carrier revolutions per case
     fs_hz = 20000.0
+    indicators = false              # also store the condition indicators of each case
+    signals = false                 # also store each case's sensor channel (a "time" dimension)
+
+Instead of ``[axes]``, an explicit list of cases (a "case" dimension)::
+
+    [[cases]]
+    "crack.length_mm" = 30
+    "operating.input_torque_percent" = 40
+    [[cases]]
+    "crack.length_mm" = 80
 
 Every case runs :func:`epicycle.features._run_case` (simulate, sensor, N f_c feature) as one Dask
 task, on a LocalCluster with one process per core by default or on an existing scheduler.  The
@@ -42,6 +52,10 @@ __all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", 
 #: per-case scalar outputs (from epicycle.features._run_case)
 OUTPUTS = ("A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
            "mean_F_sp_cracked", "mean_F_sp_others")
+#: condition indicators stored with ``[run] indicators = true`` (prefixed "ind_")
+INDICATORS = ("rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "m8a", "energy_ratio", "na4", "nb4",
+              "energy_operator", "sideband_level_factor", "sideband_index", "sideband_ratio_h1",
+              "sideband_ratio_h2", "sideband_ratio_h3", "planet_rms_max_over_median")
 PERIODICITY = ("unknown", "not periodic") + tuple(f"period-{n}" for n in range(1, 9))
 MESSAGE_LEN = 240
 
@@ -57,18 +71,33 @@ class SweepSpec:
     samples: int
     revolutions: int
     fs: float
+    cases: tuple = ()
+    indicators: bool = False
+    signals: bool = False
 
     @property
     def dims(self):
-        return list(self.axes) + (["sample"] if self.random else [])
+        lead = ["case"] if self.cases else list(self.axes)
+        return lead + (["sample"] if self.random else [])
 
     @property
     def shape(self):
-        return tuple(len(v) for v in self.axes.values()) + ((self.samples,) if self.random else ())
+        lead = (len(self.cases),) if self.cases else tuple(len(v) for v in self.axes.values())
+        return lead + ((self.samples,) if self.random else ())
+
+    @property
+    def signal_samples(self):
+        """Samples stored per case with ``signals``: the base configuration's kept window."""
+        from .train import characteristic_frequencies
+        f_c = characteristic_frequencies(self.base.train, self.base.operating.sun_speed_rpm).f_c
+        return int(round(self.revolutions / f_c * self.fs)) + 1
 
     def changes(self, index):
         """Configuration changes of case ``index`` (a tuple over :attr:`dims`)."""
-        ch = {name: float(vals[i]) for (name, vals), i in zip(self.axes.items(), index)}
+        if self.cases:
+            ch = dict(self.cases[index[0]])
+        else:
+            ch = {name: float(vals[i]) for (name, vals), i in zip(self.axes.items(), index)}
         if self.random:
             s = index[-1]
             rng = np.random.default_rng([self.seed, s])          # a stream per sample: order-independent
@@ -88,9 +117,9 @@ def load_spec(path) -> SweepSpec:
         d = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"sweep spec {str(path)!r}: not valid TOML ({exc})") from None
-    unknown = set(d) - {"base", "axes", "random", "run"}
+    unknown = set(d) - {"base", "axes", "random", "run", "cases"}
     if unknown:
-        raise ConfigError(f"sweep spec: unknown section [{sorted(unknown)[0]}] (accepted: base, axes, random, run)")
+        raise ConfigError(f"sweep spec: unknown section [{sorted(unknown)[0]}] (accepted: base, axes, cases, random, run)")
     b = d.get("base", {})
     if "config" in b:
         cp = Path(b["config"])
@@ -106,6 +135,18 @@ def load_spec(path) -> SweepSpec:
                 raise ConfigError(f"axes.{name} = {v!r}: expected numbers")
             base.replace({name: v})                      # unknown path or out of range -> ConfigError
         axes[name] = [float(v) for v in vals]
+    cases = []
+    if "cases" in d:
+        if axes:
+            raise ConfigError("sweep spec: give [axes] or [[cases]], not both")
+        if not isinstance(d["cases"], list) or not d["cases"]:
+            raise ConfigError("cases: expected a non-empty list of [[cases]] tables")
+        for k, case in enumerate(d["cases"]):
+            for name, v in case.items():
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ConfigError(f"cases[{k}].{name} = {v!r}: expected a number")
+            base.replace({name: float(v) for name, v in case.items()})
+            cases.append({name: float(v) for name, v in case.items()})
     rnd = dict(d.get("random", {}))
     seed = int(rnd.pop("seed", 0))
     samples = int(rnd.pop("samples", 0))
@@ -118,8 +159,8 @@ def load_spec(path) -> SweepSpec:
         random[name] = (float(rng_[0]), float(rng_[1]))
     if random and samples < 1:
         raise ConfigError("random.samples: expected a whole number >= 1 with random fields")
-    if not axes and not random:
-        raise ConfigError("sweep spec: no [axes] and no [random] fields: nothing to sweep")
+    if not axes and not random and not cases:
+        raise ConfigError("sweep spec: no [axes], [[cases]] or [random] fields: nothing to sweep")
     run = d.get("run", {})
     rev = run.get("revolutions", 10)
     if isinstance(rev, bool) or not isinstance(rev, int) or rev < 1:
@@ -127,16 +168,25 @@ def load_spec(path) -> SweepSpec:
     fs = run.get("fs_hz", 20000.0)
     if isinstance(fs, bool) or not isinstance(fs, (int, float)) or fs <= 0:
         raise ConfigError(f"run.fs_hz = {fs!r}: expected a number > 0")
-    return SweepSpec(base, axes, random, seed, samples, int(rev), float(fs))
+    flags = {}
+    for key in ("indicators", "signals"):
+        v = run.get(key, False)
+        if not isinstance(v, bool):
+            raise ConfigError(f"run.{key} = {v!r}: expected true or false")
+        flags[key] = v
+    unknown = set(run) - {"revolutions", "fs_hz", "indicators", "signals"}
+    if unknown:
+        raise ConfigError(f"run.{sorted(unknown)[0]}: unknown key (accepted: revolutions, fs_hz, indicators, signals)")
+    return SweepSpec(base, axes, random, seed, samples, int(rev), float(fs), tuple(cases), **flags)
 
 
 def _case(task):
     """One case on a worker: returns (index, outputs dict, seconds)."""
     from .features import _run_case
-    index, data, source, changes, sensor, revolutions, fs = task
+    index, data, source, changes, sensor, revolutions, fs, indicators, signal_samples = task
     t0 = time.perf_counter()
     try:
-        out = _run_case((data, source, changes, sensor, revolutions, fs))
+        out = _run_case((data, source, changes, sensor, revolutions, fs), indicators, signal_samples)
     except Exception as exc:  # noqa: BLE001 - a failed case is recorded, not fatal
         out = {"status": f"{type(exc).__name__}: {exc}", "periodicity": "unknown", "error": True}
     return index, out, time.perf_counter() - t0
@@ -158,9 +208,21 @@ def _warm_worker():
 def _template(spec: SweepSpec) -> xr.Dataset:
     shape, dims = spec.shape, spec.dims
     coords = {name: vals for name, vals in spec.axes.items()}
+    if spec.cases:
+        coords["case"] = np.arange(len(spec.cases))
     if spec.random:
         coords["sample"] = np.arange(spec.samples)
     data = {v: (dims, np.full(shape, np.nan)) for v in OUTPUTS}
+    if spec.cases:
+        for name in sorted({k for c in spec.cases for k in c}):
+            data[name] = (("case",), np.array([c.get(name, np.nan) for c in spec.cases]))
+    if spec.indicators:
+        for name in INDICATORS:
+            data[f"ind_{name}"] = (dims, np.full(shape, np.nan))
+    if spec.signals:
+        n = spec.signal_samples
+        data["signal"] = (dims + ["time"], np.full(shape + (n,), np.nan))
+        coords["time"] = np.arange(n) / spec.fs
     data["done"] = (dims, np.zeros(shape, dtype=np.int8))
     data["periodicity"] = (dims, np.zeros(shape, dtype=np.int8))
     data["message"] = (dims, np.full(shape, b"", dtype=f"S{MESSAGE_LEN}"))
@@ -174,7 +236,8 @@ def _template(spec: SweepSpec) -> xr.Dataset:
 
 
 def _encoding(ds):
-    return {v: {"chunks": tuple(1 for _ in ds[v].dims)} for v in ds.data_vars}
+    return {v: {"chunks": tuple(ds.sizes[d] if d in ("time",) or (d == "case" and ds[v].dims == ("case",)) else 1
+                                for d in ds[v].dims)} for v in ds.data_vars}
 
 
 def _write_case(store, spec, index, out, seconds):
@@ -189,8 +252,18 @@ def _write_case(store, spec, index, out, seconds):
     vals["seconds"] = (dims, np.full(shape, seconds))
     for name in spec.random:
         vals[name] = (dims, np.full(shape, spec.changes(index)[name]))
+    if spec.indicators:
+        table = out.get("indicators", {})
+        for name in INDICATORS:
+            vals[f"ind_{name}"] = (dims, np.full(shape, float(table.get(name, np.nan))))
+    if spec.signals:
+        sig = out.get("signal")
+        n = spec.signal_samples
+        vals["signal"] = (dims + ["time"], (np.full(n, np.nan) if sig is None else np.asarray(sig)).reshape(shape + (n,)))
+        region = dict(region, time=slice(0, n))
     xr.Dataset(vals).to_zarr(store, region=region, mode="r+", zarr_format=2)
     ok = out.get("status") == "success" and not out.get("error")
+    region.pop("time", None)
     xr.Dataset({"done": (dims, np.full(shape, 1 if ok else 2, dtype=np.int8))}).to_zarr(
         store, region=region, mode="r+", zarr_format=2)
 
@@ -242,8 +315,9 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
             client.run(_warm_worker)
             t_start = time.perf_counter()
             data, source, sensor = spec.base.data, spec.base.source, spec.base.sensor
-            futures = [client.submit(_case, (idx, data, source, spec.changes(idx), sensor, spec.revolutions, spec.fs),
-                                     pure=False, retries=2) for idx in todo]
+            n_sig = spec.signal_samples if spec.signals else None
+            futures = [client.submit(_case, (idx, data, source, spec.changes(idx), sensor, spec.revolutions, spec.fs,
+                                             spec.indicators, n_sig), pure=False, retries=2) for idx in todo]
             for fut in as_completed(futures):
                 idx, out, sec = fut.result()
                 _write_case(store, spec, idx, out, sec)

@@ -195,3 +195,26 @@ def test_v73_without_h5py(tmp_path, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", fake)
     with pytest.raises(SignalError, match="needs h5py"):
         read_signal(p)
+
+
+def test_hdf5_round_trip_speed_profile_and_resampling(tmp_path):
+    import h5py
+    fs = 8000.0
+    t = np.arange(16000) / fs
+    x = np.sin(2 * np.pi * 50 * t)
+    pulses = np.array([0.1, 0.3, 0.55, 0.85, 1.2, 1.6])               # a run-up: revolutions getting longer
+    tach = np.zeros_like(t)
+    tach[np.round(pulses * fs).astype(int)] = 1.0
+    with h5py.File(tmp_path / "s.h5", "w") as f:
+        f["vib"] = x
+        f["fs"] = fs
+        f["tach"] = tach
+    sig = read_signal(tmp_path / "s.h5")
+    assert sig.fs == fs and sig.channel == "vib"
+    np.testing.assert_allclose(sig.tach_times, pulses, atol=1 / fs)
+    tm, rpm = sig.speed_profile()
+    np.testing.assert_allclose(rpm, 60 / np.diff(pulses), rtol=1e-2)
+    r = sig.resample(2000.0)
+    assert r.fs == 2000.0 and r.x.size == 4000
+    mid = slice(500, 3500)
+    np.testing.assert_allclose(r.x[mid], np.sin(2 * np.pi * 50 * np.arange(4000) / 2000.0)[mid], atol=1e-3)

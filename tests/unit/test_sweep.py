@@ -145,3 +145,27 @@ def test_bad_specs(tmp_path, capsys, text, field):
 def test_status_of_missing_store(capsys, tmp_path):
     assert main(["sweep", "status", str(tmp_path / "none.zarr")]) == 2
     assert "no such store" in capsys.readouterr().err
+
+
+def test_case_list_with_indicators_and_signals(tmp_path):
+    text = """
+[base]
+preset = "fan2016"
+[[cases]]
+"crack.length_mm" = 0
+[[cases]]
+"crack.length_mm" = 60
+"operating.input_torque_percent" = 80
+[run]
+revolutions = 2
+indicators = true
+signals = true
+"""
+    spec = load_spec(_spec(tmp_path, text))
+    ds = run_sweep(spec, tmp_path / "c.zarr", threads=True, workers=2, progress=False)
+    assert ds.sizes["case"] == 2 and (ds.done.values == 1).all()
+    np.testing.assert_array_equal(ds["crack.length_mm"].values, [0.0, 60.0])
+    assert np.isnan(ds["operating.input_torque_percent"].values[0])
+    assert ds.ind_sideband_ratio_h1.values[1] > 10 * ds.ind_sideband_ratio_h1.values[0]
+    sig = ds.signal.values
+    assert sig.shape == (2, spec.signal_samples) and np.isfinite(sig[:, :-1]).all()
