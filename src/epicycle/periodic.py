@@ -245,3 +245,70 @@ def simulate_periodic(config, n=1, duration=None, fs=None, lead_time=None):
     per = Periodicity(f"period-{n}", n, orbit.residual, orbit.message)
     ds = build_dataset(system, config, t, Ys, status, per, freqs, lead, warnings_for(system))
     return Simulation(ds)
+
+
+def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14):
+    """Carrier-order amplitudes of the sensor channels computed from the orbit's Fourier series.
+
+    With every planet force periodic in the orbit period T_o = n T_m (harmonic k at k z_r / n carrier
+    orders) and the sensor weight periodic in the carrier angle (coefficients W_l), the sensor channel
+    s(t) = sum_i w(Omega_c t - 2 pi (i-1)/N - psi) F_i(t) has the carrier-order coefficients
+
+        c_o = sum_i sum_k F_ik W_(o - k z_r/n) exp(-i (o - k z_r/n) (2 pi (i-1)/N + psi)),
+
+    and the amplitude 2 |c_o| is what :func:`epicycle.spectrum.order_amplitudes` estimates from
+    samples over whole revolutions, without the sampling.  Returns {"sun", "ring", "total"}: arrays
+    of amplitudes [N] at ``orders``.
+    """
+    from .sensor import Sensor
+    sensor = sensor or Sensor()
+    N = system.train.n_planets
+    z_r = system.train.teeth_ring
+    if z_r % orbit.n:
+        raise ValueError("the orbit period does not divide the carrier revolution")
+    q = z_r // orbit.n                                  # carrier orders per orbit harmonic
+    traj = orbit.trajectory[:-1]                       # uniform RK4 steps over one period
+    M = traj.shape[0]
+    t = np.arange(M) * orbit.period / M
+    p = system.params
+    _, fe, fd = K.element_response(t, np.ascontiguousarray(traj), p.gidx, p.P, p.PG, p.nharm, p.omega)
+    F = fe + fd
+    Fk = np.fft.fft(F[:, :2 * N], axis=0) / M          # coefficients of exp(+i k w_o t)
+    k = np.fft.fftfreq(M, 1 / M).astype(int)
+    phi = 2 * np.pi * np.arange(n_window) / n_window
+    d = (phi + np.pi) % (2 * np.pi) - np.pi
+    W = np.fft.fft(sensor.weights(d, N)) / n_window     # coefficients of exp(+i l phi)
+    lw = np.fft.fftfreq(n_window, 1 / n_window).astype(int)
+    Wd = dict(zip(lw.tolist(), W))
+    out = {"sun": [], "ring": []}
+    for o in np.atleast_1d(orders):
+        l = int(o) - k * q
+        Wl = np.array([Wd.get(int(v), 0.0) for v in l])
+        for name, cols in (("sun", slice(0, N)), ("ring", slice(N, 2 * N))):
+            c = 0.0
+            for i in range(N):
+                beta = 2 * np.pi * i / N + sensor.angle
+                c = c + np.sum(Fk[:, cols][:, i] * Wl * np.exp(-1j * l * beta))
+            out[name].append(c)
+    sun, ring = np.array(out["sun"]), np.array(out["ring"])
+    return {"sun": 2 * np.abs(sun), "ring": 2 * np.abs(ring), "total": 2 * np.abs(sun + ring)}
+
+
+def periodic_crack_feature(config, n=1, sensor=None):
+    """The crack feature (:class:`epicycle.features.CrackFeature`) of the periodic steady state,
+    from the orbit's Fourier series (:func:`orbit_order_amplitudes`); None if no orbit is found."""
+    import warnings
+
+    from .equations import build_system
+    from .errors import EpicycleWarning
+    from .features import CrackFeature
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EpicycleWarning)
+        system = build_system(config.train, config.mesh, config.operating, config.crack, config.formulation)
+    orbit = find_periodic_orbit(system, n=n, steps_per_period=steps_for(system, 1))
+    if not orbit.converged:
+        return None
+    N = config.train.n_planets
+    a = orbit_order_amplitudes(system, orbit, [N, 1], sensor or config.sensor)
+    return CrackFeature(float(a["sun"][0]), float(a["ring"][0]), float(a["sun"][0] + a["ring"][0]),
+                        float(a["total"][0]), float(a["total"][1]), math.nan, math.nan, N, 0)

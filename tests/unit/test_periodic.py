@@ -152,3 +152,23 @@ def test_speed_sweep_runs_and_marks_resonances():
 def test_periodic_rejects_paper_formulation(fan):
     with pytest.raises(epicycle.ConfigError, match="lagrange"):
         gear_period_map(_system(fan.replace({"model.formulation": "paper"})))
+
+
+def test_fourier_series_feature_equals_finely_sampled_feature(fan):
+    """The order amplitudes from the orbit's Fourier series equal the sampled estimator at 200 kHz
+    (where aliasing of the mesh harmonics is negligible) within 3e-4; at the default 20 kHz the
+    sampled estimator itself is off by about 0.4 % (aliasing), which the test also documents."""
+    from epicycle.features import crack_feature, feature_options
+    from epicycle.periodic import periodic_crack_feature
+    cfg = fan.replace({"crack.length_mm": 60.0, "operating.input_torque_percent": 200.0})
+    four = periodic_crack_feature(cfg)
+    sampled = {}
+    for fs in (20000.0, 200000.0):
+        o = feature_options(cfg, 2, fs=fs)
+        c = cfg.replace({"solver.duration_s": o.duration, "solver.lead_time_s": o.lead_time, "solver.fs_hz": fs})
+        sim = simulate_periodic(c)
+        sampled[fs] = crack_feature(sim.sensor(), sim.dataset)
+    fine, coarse = sampled[200000.0], sampled[20000.0]
+    for name in ("A_sun", "A_ring", "A_channel", "A_fc"):
+        assert getattr(four, name) == pytest.approx(getattr(fine, name), rel=3e-4), name
+    assert abs(coarse.A_sun / fine.A_sun - 1) > 1e-3          # aliasing at 20 kHz
