@@ -58,6 +58,7 @@ _LAZY = {
     "modes": ("modal", "modes"),
     "build_system": ("equations", "build_system"),
     "simulate_periodic": ("periodic", "simulate_periodic"),
+    "periodic_crack_feature": ("periodic", "periodic_crack_feature"),
     "feature_curves": ("features", "feature_curves"),
     "sweep_speed": ("frequency_response", "sweep_speed"),
     "diagnose": ("diagnose", "diagnose"),
