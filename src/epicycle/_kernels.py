@@ -61,6 +61,49 @@ D1, D3, D4 = -12715105075 / 11282082432, 87487479700 / 32700410799, -10690763975
 D5, D6, D7 = 701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29380423
 
 
+@njit(cache=True, inline="always")
+def _phase_groups(s, c, PG, nharm, work):
+    """Per phase group g: the stiffness series of Eq. (9) (odd harmonics by the recurrence
+    S_(h+2) = 2 cos(2u) S_h - S_(h-2)) and sin, cos of (omega t + phi) for Eq. (8), into work[3g:3g+3]."""
+    for g in range(PG.shape[0]):
+        sk = s * PG[g, 0] + c * PG[g, 1]
+        c2 = 1.0 - 2.0 * sk * sk
+        prev = -sk
+        cur = sk
+        series = 0.0
+        for i in range(nharm):
+            series += cur * INV_ODD[i]
+            nxt = 2.0 * c2 * cur - prev
+            prev = cur
+            cur = nxt
+        work[3 * g] = series
+        work[3 * g + 1] = s * PG[g, 2] + c * PG[g, 3]
+        work[3 * g + 2] = c * PG[g, 2] - s * PG[g, 3]
+
+
+@njit(cache=True, inline="always")
+def _element(j, y, n, width, gidx, P, work, s, c, omega):
+    """Deflection x, its rate v, the stiffness k(t) and the elastic deflection f(x, B) of element j."""
+    x = 0.0
+    v = 0.0
+    for k in range(width):
+        x += P[j, GVAL + k] * y[gidx[j, k]]
+        v += P[j, GVAL + k] * y[n + gidx[j, k]]
+    g3 = 3 * gidx[j, width]
+    # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
+    x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
+    v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
+    kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
+    b = P[j, BLASH]                       # backlash, Eq. (12)
+    if x > b:
+        fe = x - b
+    elif x < -b:
+        fe = x + b
+    else:
+        fe = 0.0
+    return x, v, kt, fe
+
+
 @njit(cache=True)
 def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt):
     """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
@@ -76,22 +119,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt):
     n = Minv.shape[0]
     s = np.sin(omega * t)
     c = np.cos(omega * t)
-    for g in range(PG.shape[0]):
-        # stiffness series of Eq. (9): odd harmonics by S_{h+2} = 2 cos(2u) S_h - S_{h-2}
-        sk = s * PG[g, 0] + c * PG[g, 1]
-        c2 = 1.0 - 2.0 * sk * sk
-        prev = -sk
-        cur = sk
-        series = 0.0
-        for i in range(nharm):
-            series += cur * INV_ODD[i]
-            nxt = 2.0 * c2 * cur - prev
-            prev = cur
-            cur = nxt
-        work[3 * g] = series
-        # transmission error of Eq. (8): sin and cos of (omega t + phi)
-        work[3 * g + 1] = s * PG[g, 2] + c * PG[g, 3]
-        work[3 * g + 2] = c * PG[g, 2] - s * PG[g, 3]
+    _phase_groups(s, c, PG, nharm, work)
     for k in range(n):
         qdd[k] = torque[k]
     if Kt is not None:
@@ -99,24 +127,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt):
             for b in range(n):
                 Kt[a, b] = 0.0
     for j in range(m):
-        x = 0.0
-        v = 0.0
-        for k in range(width):
-            x += P[j, GVAL + k] * y[gidx[j, k]]
-            v += P[j, GVAL + k] * y[n + gidx[j, k]]
-        g3 = 3 * gidx[j, width]
-        # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
-        x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
-        v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
-        kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
-        # backlash (Eq. 12)
-        b = P[j, BLASH]
-        if x > b:
-            fe = x - b
-        elif x < -b:
-            fe = x + b
-        else:
-            fe = 0.0
+        x, v, kt, fe = _element(j, y, n, width, gidx, P, work, s, c, omega)
         if Kt is not None and fe != 0.0:
             for a in range(width):
                 for c_ in range(width):
@@ -417,46 +428,18 @@ def element_response(t_arr, Y, gidx, P, PG, nharm, omega):
     m = gidx.shape[0]
     width = gidx.shape[1] - 1
     n = Y.shape[1] // 2
-    g = PG.shape[0]
     X = np.empty((T, m))
     Fe = np.empty((T, m))
     Fd = np.empty((T, m))
-    work = np.empty(3 * g)
+    work = np.empty(3 * PG.shape[0])
     for r in range(T):
         t = t_arr[r]
         s = np.sin(omega * t)
         c = np.cos(omega * t)
-        for q in range(g):
-            sk = s * PG[q, 0] + c * PG[q, 1]
-            c2 = 1.0 - 2.0 * sk * sk
-            prev = -sk
-            cur = sk
-            series = 0.0
-            for i in range(nharm):
-                series += cur * INV_ODD[i]
-                nxt = 2.0 * c2 * cur - prev
-                prev = cur
-                cur = nxt
-            work[3 * q] = series
-            work[3 * q + 1] = s * PG[q, 2] + c * PG[q, 3]
-            work[3 * q + 2] = c * PG[q, 2] - s * PG[q, 3]
+        _phase_groups(s, c, PG, nharm, work)
+        y = Y[r]
         for j in range(m):
-            x = 0.0
-            v = 0.0
-            for k in range(width):
-                x += P[j, GVAL + k] * Y[r, gidx[j, k]]
-                v += P[j, GVAL + k] * Y[r, n + gidx[j, k]]
-            g3 = 3 * gidx[j, width]
-            x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
-            v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
-            kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
-            b = P[j, BLASH]
-            if x > b:
-                fe = x - b
-            elif x < -b:
-                fe = x + b
-            else:
-                fe = 0.0
+            x, v, kt, fe = _element(j, y, n, width, gidx, P, work, s, c, omega)
             X[r, j] = x
             Fe[r, j] = kt * fe
             Fd[r, j] = P[j, DAMP] * v
