@@ -270,7 +270,7 @@ def _write_case(store, spec, index, out, seconds):
 
 def _done_flags(store, spec):
     try:
-        return xr.open_zarr(store)["done"].values
+        return xr.open_zarr(store, consolidated=False)["done"].values
     except Exception:  # noqa: BLE001 - an unreadable flag counts as missing
         return np.zeros(spec.shape, dtype=np.int8)
 
@@ -294,7 +294,7 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
     if not exists:
         _template(spec).to_zarr(store, mode="w", encoding=_encoding(_template(spec)), zarr_format=2)
     else:
-        have = xr.open_zarr(store)
+        have = xr.open_zarr(store, consolidated=False)
         if any(d not in have.sizes for d in spec.dims) or tuple(have.sizes[d] for d in spec.dims) != spec.shape:
             raise ConfigError(f"--resume {store}: the store was made by another sweep spec (dimensions differ)")
     flags = _done_flags(store, spec)
@@ -341,7 +341,7 @@ def open_sweep(store) -> xr.Dataset:
     if not p.exists():
         raise ConfigError(f"sweep store {str(store)!r}: no such store")
     try:
-        ds = xr.open_zarr(str(store)).load()
+        ds = xr.open_zarr(str(store), consolidated=False).load()
     except Exception as exc:  # noqa: BLE001
         raise ConfigError(f"sweep store {str(store)!r}: not a readable Zarr store ({type(exc).__name__})") from None
     if "done" not in ds:

@@ -18,7 +18,7 @@ SPEC = """
 [base]
 preset = "fan2016"
 [axes]
-"crack.length_mm" = [0, 20, 40, 60]
+"crack.length_mm" = [0, 20, 40, 60, 80, 100]
 "operating.input_torque_percent" = [25, 100]
 [run]
 revolutions = 2
@@ -43,29 +43,39 @@ def _cli(*args):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _done_count(store):
+    try:
+        return sweep_status(store)["done"]
+    except Exception:  # noqa: BLE001 - the store may be mid-write or not yet created
+        return 0
+
+
 def test_sigkill_and_resume_is_bit_identical(tmp_path, reference):
-    """Kill the sweep with SIGKILL at random moments (several times), resume until done: every case
-    is present exactly once and every value equals the uninterrupted run's, bit for bit."""
+    """Kill the sweep with SIGKILL three times mid-sweep (after 1, 4 and 7 of 12 cases, plus a
+    random delay), resume until done: every case is present exactly once and every value equals
+    the uninterrupted run's, bit for bit."""
     spec = _spec(tmp_path)
     store = tmp_path / "s.zarr"
     rng = random.Random(4)
     kills = 0
-    for attempt in range(12):
+    for threshold in (1, 4, 7):
         args = [spec, "--out", store, "--threads", "--workers", "2"] + (["--resume"] if store.exists() else [])
         proc = _cli(*args)
-        if kills < 3:
-            time.sleep(rng.uniform(2.0, 5.0))
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGKILL)
-                kills += 1
-            proc.wait()
-            continue
-        out, err = proc.communicate(timeout=300)
-        assert proc.returncode == 0, err[-2000:]
-        break
+        deadline = time.time() + 240
+        while proc.poll() is None and _done_count(store) < threshold and time.time() < deadline:
+            time.sleep(0.05)
+        time.sleep(rng.uniform(0.0, 0.3))
+        assert proc.poll() is None, "the sweep finished before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        kills += 1
+        assert _done_count(store) < 12
+    proc = _cli(spec, "--out", store, "--threads", "--workers", "2", "--resume")
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err[-2000:]
     assert kills == 3
     st = sweep_status(store)
-    assert st == {"total": 8, "done": 8, "failed": 0, "missing": 0}
+    assert st == {"total": 12, "done": 12, "failed": 0, "missing": 0}
     ds = open_sweep(store)
     for v in OUTPUTS:
         np.testing.assert_array_equal(ds[v].values, reference[v].values, err_msg=v)
@@ -123,19 +133,20 @@ def test_failing_case_is_recorded(tmp_path):
     store = tmp_path / "f.zarr"
     run_sweep(load_spec(_spec(tmp_path, text)), store, threads=True, workers=2, progress=False)
     st = sweep_status(store)
-    assert st["failed"] >= 1 and st["done"] + st["failed"] == 8 and st["missing"] == 0
+    assert st["failed"] >= 1 and st["done"] + st["failed"] == 12 and st["missing"] == 0
     assert "divergence" in st["first_failure"] or "diverged" in st["first_failure"]
 
 
 @pytest.mark.parametrize("text,field", [
     (SPEC.replace('"crack.length_mm"', '"crack.lenght_mm"'), "crack.lenght_mm: unknown key"),
-    (SPEC.replace("[0, 20, 40, 60]", "[]"), "axes.crack.length_mm: expected a non-empty list"),
-    (SPEC.replace("[0, 20, 40, 60]", '["a"]'), "expected numbers"),
-    (SPEC.replace("[0, 20, 40, 60]", "[0, -5]"), "crack.length_mm = -5"),
+    (SPEC.replace("[0, 20, 40, 60, 80, 100]", "[]"), "axes.crack.length_mm: expected a non-empty list"),
+    (SPEC.replace("[0, 20, 40, 60, 80, 100]", '["a"]'), "expected numbers"),
+    (SPEC.replace("[0, 20, 40, 60, 80, 100]", "[0, -5]"), "crack.length_mm = -5"),
     (SPEC.replace("revolutions = 2", "revolutions = 0"), "run.revolutions"),
     ("[base]\npreset = 'fan2016'\n", "nothing to sweep"),
 ])
 def test_bad_specs(tmp_path, capsys, text, field):
+    assert text != SPEC
     assert main(["sweep", str(_spec(tmp_path, text)), "--out", str(tmp_path / "x.zarr")]) == 2
     err = [e for e in capsys.readouterr().err.splitlines() if e.startswith("epicycle: error:")]
     assert len(err) == 1 and field in err[0], err
