@@ -128,9 +128,11 @@ def monodromy_python(f, jac, y0, t0, T, n_steps):
 
 def gear_period_map(system, n=1, steps_per_period=1000):
     """The compiled period map of an assembled system over ``n`` mesh periods, starting at t = 0."""
+    from .errors import ConfigError, check_int
     if system.formulation != "lagrange":
-        from .errors import ConfigError
         raise ConfigError("periodic orbits need model.formulation = 'lagrange' (the printed equations diverge)")
+    check_int("--period", n, 1, 64)
+    check_int("steps_per_period", steps_per_period, 4, 10 ** 7)
     p = system.params
     Cd = -np.linalg.solve(system.M, system.damping_matrix)
     T = n * 2 * math.pi / system.omega_m

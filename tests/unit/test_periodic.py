@@ -172,3 +172,10 @@ def test_fourier_series_feature_equals_finely_sampled_feature(fan):
     for name in ("A_sun", "A_ring", "A_channel", "A_fc"):
         assert getattr(four, name) == pytest.approx(getattr(fine, name), rel=3e-4), name
     assert abs(coarse.A_sun / fine.A_sun - 1) > 1e-3          # aliasing at 20 kHz
+
+
+def test_periodic_rejects_bad_period(capsys):
+    from epicycle.cli import main
+    assert main(["periodic", "--period", "0"]) == 2
+    err = [e for e in capsys.readouterr().err.splitlines() if e.startswith("epicycle: error:")]
+    assert len(err) == 1 and "--period = 0" in err[0] and "[1, 64]" in err[0]
