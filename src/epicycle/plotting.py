@@ -103,6 +103,16 @@ def plot_feature_curves(curves, others=()):
     return figs
 
 
+def _fit_panel(ax, x, series, style, mfc, tag, title, xlabel):
+    """Points and their linear fit, one colour per (values, fit, label) in ``series``."""
+    for k, (y, f, label) in enumerate(series):
+        p = ax.plot(x, y, "o", ms=3, mfc=mfc, color=f"C{k}")[0]
+        ax.plot(x, f["slope"] * np.asarray(x) + f["intercept"], style, color=p.get_color(), lw=0.8,
+                label=f"{label}{tag}: R^2 = {f['r2']:.3f}")
+    ax.set(title=title, xlabel=xlabel, ylabel="amplitude at N f_c [N]")
+    ax.legend(fontsize=7)
+
+
 def _feature_figures(curves, figs=None, style="-", mfc=None):
     ds = curves.dataset
     model = ds.attrs.get("crack_model", "")
@@ -137,21 +147,11 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
     axes14[0].legend(fontsize=6)
     fig14.suptitle("Fig. 14 analogue: feature curves for all torques", fontsize=10)
     fits = curves.fits
-    axes = axes15
-    for k, tq in enumerate(torques):
-        f = fits["against_length"][f"{tq:g}"]
-        p = axes[0].plot(L, ds.A_total.sel(torque_percent=tq), "o", ms=3, mfc=mfc, color=f"C{k}")[0]
-        axes[0].plot(L, f["slope"] * L + f["intercept"], style, color=p.get_color(), lw=0.8,
-                     label=f"{tq:g} %{tag}: R^2 = {f['r2']:.3f}")
-    axes[0].set(title="A_sun + A_ring against crack length", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
-    axes[0].legend(fontsize=7)
-    for k, l in enumerate(L[:: max(1, len(L) // 5)]):
-        f = fits["against_torque"][f"{l:g}"]
-        p = axes[1].plot(torques, ds.A_total.sel(length_mm=l), "o", ms=3, mfc=mfc, color=f"C{k}")[0]
-        axes[1].plot(torques, f["slope"] * torques + f["intercept"], style, color=p.get_color(), lw=0.8,
-                     label=f"{l:g} mm{tag}: R^2 = {f['r2']:.3f}")
-    axes[1].set(title="A_sun + A_ring against torque", xlabel="torque [%]", ylabel="amplitude at N f_c [N]")
-    axes[1].legend(fontsize=7)
+    by_torque = [(ds.A_total.sel(torque_percent=tq), fits["against_length"][f"{tq:g}"], f"{tq:g} %") for tq in torques]
+    _fit_panel(axes15[0], L, by_torque, style, mfc, tag, "A_sun + A_ring against crack length", "crack length [mm]")
+    by_length = [(ds.A_total.sel(length_mm=l), fits["against_torque"][f"{l:g}"], f"{l:g} mm")
+                 for l in L[:: max(1, len(L) // 5)]]
+    _fit_panel(axes15[1], torques, by_length, style, mfc, tag, "A_sun + A_ring against torque", "torque [%]")
     fig15.suptitle("Fig. 15 analogue: total response with linear fits", fontsize=10)
     return [fig13, fig14, fig15]
 
