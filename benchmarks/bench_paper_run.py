@@ -57,6 +57,12 @@ def numpy_rhs(system):
     return f
 
 
+def _timed(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 def rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
@@ -84,6 +90,14 @@ def main():
     rss1 = rss_mb()
     info = sim.status.info
     kernel = min(times)
+    # the same loop stepping across the contact changes, as scipy's RK45 does
+    opts_noev = SolverOptions(Dopri5(rtol=1e-6, atol=1e-12, events=False), duration=2.0, fs=20000.0)
+    times_noev = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        sim_noev = epicycle.simulate(cfg, opts_noev)
+        times_noev.append(time.perf_counter() - t0)
+    info_noev = sim_noev.status.info
 
     # baseline
     lead = cfg.train.teeth_ring / epicycle.characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm).f_m
@@ -103,6 +117,24 @@ def main():
     diff_all = np.max(np.abs(F_base - F_ep)) / scale
     first = sol.t <= lead + 0.01
     diff_early = np.max(np.abs(F_base[first] - F_ep[first])) / scale
+    # accuracy: each run against an rtol = 1e-10 reference over the first 10 ms of the kept window
+    # (later on the 50 % case's trajectories separate: it is irregular)
+    def short(method):
+        return epicycle.simulate(cfg, SolverOptions(method, duration=0.01, fs=20000.0)).dataset.F_sp.values
+    F_ref = short(Dopri5(rtol=1e-10, atol=1e-16))
+    acc = {"events": np.max(np.abs(F_ep[:200] - F_ref)) / scale,
+           "no events": np.max(np.abs(sim_noev.dataset.F_sp.values[:200] - F_ref)) / scale,
+           "scipy": np.max(np.abs(F_base[:200] - F_ref)) / scale}
+    # work against precision of the default loop
+    wp = []
+    for rtol in (1e-6, 1e-5, 1e-4):
+        for ev in (True, False):
+            m = Dopri5(rtol=rtol, atol=rtol * 1e-6, events=ev)
+            best = min(_timed(lambda: epicycle.simulate(cfg, SolverOptions(m, duration=2.0, fs=20000.0)))
+                       for _ in range(3))
+            st = epicycle.simulate(cfg, SolverOptions(m, duration=2.0, fs=20000.0)).status.info
+            err = np.max(np.abs(short(m) - F_ref)) / scale
+            wp.append((rtol, ev, best, st["rhs_calls"], err))
     steps_base = (sol.t.size, sol.nfev)
     scale_t = (lead + 2.0) / (lead + args.baseline_duration)   # integrated span, lead time included
     t_base_2s = t_base * scale_t
@@ -120,6 +152,8 @@ def main():
          f"{info['accepted_steps']:,} acc / {info['rejected_steps']:,} rej", f"{info['rhs_calls']:,}",
          f"tracemalloc {peak_ep / 2**20:.1f} MiB, RSS +{rss1 - rss0:.0f} MiB"),
         ("  of which the compiled loop", f"{info['wall_time_s'] * 1e3:9.1f} ms", "", "", ""),
+        ("epicycle, events=False (best of %d)" % args.repeat, f"{min(times_noev) * 1e3:9.1f} ms",
+         f"{info_noev['accepted_steps']:,} acc / {info_noev['rejected_steps']:,} rej", f"{info_noev['rhs_calls']:,}", ""),
         (f"numpy RHS + solve_ivp RK45 ({args.baseline_duration:g} s)", f"{t_base * 1e3:9.1f} ms",
          f"status {sol.status}", f"{steps_base[1]:,}", f"tracemalloc {peak_base / 2**20:.1f} MiB, RSS +{rss2 - rss1:.0f} MiB"),
     ]
@@ -135,9 +169,17 @@ def main():
     print(f"max |F_sp difference| / max |F_sp|, first 10 ms:   {diff_early:8.1e}")
     print(f"max |F_sp difference| / max |F_sp|, whole window:  {diff_all:8.1e}   (the 50 % case is not periodic:"
           " nearby trajectories separate)")
+    print(f"error of F_sp vs rtol 1e-10, first 10 ms:  epicycle {acc['events']:.1e}, events=False "
+          f"{acc['no events']:.1e}, scipy RK45 {acc['scipy']:.1e}")
+    print()
+    print("work against precision (60 mm, 50 %, 2 s; error vs rtol 1e-10 over the first 10 ms):")
+    print(f"{'rtol':>8s} {'events':>7s} {'wall':>9s} {'rhs calls':>11s} {'error':>9s}")
+    for rtol, ev, best, calls, err in wp:
+        print(f"{rtol:8.0e} {str(ev):>7s} {best * 1e3:6.0f} ms {calls:11,d} {err:9.1e}")
     print(json.dumps({"epicycle_s": kernel, "baseline_s": t_base, "baseline_duration_s": args.baseline_duration,
                       "ratio": t_base_2s / kernel, "first_call_s": first_call, "import_and_first_call_s": first_call_all, "diff_early": diff_early,
-                      "diff_all": diff_all, "epicycle_rhs_calls": info["rhs_calls"], "baseline_rhs_calls": steps_base[1]}))
+                      "diff_all": diff_all, "epicycle_rhs_calls": info["rhs_calls"], "baseline_rhs_calls": steps_base[1],
+                      "no_events_s": min(times_noev), "no_events_rhs_calls": info_noev["rhs_calls"], "error_vs_ref": acc}))
 
 
 if __name__ == "__main__":

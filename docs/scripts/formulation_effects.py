@@ -49,7 +49,7 @@ for name, (M, G, H) in variants.items():
     p = s.params
     t_out = np.linspace(0.0, 0.2, 5)
     Y, code, t_stop, where, stats = K.dopri5_solve(np.zeros(2 * s.n_dof), 0.0, 0.2, t_out, 1e-6, 1e-12, 1e-6, 1e-3,
-                                                   10 ** 7, 1.0, False, *p)
+                                                   10 ** 7, 1.0, False, True, np.zeros(2 * s.n_dof), *p)
     verdict = "runs 0.2 s" if code == K.SUCCESS else f"stops at t = {t_stop * 1e3:.2f} ms (status {code})"
     print(f"{name:70s} {min(nonzero):16.1f} {unstable:15d}  {verdict}")
     spectra[name] = ", ".join(f"{m.frequency:.0f}" for m in res.modes if m.kind != "rigid-body")

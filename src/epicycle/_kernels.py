@@ -42,6 +42,7 @@ def njit(**kw):
     return _njit(error_model="numpy", fastmath=_FAST, **kw)
 
 SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
+FREE = 2        # contact state 'decided by the deflection' (see rhs)
 MAX_WIDTH = 4   # DOFs one element may couple (4: a sun mesh with a compliant post)
 GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK = 0, 4, 8, 9, 10, 11, 12, 13
 N_COLUMNS = 14
@@ -83,7 +84,7 @@ def _phase_groups(s, c, PG, nharm, work):
 
 @njit(cache=True, inline="always")
 def _element(j, y, n, width, gidx, P, work, s, c, omega):
-    """Deflection x, its rate v, the stiffness k(t) and the elastic deflection f(x, B) of element j."""
+    """Deflection x, its rate v and the stiffness k(t) of element j."""
     x = 0.0
     v = 0.0
     for k in range(width):
@@ -94,25 +95,41 @@ def _element(j, y, n, width, gidx, P, work, s, c, omega):
     x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
     v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
     kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
-    b = P[j, BLASH]                       # backlash, Eq. (12)
+    return x, v, kt
+
+
+@njit(cache=True, inline="always")
+def _contact(x, b):
+    """Contact state of a mesh with half backlash b (Eq. (12)): 1 drive flank, -1 back flank, 0 apart."""
     if x > b:
-        fe = x - b
-    elif x < -b:
-        fe = x + b
-    else:
-        fe = 0.0
-    return x, v, kt, fe
+        return 1
+    if x < -b:
+        return -1
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _elastic(x, b, state):
+    """The elastic deflection f(x, B) of Eq. (12) on the branch ``state`` (its linear extension
+    beyond the branch's end: the event-located stepper keeps a branch for a whole step)."""
+    if state > 0:
+        return x - b
+    if state < 0:
+        return x + b
+    return 0.0
 
 
 @njit(cache=True)
-def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt):
+def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt=None, state=None, xv=None):
     """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
 
     ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
     group (meshes with the same phases, e.g. all meshes of in-phase planets) are computed once.
     With an (n x n) array ``Kt`` the tangent stiffness Kt = H diag(k(t) [|x| > B]) G is also
-    assembled (the damping part H diag(c) G is constant); with ``Kt=None`` numba compiles a
-    version without that code (dead-branch pruning on the None argument).
+    assembled (the damping part H diag(c) G is constant).  ``state`` (int array, one entry per
+    element) imposes each element's contact branch (1, 0, -1; FREE: decided by x); ``xv`` (2m
+    floats) receives the deflections x and rates v.  Omitted (None) arguments are compiled out
+    (numba prunes the dead branches).
     """
     m = gidx.shape[0]
     width = gidx.shape[1] - 1
@@ -127,7 +144,15 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt):
             for b in range(n):
                 Kt[a, b] = 0.0
     for j in range(m):
-        x, v, kt, fe = _element(j, y, n, width, gidx, P, work, s, c, omega)
+        x, v, kt = _element(j, y, n, width, gidx, P, work, s, c, omega)
+        b = P[j, BLASH]
+        if xv is not None:
+            xv[j] = x
+            xv[m + j] = v
+        if state is not None and state[j] != FREE:
+            fe = _elastic(x, b, state[j])
+        else:
+            fe = _elastic(x, b, _contact(x, b))
         if Kt is not None and fe != 0.0:
             for a in range(width):
                 for c_ in range(width):
@@ -144,10 +169,10 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt):
 
 
 @njit(cache=True)
-def _error_norm(y, ynew, err, rtol, atol):
+def _error_norm(y, ynew, err, rtol, atol, floor):
     acc = 0.0
     for i in range(y.size):
-        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
+        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]), floor[i])
         acc += (err[i] / sc) ** 2
     return np.sqrt(acc / y.size)
 
@@ -164,19 +189,94 @@ def _check_state(y, n, max_dev):
     return -1, SUCCESS
 
 
+@njit(cache=True, inline="always")
+def _hermite(g0, d0, g1, d1, th):
+    """Cubic Hermite interpolant on [0, 1] with values g0, g1 and slopes d0, d1 (per unit th)."""
+    th2 = th * th
+    th3 = th2 * th
+    return ((2 * th3 - 3 * th2 + 1) * g0 + (th3 - 2 * th2 + th) * d0
+            + (-2 * th3 + 3 * th2) * g1 + (th3 - th2) * d1)
+
+
+@njit(cache=True, inline="always")
+def _first_exit(g0, d0, g1, d1, th_min):
+    """First th in (th_min, 1] where the Hermite cubic of (g0, d0, g1, d1) turns negative, else 2.
+
+    g >= 0 is the condition of a contact branch (e.g. g = x - B on the drive flank).  g0 < 0 (a
+    branch entered a rounding error early) counts as 0.  A root at or below ``th_min`` (a grazing
+    contact, or one just switched) is not an event: the stepper then corrects the branch at the
+    end of the step.
+    """
+    g0 = max(g0, 0.0)
+    # Bernstein control points of the cubic all >= 0: g >= 0 on [0, 1] (convex hull), no exit
+    if g1 >= 0.0 and g0 + d0 / 3.0 >= 0.0 and g1 - d1 / 3.0 >= 0.0:
+        return 2.0
+    # interval ends: 0, the cubic's turning points inside (0, 1), 1
+    c3 = 2 * g0 + d0 - 2 * g1 + d1          # g = c3 th^3 + c2 th^2 + d0 th + g0
+    c2 = -3 * g0 - 2 * d0 + 3 * g1 - d1
+    pts = np.empty(4)
+    npt = 1
+    pts[0] = 0.0
+    qa, qb, qc = 3 * c3, 2 * c2, d0        # g' = qa th^2 + qb th + qc
+    if abs(qa) > 1e-300:
+        disc = qb * qb - 4 * qa * qc
+        if disc > 0:
+            sq = np.sqrt(disc)
+            r1 = (-qb - sq) / (2 * qa)
+            r2 = (-qb + sq) / (2 * qa)
+            if r1 > r2:
+                r1, r2 = r2, r1
+            if 0.0 < r1 < 1.0:
+                pts[npt] = r1
+                npt += 1
+            if 0.0 < r2 < 1.0:
+                pts[npt] = r2
+                npt += 1
+    elif abs(qb) > 1e-300:
+        r1 = -qc / qb
+        if 0.0 < r1 < 1.0:
+            pts[npt] = r1
+            npt += 1
+    pts[npt] = 1.0
+    npt += 1
+    ga = g0
+    for k in range(npt - 1):
+        lo = pts[k]
+        hi = pts[k + 1]
+        gb = _hermite(g0, d0, g1, d1, hi)
+        if ga >= 0.0 and gb < 0.0:     # monotone on [lo, hi]: bisect
+            for _ in range(50):
+                mid = 0.5 * (lo + hi)
+                if _hermite(g0, d0, g1, d1, mid) >= 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+                if hi - lo < 1e-12:
+                    break
+            return hi if hi > th_min else 2.0
+        ga = gb
+    return 2.0
+
+
 @njit(cache=True)
-def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step,
+def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events, floor,
                  gidx, P, PG, Minv, torque, nharm, omega):
     """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
 
-    With ``fixed_step`` true every step has size h0 (no error control; for order tests).
+    Error norm: RMS of err_i / (atol + rtol max(|y_i|, |y_new_i|, floor_i)).  With ``fixed_step``
+    true every step has size h0 (no error control; for order tests).  With ``events`` true the
+    contact changes of Eq. (12) are located: each step keeps every mesh on the contact branch it
+    started on (a smooth right-hand side), a branch exit inside an accepted step is found on the
+    cubic Hermite interpolant of the deflection, and the step is cut there (the state from the
+    step's dense output), so no step straddles a kink of f(x, B).
 
     Returns (Y, status, t_stop, where, stats) with Y[k] the state at t_out[k] (NaN after a
     failure), ``where`` the index of the offending state component (-1 if none) and stats
-    = [accepted, rejected, rhs calls].
+    = [accepted, rejected, rhs calls, located contact changes].
     """
     nn = y0.size
     n = nn // 2
+    m = gidx.shape[0]
     Y = np.full((t_out.size, nn), np.nan)
     y = y0.copy()
     ynew = np.empty(nn)
@@ -192,11 +292,21 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     r5 = np.empty(nn)
     work = np.empty(3 * PG.shape[0])
     qdd = np.empty(n)
-    stats = np.zeros(3, dtype=np.int64)
+    xv0 = np.empty(2 * m)
+    xv1 = np.empty(2 * m)
+    state = np.full(m, FREE, dtype=np.int64)
+    th_e = np.empty(m)
+    ns_e = np.zeros(m, dtype=np.int64)
+    stats = np.zeros(4, dtype=np.int64)
+    use_events = events and not fixed_step
     t = t0
     h = min(h0, t_end - t0)
-    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None)
+    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None, state, xv0)
     stats[2] += 1
+    if use_events:
+        for e in range(m):
+            # with B = 0 the drive-flank branch x - 0 is Eq. (12) for every x: it never changes
+            state[e] = _contact(xv0[e], P[e, BLASH]) if P[e, BLASH] != 0.0 else 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
         j += 1
@@ -219,26 +329,26 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         # one Dormand-Prince step from (t, y) with k1 = f(t, y) (inlined: a call costs ~25 %)
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
-        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, None)
+        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, None)
+        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, None)
+        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k5, work, qdd, None)
+        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k5, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-        rhs(t + h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k6, work, qdd, None)
+        rhs(t + h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k6, work, qdd, None, state)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
-        rhs(t + h, ynew, gidx, P, PG, Minv, torque, nharm, omega, k7, work, qdd, None)
+        rhs(t + h, ynew, gidx, P, PG, Minv, torque, nharm, omega, k7, work, qdd, None, state, xv1)
         for i in range(nn):
             err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
-        en = _error_norm(y, ynew, err, rtol, atol)
+        en = _error_norm(y, ynew, err, rtol, atol, floor)
         if not np.isfinite(en):
             en = 1e10
         # PI step-size control (Hairer, Norsett & Wanner, Solving ODE I, IV.2; beta = 0.04)
@@ -247,8 +357,39 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         h_old = h
         if en <= 1.0 or fixed_step:
             stats[0] += 1
-            t_new = t + h
-            if j < t_out.size and t_out[j] <= t_new:
+            # the first contact change inside the step, if any
+            th_ev = 2.0
+            e_ev = -1
+            if use_events:
+                for e in range(m):
+                    b = P[e, BLASH]
+                    th_e[e] = 2.0
+                    if b == 0.0:        # no backlash: f(x, 0) = x has no kink
+                        continue
+                    x0 = xv0[e]
+                    d0 = h * xv0[m + e]
+                    x1 = xv1[e]
+                    d1 = h * xv1[m + e]
+                    if state[e] == 1:
+                        th = _first_exit(x0 - b, d0, x1 - b, d1, 1e-6)
+                        ns = 0
+                    elif state[e] == -1:
+                        th = _first_exit(-x0 - b, -d0, -x1 - b, -d1, 1e-6)
+                        ns = 0
+                    else:
+                        th = _first_exit(b - x0, -d0, b - x1, -d1, 1e-6)
+                        ns = 1
+                        th2 = _first_exit(x0 + b, d0, x1 + b, d1, 1e-6)
+                        if th2 < th:
+                            th = th2
+                            ns = -1
+                    th_e[e] = th
+                    ns_e[e] = ns
+                    if th < th_ev:
+                        th_ev = th
+                        e_ev = e
+            t_new = t + h if e_ev < 0 else t + th_ev * h
+            if e_ev >= 0 or (j < t_out.size and t_out[j] <= t_new):
                 for i in range(nn):
                     r5[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i])
                 while j < t_out.size and t_out[j] <= t_new:
@@ -260,10 +401,43 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                         r4 = d - h * k7[i] - r3
                         Y[j, i] = y[i] + th * (d + th1 * (r3 + th * (r4 + th1 * r5[i])))
                     j += 1
-            t = t_new
-            for i in range(nn):
-                y[i] = ynew[i]
-                k1[i] = k7[i]
+            if e_ev >= 0:
+                # cut the step at the contact change: state from the dense output, new branch
+                th = th_ev
+                th1 = 1.0 - th
+                for i in range(nn):
+                    d = ynew[i] - y[i]
+                    r3 = h * k1[i] - d
+                    r4 = d - h * k7[i] - r3
+                    tmp[i] = y[i] + th * (d + th1 * (r3 + th * (r4 + th1 * r5[i])))
+                t = t_new
+                for i in range(nn):
+                    y[i] = tmp[i]
+                # every mesh leaving its branch at the same moment (identical planets do)
+                for e in range(m):
+                    if th_e[e] <= th_ev + 1e-6:
+                        state[e] = ns_e[e]
+                        stats[3] += 1
+                rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None, state, xv0)
+                stats[2] += 1
+            else:
+                t = t_new
+                for i in range(nn):
+                    y[i] = ynew[i]
+                    k1[i] = k7[i]
+                for i in range(2 * m):
+                    xv0[i] = xv1[i]
+                if use_events:
+                    # a branch left within th_min of the start (grazing): correct it here
+                    changed = False
+                    for e in range(m):
+                        ce = _contact(xv0[e], P[e, BLASH])
+                        if ce != state[e] and P[e, BLASH] != 0.0:
+                            state[e] = ce
+                            changed = True
+                    if changed:
+                        rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None, state, xv0)
+                        stats[2] += 1
             where, code = _check_state(y, n, max_dev)
             if where >= 0:
                 status = code
@@ -305,7 +479,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
-    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, f0, work, qdd, None)
+    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, f0, work, qdd)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -439,7 +613,8 @@ def element_response(t_arr, Y, gidx, P, PG, nharm, omega):
         _phase_groups(s, c, PG, nharm, work)
         y = Y[r]
         for j in range(m):
-            x, v, kt, fe = _element(j, y, n, width, gidx, P, work, s, c, omega)
+            x, v, kt = _element(j, y, n, width, gidx, P, work, s, c, omega)
+            fe = _elastic(x, P[j, BLASH], _contact(x, P[j, BLASH]))
             X[r, j] = x
             Fe[r, j] = kt * fe
             Fd[r, j] = P[j, DAMP] * v

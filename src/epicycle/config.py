@@ -82,7 +82,7 @@ SCHEMA = {
     "solver": {
         "method": (_STR,), "rtol": (_NUM, 1e-14, 0.1), "atol": (_NUM, 1e-20, 1e-2),
         "first_step_s": (_NUM, 1e-15, 1, "s"), "max_step_s": (_NUM, 1e-12, 1, "s"),
-        "rk4_step_s": (_NUM, 1e-12, 1e-2, "s"),
+        "rk4_step_s": (_NUM, 1e-12, 1e-2, "s"), "events": (_BOOL,),
         "duration_s": (_NUM, 1e-6, 1e4, "s"), "lead_time_s": (_NUM, 0, 1e4, "s"), "fs_hz": (_NUM, 1, 1e8, "Hz"),
         "max_steps": (_INT, 1, 10 ** 12), "divergence_limit_rad": (_NUM, 1e-9, 1e6, "rad"),
     },
@@ -291,7 +291,7 @@ class Config:
             raise ConfigError(f"solver.method = {name!r}: not known (accepted: {', '.join(map(repr, METHODS))})")
         if name == "dopri5":
             kw = {k2: s[k] for k, k2 in (("rtol", "rtol"), ("atol", "atol"), ("first_step_s", "first_step"),
-                                         ("max_step_s", "max_step")) if k in s}
+                                         ("max_step_s", "max_step"), ("events", "events")) if k in s}
         else:
             kw = {"step": s["rk4_step_s"]} if "rk4_step_s" in s else {}
         method = METHODS[name](**kw)

@@ -270,13 +270,16 @@ def warnings_for(system: System) -> list[str]:
     return out
 
 
-def mesh_response(system: System, t, q, qdot):
+def mesh_response(system: System, t, q, qdot, state=None):
     """Mesh deflections, stiffness and forces along a trajectory (vectorised, SI units).
 
     Parameters
     ----------
     t : ndarray, shape (T,)
     q, qdot : ndarray, shape (T, n)
+    state : ndarray of int, shape (m,), optional
+        Contact branch of each element (:func:`epicycle.mesh.contact_state`) to evaluate Eq. (12)
+        on; default: the branch the deflection is on.
 
     Returns
     -------
@@ -298,7 +301,10 @@ def mesh_response(system: System, t, q, qdot):
     x = q @ system.G.T + crack - e
     xdot = qdot @ system.G.T + crack_rate - edot
     k = p.kmean + p.kvar * series
-    f_el = k * mesh_models.backlash(x, p.blash)
+    if state is None:
+        f_el = k * mesh_models.backlash(x, p.blash)
+    else:
+        f_el = k * mesh_models.backlash_branch(x, p.blash, np.asarray(state))
     f_d = p.damp * xdot
     return {"x": x, "xdot": xdot, "k": k, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}
 
@@ -321,14 +327,15 @@ def static_equilibrium(system: System):
     return q, a.kmean * (x - a.blash)
 
 
-def rhs_python(system: System, t: float, y: np.ndarray) -> np.ndarray:
+def rhs_python(system: System, t: float, y: np.ndarray, state=None) -> np.ndarray:
     """Readable right-hand side dy/dt, the twin of :func:`epicycle._kernels.rhs`.
 
     Composes the pure mesh models of :mod:`epicycle.mesh`: deflections from Eq. (7)/(17), forces
-    from Eq. (9), (12), (13) and (8), accelerations from M qdd = T - H F.
+    from Eq. (9), (12), (13) and (8), accelerations from M qdd = T - H F.  ``state`` imposes the
+    contact branch of every element (see :func:`mesh_response`).
     """
     n = system.n_dof
     q, qdot = y[:n], y[n:]
-    r = mesh_response(system, np.array([t]), q[None, :], qdot[None, :])
+    r = mesh_response(system, np.array([t]), q[None, :], qdot[None, :], state)
     qdd = np.linalg.solve(system.M, system.torque - system.H @ r["F"][0])
     return np.concatenate([qdot, qdd])

@@ -18,7 +18,7 @@ import numpy as np
 from .errors import ConfigError, check_int, check_range
 
 __all__ = [
-    "mean_mesh_stiffness", "mesh_stiffness", "backlash", "mesh_damping", "transmission_error",
+    "mean_mesh_stiffness", "mesh_stiffness", "backlash", "contact_state", "backlash_branch", "mesh_damping", "transmission_error",
     "transmission_error_rate", "MeshParameters", "square_wave_series", "parker_lin_phases", "phasing_class",
 ]
 
@@ -115,6 +115,41 @@ def backlash(x, half_backlash):
     x = np.asarray(x, dtype=float)
     b = np.asarray(half_backlash, dtype=float)
     return np.where(x > b, x - b, np.where(x < -b, x + b, 0.0))
+
+
+def contact_state(x, half_backlash):
+    """Which branch of Eq. (12) a deflection is on: 1 drive flank (x > B), -1 back flank
+    (x < -B), 0 teeth apart (|x| <= B).
+
+    Parameters
+    ----------
+    x : array_like
+        Mesh deflection [m].
+    half_backlash : array_like
+        Half backlash B [m].
+
+    Returns
+    -------
+    ndarray of int
+    """
+    x = np.asarray(x, dtype=float)
+    b = np.asarray(half_backlash, dtype=float)
+    return np.where(x > b, 1, np.where(x < -b, -1, 0))
+
+
+def backlash_branch(x, half_backlash, state):
+    """Eq. (12) evaluated on a given branch ``state`` (1, 0, -1; see :func:`contact_state`) and
+    its linear extension past the branch's end [m].  ``backlash(x, B)`` equals
+    ``backlash_branch(x, B, contact_state(x, B))``; an event-located integrator keeps each mesh on
+    one branch for a whole step, so that no step straddles the kink.
+
+    References
+    ----------
+    Fan et al. 2016, Eq. (12).
+    """
+    x = np.asarray(x, dtype=float)
+    b = np.asarray(half_backlash, dtype=float)
+    return np.where(state > 0, x - b, np.where(state < 0, x + b, 0.0))
 
 
 def mesh_damping(damping_ratio, k_mean, mass_1, mass_2=None):

@@ -15,18 +15,23 @@ class Dopri5:
 
     ``rtol``/``atol`` act on the state (angles [rad] and angular velocities [rad/s]) with the
     usual mixed norm  sqrt(mean((err_i / (atol + rtol max(|y_i|, |y_new_i|)))^2)) <= 1.
+    ``events=True`` (default) locates every contact change of Eq. (12) and cuts the step there
+    (docs/model.md, section "Numerics"); ``False`` steps across them like scipy's ``solve_ivp``.
     """
 
     rtol: float = 1e-6
     atol: float = 1e-12
     first_step: float = 1e-6
     max_step: float = 1e-3
+    events: bool = True
 
     def __post_init__(self):
         check_range("solver.rtol", self.rtol, 1e-14, 1e-1)
         check_range("solver.atol", self.atol, 1e-20, 1e-2)
         check_range("solver.first_step_s", self.first_step, 0, 1, lo_open=True, unit="s")
         check_range("solver.max_step_s", self.max_step, 0, 1, lo_open=True, unit="s")
+        if not isinstance(self.events, bool):
+            raise ConfigError(f"solver.events = {self.events!r}: accepted true or false")
 
     name = "dopri5"
 

@@ -189,7 +189,7 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=1000, tol=1e
 def _march(system, y0, duration):
     p = system.params
     Y, code, *_ = K.dopri5_solve(np.ascontiguousarray(y0), 0.0, duration, np.array([duration]), 1e-6, 1e-12,
-                                 1e-7, 1e-3, 10 ** 7, 1.0, False, *p)
+                                 1e-7, 1e-3, 10 ** 7, 1.0, False, True, np.zeros(y0.size), *p)
     return Y[0].copy() if code == K.SUCCESS else None
 
 
@@ -236,7 +236,7 @@ def simulate_periodic(config, n=1, duration=None, fs=None, lead_time=None):
     order = np.argsort(tau)
     p = system.params
     Y, code, t_stop, where, stats = K.dopri5_solve(orbit.y0, 0.0, orbit.period, tau[order], 1e-10, 1e-15, 1e-7, 1e-4,
-                                                   10 ** 7, 1.0, False, *p)
+                                                   10 ** 7, 1.0, False, True, np.zeros(orbit.y0.size), *p)
     Ys = np.empty_like(Y)
     Ys[order] = Y
     wall = _time.perf_counter() - wall

@@ -77,7 +77,7 @@ def simulate(config: Config, options: SolverOptions | None = None) -> Simulation
     else:
         Y, code, t_stop, where, stats = _kernels.dopri5_solve(
             y0, 0.0, t_end, t_sorted, method.rtol, method.atol, method.first_step, method.max_step,
-            options.max_steps, options.divergence_limit, False, *p)
+            options.max_steps, options.divergence_limit, False, method.events, np.zeros(y0.size), *p)
     wall = time.perf_counter() - wall
     Y_all = np.empty_like(Y)
     Y_all[order] = Y
@@ -98,16 +98,20 @@ def _warm_up(method, y0, p):
     if isinstance(method, RK4):
         _kernels.rk4_solve(y0, 0.0, 0.0, empty, 1.0, 1, 1.0, *p)
     else:
-        _kernels.dopri5_solve(y0, 0.0, 0.0, empty, 1e-6, 1e-12, 1e-6, 1e-3, 1, 1.0, False, *p)
+        _kernels.dopri5_solve(y0, 0.0, 0.0, empty, 1e-6, 1e-12, 1e-6, 1e-3, 1, 1.0, False, True, np.zeros(y0.size), *p)
 
 
 def _status(system, code, t_stop, where, stats, wall, method, options, Y):
     names = [f"theta_{d}" for d in system.dof_names] + [f"omega_{d}" for d in system.dof_names]
     info = dict(accepted_steps=int(stats[0]), rejected_steps=int(stats[1]), rhs_calls=int(stats[2]),
                 wall_time_s=wall, t_stop_s=float(t_stop), method=method.name)
+    located = ""
+    if len(stats) > 3:
+        info["contact_changes"] = int(stats[3])
+        located = f", {stats[3]:,} contact changes located" if getattr(method, "events", False) else ""
     if code == _kernels.SUCCESS:
         msg = (f"success: {stats[0]:,} steps accepted, {stats[1]:,} rejected, "
-               f"{stats[2]:,} right-hand-side calls, {wall * 1e3:.1f} ms")
+               f"{stats[2]:,} right-hand-side calls{located}, {wall * 1e3:.1f} ms")
         return SolverStatus(True, "success", msg, info)
     state = names[where] if 0 <= where < len(names) else "state"
     if code == _kernels.DIVERGED:

@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import _kernels as K
+from .mesh import contact_state
 
-__all__ = ["dopri5_step", "dopri5", "rk4"]
+__all__ = ["dopri5_step", "dense", "first_exit", "dopri5", "rk4"]
 
 A = [
     [],
@@ -47,29 +48,103 @@ def dense(y, y_new, k, h, theta):
     return y + theta * (d + (1 - theta) * (r3 + theta * (r4 + (1 - theta) * r5)))
 
 
-def dopri5(f, t0, t_end, y0, t_out, rtol=1e-6, atol=1e-12, h0=1e-6, h_max=1e-3):
-    """Adaptive DOPRI5 from t0 to t_end; returns (states at t_out, accepted, rejected)."""
+def first_exit(g0, d0, g1, d1, th_min=1e-6, grid=None):
+    """First th in (th_min, 1] at which the cubic Hermite interpolant of (g0, d0, g1, d1) turns
+    negative (None if it does not): the readable twin of the kernel's ``_first_exit``, by the
+    same rule (a start below 0 counts as 0; roots at or below th_min are not events), found by
+    bracketing on the cubic's turning points and bisection."""
+    g0 = max(g0, 0.0)
+    c3, c2 = 2 * g0 + d0 - 2 * g1 + d1, -3 * g0 - 2 * d0 + 3 * g1 - d1
+    g = np.polynomial.Polynomial([g0, d0, c2, c3])
+    turning = sorted(r.real for r in g.deriv().roots() if abs(r.imag) < 1e-300 and 0 < r.real < 1)
+    ends = [0.0, *turning, 1.0]
+    for lo, hi in zip(ends[:-1], ends[1:]):
+        if g(lo) >= 0 > g(hi):
+            while hi - lo >= 1e-12:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if g(mid) >= 0 else (lo, mid)
+            return hi if hi > th_min else None
+    return None
+
+
+def _branch_exits(state, x0, v0, x1, v1, b, h):
+    """For every mesh: (th of its first branch exit in the step or None, the branch it enters)."""
+    out = []
+    for e in range(len(state)):
+        d0, d1 = h * v0[e], h * v1[e]
+        if b[e] == 0:                           # no backlash, no kink
+            out.append((None, state[e]))
+        elif state[e] == 1:
+            out.append((first_exit(x0[e] - b[e], d0, x1[e] - b[e], d1), 0))
+        elif state[e] == -1:
+            out.append((first_exit(-x0[e] - b[e], -d0, -x1[e] - b[e], -d1), 0))
+        else:
+            up = first_exit(b[e] - x0[e], -d0, b[e] - x1[e], -d1)
+            down = first_exit(x0[e] + b[e], d0, x1[e] + b[e], d1)
+            if down is not None and (up is None or down < up):
+                out.append((down, -1))
+            else:
+                out.append((up, 1))
+    return out
+
+
+def dopri5(f, t0, t_end, y0, t_out, rtol=1e-6, atol=1e-12, h0=1e-6, h_max=1e-3, events=None):
+    """Adaptive DOPRI5 from t0 to t_end; returns (states at t_out, accepted, rejected).
+
+    ``events = (deflections, B)`` turns on the kernel's contact-change location: then ``f`` is
+    called as ``f(t, y, state)``, ``deflections(t, y)`` returns the element deflections and rates
+    (x, v) and ``B`` the half backlashes; every step keeps each element on the branch it started
+    on and is cut at the first branch exit (the kernel's algorithm, step by step).
+    """
     t, y, h = t0, np.asarray(y0, float).copy(), min(h0, t_end - t0)
     out = np.full((len(t_out), y.size), np.nan)
     j = 0
     while j < len(t_out) and t_out[j] <= t0:
         out[j] = y
         j += 1
-    k1 = f(t, y)
+    if events is None:
+        rhs = lambda t, y, state: f(t, y)      # noqa: E731
+        deflections, state = None, None
+    else:
+        rhs = f
+        deflections, B = events
+        # with B = 0 the drive-flank branch x - 0 is Eq. (12) for every x: it never changes
+        state = np.where(B == 0, 1, contact_state(deflections(t, y)[0], B))
+    k1 = rhs(t, y, state)
     facold, rejected_last, accepted, rejected = 1e-4, False, 0, 0
     while t < t_end:
         h = min(h, t_end - t)
-        y_new, err, k = dopri5_step(f, t, y, h, k1)
+        y_new, err, k = dopri5_step(lambda tt, yy: rhs(tt, yy, state), t, y, h, k1)
         scale = atol + rtol * np.maximum(np.abs(y), np.abs(y_new))
         en = float(np.sqrt(np.mean((err / scale) ** 2)))
         fac11 = en ** 0.17
         fac = max(0.1, min(5.0, fac11 / facold ** 0.04 / 0.9))
         if en <= 1.0:
             accepted += 1
-            while j < len(t_out) and t_out[j] <= t + h:
+            cut = None
+            if events is not None:
+                exits = _branch_exits(state, *deflections(t, y), *deflections(t + h, y_new), B, h)
+                found = [th for th, _ in exits if th is not None]
+                cut = min(found) if found else None
+            t_stop = t + h if cut is None else t + cut * h
+            while j < len(t_out) and t_out[j] <= t_stop:
                 out[j] = dense(y, y_new, k, h, (t_out[j] - t) / h)
                 j += 1
-            t, y, k1 = t + h, y_new, k[6]
+            if cut is not None:                 # restart at the contact change, on the new branch
+                y = dense(y, y_new, k, h, cut)
+                state = state.copy()
+                for e, (th, new) in enumerate(exits):
+                    if th is not None and th <= cut + 1e-6:
+                        state[e] = new
+                t = t_stop
+                k1 = rhs(t, y, state)
+            else:
+                t, y, k1 = t_stop, y_new, k[6]
+                if events is not None:          # a grazing exit (within th_min): fix the branch
+                    now = np.where(B == 0, state, contact_state(deflections(t, y)[0], B))
+                    if np.any(now != state):
+                        state = now
+                        k1 = rhs(t, y, state)
             h_new = min(h / fac, h_max)
             h = min(h_new, h) if rejected_last else h_new
             facold, rejected_last = max(en, 1e-4), False

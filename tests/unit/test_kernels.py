@@ -6,7 +6,7 @@ import scipy.integrate._ivp.rk as scipy_rk
 
 from epicycle import _kernels as K
 from epicycle import stepping
-from epicycle.equations import build_system, rhs_python
+from epicycle.equations import build_system, mesh_response, rhs_python
 
 
 def _system(cfg):
@@ -85,7 +85,7 @@ def test_compiled_dopri5_equals_python_twin(fan):
     system = _system(_smooth(fan).replace({"crack.length_mm": 20.0}))
     y0 = np.zeros(2 * system.n_dof)
     t_out = np.linspace(0, 1e-3, 11)
-    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, 1e-3, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0, False,
+    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, 1e-3, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0, False, False, np.zeros(y0.size),
                                                    *system.params)
     Yp, acc, rej = stepping.dopri5(lambda t, y: rhs_python(system, t, y), 0.0, 1e-3, y0, t_out)
     assert code == K.SUCCESS and stats[0] == acc and stats[1] == rej
@@ -105,7 +105,7 @@ def test_compiled_rk4_equals_python_twin(fan):
 
 def _reference_state(system, T):
     y0 = np.zeros(2 * system.n_dof)
-    Y, code, *_ = K.dopri5_solve(y0, 0.0, T, np.array([T]), 1e-12, 1e-18, 1e-7, 1e-5, 10 ** 7, 1.0, False,
+    Y, code, *_ = K.dopri5_solve(y0, 0.0, T, np.array([T]), 1e-12, 1e-18, 1e-7, 1e-5, 10 ** 7, 1.0, False, True, np.zeros(y0.size),
                                  *system.params)
     assert code == K.SUCCESS
     return Y[0]
@@ -132,7 +132,7 @@ def test_compiled_dopri5_convergence_order_5(fan):
     for n_steps in (50, 100, 200):
         h = T / n_steps
         Y, code, t_stop, where, stats = K.dopri5_solve(np.zeros(2 * system.n_dof), 0.0, T, np.array([T]), 1e-6, 1e-12,
-                                                       h, 1.0, 10 ** 6, 1.0, True, *system.params)
+                                                       h, 1.0, 10 ** 6, 1.0, True, False, np.zeros(2 * system.n_dof), *system.params)
         assert code == K.SUCCESS and stats[0] >= n_steps and stats[1] == 0
         errs.append(np.max(np.abs(Y[0] - ref)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -152,3 +152,76 @@ def test_compiled_element_response_equals_mesh_response(fan, case):
     r = mesh_response(system, t, Y[:, :n], Y[:, n:])
     for a, b in ((x, r["x"]), (fe, r["F_elastic"]), (fd, r["F_damping"])):
         assert np.max(np.abs(a - b)) <= 1e-9 * max(np.max(np.abs(b)), 1e-300)
+
+
+def test_compiled_event_located_dopri5_equals_python_twin(fan):
+    """Contact changes located: the 60 mm / 50 % case separates its teeth within the first 0.3 ms."""
+    system = _system(fan.replace({"crack.length_mm": 60.0}))
+    y0 = np.zeros(2 * system.n_dof)
+    T = 6e-4
+    t_out = np.linspace(0, T, 13)
+    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, T, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0, False,
+                                                   True, np.zeros(y0.size), *system.params)
+    n = system.n_dof
+
+    def deflections(t, y):
+        r = mesh_response(system, np.array([t]), y[None, :n], y[None, n:])
+        return r["x"][0], r["xdot"][0]
+
+    Yp, acc, rej = stepping.dopri5(lambda t, y, s: rhs_python(system, t, y, s), 0.0, T, y0, t_out,
+                                   events=(deflections, system.arrays.blash))
+    assert code == K.SUCCESS and stats[3] > 0, stats
+    assert stats[0] == acc and stats[1] == rej
+    _close(Y, Yp, rtol=1e-8)
+
+
+def test_first_exit_finds_the_first_sign_change():
+    """Property: on random cubics the kernel's branch exit is a sign change with none before it."""
+    rng = np.random.default_rng(5)
+    th = np.linspace(0, 1, 20001)
+    found = 0
+    for _ in range(400):
+        g0, d0, g1, d1 = abs(rng.normal()), rng.normal() * 3, rng.normal(), rng.normal() * 3
+        g = stepping_cubic(g0, d0, g1, d1, th)
+        r = K._first_exit(g0, d0, g1, d1, 1e-6)
+        assert (r == 2.0) == (stepping.first_exit(g0, d0, g1, d1) is None)
+        if r == 2.0:
+            assert np.all(g >= -1e-12)
+        else:
+            found += 1
+            assert abs(r - stepping.first_exit(g0, d0, g1, d1)) < 1e-11
+            assert stepping_cubic(g0, d0, g1, d1, r) < 0 <= stepping_cubic(g0, d0, g1, d1, r - 1e-11)
+            assert np.all(g[th < r - 1e-4] >= 0)
+    assert 50 < found < 350
+
+
+def stepping_cubic(g0, d0, g1, d1, th):
+    th = np.asarray(th, float)
+    return ((2 * th ** 3 - 3 * th ** 2 + 1) * g0 + (th ** 3 - 2 * th ** 2 + th) * d0
+            + (-2 * th ** 3 + 3 * th ** 2) * g1 + (th ** 3 - th ** 2) * d1)
+
+
+def test_event_location_converges_with_the_tolerance(fan):
+    """Analytic property: with every contact change located the error of the 60 mm / 50 % start-up
+    (to an rtol 1e-12 reference) falls in proportion to rtol; stepping across the kinks it does
+    not (measured: 2e-7 vs 1e-5 at rtol 1e-6, 2e-9 at 1e-8)."""
+    system = _system(fan.replace({"crack.length_mm": 60.0}))
+    n = system.n_dof
+    T = 0.01
+    t_out = np.linspace(0, T, 2001)
+
+    def run(rtol, events):
+        Y, code, _, _, stats = K.dopri5_solve(np.zeros(2 * n), 0.0, T, t_out, rtol, rtol * 1e-6, 1e-6, 1e-3, 10 ** 7,
+                                              1.0, False, events, np.zeros(2 * n), *system.params)
+        assert code == K.SUCCESS
+        return mesh_response(system, t_out, Y[:, :n], Y[:, n:])["F"], stats
+
+    ref, _ = run(1e-12, True)
+    scale = np.max(np.abs(ref))
+    err = {}
+    for rtol in (1e-6, 1e-8):
+        for ev in (True, False):
+            F, stats = run(rtol, ev)
+            err[rtol, ev] = np.max(np.abs(F - ref)) / scale
+    assert err[1e-6, True] < 1e-6 and err[1e-8, True] < 1e-8, err
+    assert err[1e-6, True] < err[1e-6, False] / 10, err

@@ -113,7 +113,7 @@ def test_orbit_equals_long_time_march_and_floquet_agrees(fan):
     T = orbit.period
     t_end = 300 * T
     Y, code, *_ = K.dopri5_solve(np.zeros(2 * s.n_dof), 0.0, t_end, np.array([t_end]), 1e-10, 1e-15, 1e-7, 1e-4,
-                                 10 ** 7, 1.0, False, *s.params)
+                                 10 ** 7, 1.0, False, True, np.zeros(2 * s.n_dof), *s.params)
     n = s.n_dof
     x_march = mesh_response(s, np.array([t_end]), Y[:, :n], Y[:, n:])["x"][0]
     x_orbit = mesh_response(s, np.array([0.0]), orbit.y0[None, :n], orbit.y0[None, n:])["x"][0]
