@@ -58,6 +58,8 @@ def _parser():
     p.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate [Hz] (default 20000)")
     p.add_argument("--method", choices=["dopri5", "rk4"], help="time stepper (default dopri5)")
     p.add_argument("--rtol", type=float, help="relative tolerance of dopri5 (default 1e-6)")
+    p.add_argument("--no-events", dest="events", action="store_const", const=False, default=None,
+                   help="step across contact changes instead of locating them (as scipy's solve_ivp does)")
     _sensor_args(p)
     p.add_argument("--out", metavar="FILE.nc", help="write the result (with the sensor channels) as netCDF")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure of planet 1's mesh forces")
@@ -195,6 +197,8 @@ def _load(args):
                       ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed")):
         if getattr(args, attr, None) is not None:
             changes[key] = getattr(args, attr)
+    if getattr(args, "events", None) is False:
+        changes["solver.events"] = False
     return cfg.replace(changes) if changes else cfg
 
 

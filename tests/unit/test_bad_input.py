@@ -54,6 +54,7 @@ def test_cli_bad_arguments(capsys, argv, field):
     ("\ndamping_ratio = 0.03", "\ndamping_ratioo = 0.03", "mesh.damping_ratioo: unknown key"),
     ("formulation = \"lagrange\"", "formulation = \"newton\"", "model.formulation"),
     ("method = \"dopri5\"", "method = \"euler\"", "solver.method"),
+    ("events = true", "events = \"yes\"", "solver.events"),
     ("module_mm = 2.75", "module_mm = 2.75\nbase_radius_ring_mm = 180.0", "gears.base_radius_ring_mm = 180"),
     ("[gears]", "[gear]", "[gear]: unknown section"),
     ("error_phase_sun_planet_deg = 0.0", "error_phase_sun_planet_deg = [0.0, 1.0]", "mesh.error_phase_sun_planet_deg"),
