@@ -258,6 +258,17 @@ def _first_exit(g0, d0, g1, d1, th_min):
     return 2.0
 
 
+@njit(cache=True, inline="always")
+def _dense(out, y, ynew, k1, k7, r5, h, th):
+    """Hairer's continuous extension of the step (y -> ynew, size h) at fraction th, into out."""
+    th1 = 1.0 - th
+    for i in range(y.size):
+        d = ynew[i] - y[i]
+        r3 = h * k1[i] - d
+        r4 = d - h * k7[i] - r3
+        out[i] = y[i] + th * (d + th1 * (r3 + th * (r4 + th1 * r5[i])))
+
+
 @njit(cache=True)
 def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events, floor,
                  gidx, P, PG, Minv, torque, nharm, omega):
@@ -393,23 +404,11 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                 for i in range(nn):
                     r5[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i])
                 while j < t_out.size and t_out[j] <= t_new:
-                    th = (t_out[j] - t) / h
-                    th1 = 1.0 - th
-                    for i in range(nn):
-                        d = ynew[i] - y[i]
-                        r3 = h * k1[i] - d
-                        r4 = d - h * k7[i] - r3
-                        Y[j, i] = y[i] + th * (d + th1 * (r3 + th * (r4 + th1 * r5[i])))
+                    _dense(Y[j], y, ynew, k1, k7, r5, h, (t_out[j] - t) / h)
                     j += 1
             if e_ev >= 0:
                 # cut the step at the contact change: state from the dense output, new branch
-                th = th_ev
-                th1 = 1.0 - th
-                for i in range(nn):
-                    d = ynew[i] - y[i]
-                    r3 = h * k1[i] - d
-                    r4 = d - h * k7[i] - r3
-                    tmp[i] = y[i] + th * (d + th1 * (r3 + th * (r4 + th1 * r5[i])))
+                _dense(tmp, y, ynew, k1, k7, r5, h, th_ev)
                 t = t_new
                 for i in range(nn):
                     y[i] = tmp[i]
