@@ -38,6 +38,17 @@ def reference(tmp_path_factory):
     return run_sweep(spec, d / "ref.zarr", threads=True, workers=2, progress=False)
 
 
+#: the SIGKILL test's sweep: cases long enough (~0.2 s each) that a kill lands mid-sweep
+SPEC_KILL = SPEC.replace("revolutions = 2", "revolutions = 8")
+
+
+@pytest.fixture(scope="module")
+def reference_kill(tmp_path_factory):
+    d = tmp_path_factory.mktemp("refk")
+    spec = load_spec(_spec(d, SPEC_KILL))
+    return run_sweep(spec, d / "refk.zarr", threads=True, workers=2, progress=False)
+
+
 def _cli(*args):
     return subprocess.Popen([sys.executable, "-m", "epicycle.cli", "sweep", *map(str, args), "--no-progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -50,12 +61,12 @@ def _done_count(store):
         return 0
 
 
-def test_sigkill_and_resume_is_bit_identical(tmp_path, reference):
+def test_sigkill_and_resume_is_bit_identical(tmp_path, reference_kill):
     """Kill the sweep with SIGKILL three times (once 1, 3 and 5 of 12 cases are done, plus a random
     delay), resume until done: every case is present exactly once and every value equals the
     uninterrupted run's, bit for bit.  A kill may land after the last write (during shut-down),
     which is a valid moment too; the first one always leaves most cases missing."""
-    spec = _spec(tmp_path)
+    spec = _spec(tmp_path, SPEC_KILL)
     store = tmp_path / "s.zarr"
     rng = random.Random(4)
     kills, done_at_kill = 0, []
@@ -80,7 +91,7 @@ def test_sigkill_and_resume_is_bit_identical(tmp_path, reference):
     assert st == {"total": 12, "done": 12, "failed": 0, "missing": 0}
     ds = open_sweep(store)
     for v in OUTPUTS:
-        np.testing.assert_array_equal(ds[v].values, reference[v].values, err_msg=v)
+        np.testing.assert_array_equal(ds[v].values, reference_kill[v].values, err_msg=v)
     assert (ds["done"].values == 1).all()
 
 
