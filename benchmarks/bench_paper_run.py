@@ -26,6 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import epicycle
+from epicycle import _kernels as K
 from epicycle.equations import build_system, mesh_response
 from epicycle.options import Dopri5, SolverOptions
 
@@ -184,7 +185,6 @@ def main():
     floor = np.concatenate([W * 1.0, W])          # |angle| ~ Omega x 1 s (mid-run), |speed| ~ Omega
     t_short = lead + np.arange(200) / 20000
     t_long = lead + np.arange(40000) / 20000
-    from epicycle import _kernels as K
     p = system.params
     Ya, _, _, _, st_short = K.dopri5_solve(np.zeros(2 * n), 0.0, lead + 0.01, t_short, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 8,
                                            1.0, False, False, floor, *p)

@@ -259,6 +259,22 @@ def _first_exit(g0, d0, g1, d1, th_min):
 
 
 @njit(cache=True, inline="always")
+def _branch_exit(state, x0, d0, x1, d1, b):
+    """(th, new branch): where in a step (deflection x0 -> x1, slopes d0, d1 per unit th) a mesh
+    with half backlash b leaves its contact branch ``state``, and the branch it enters (th = 2:
+    it stays)."""
+    if state == 1:
+        return _first_exit(x0 - b, d0, x1 - b, d1, 1e-6), 0
+    if state == -1:
+        return _first_exit(-x0 - b, -d0, -x1 - b, -d1, 1e-6), 0
+    up = _first_exit(b - x0, -d0, b - x1, -d1, 1e-6)
+    down = _first_exit(x0 + b, d0, x1 + b, d1, 1e-6)
+    if down < up:
+        return down, -1
+    return up, 1
+
+
+@njit(cache=True, inline="always")
 def _dense(out, y, ynew, k1, k7, r5, h, th):
     """Hairer's continuous extension of the step (y -> ynew, size h) at fraction th, into out."""
     th1 = 1.0 - th
@@ -377,23 +393,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                     th_e[e] = 2.0
                     if b == 0.0:        # no backlash: f(x, 0) = x has no kink
                         continue
-                    x0 = xv0[e]
-                    d0 = h * xv0[m + e]
-                    x1 = xv1[e]
-                    d1 = h * xv1[m + e]
-                    if state[e] == 1:
-                        th = _first_exit(x0 - b, d0, x1 - b, d1, 1e-6)
-                        ns = 0
-                    elif state[e] == -1:
-                        th = _first_exit(-x0 - b, -d0, -x1 - b, -d1, 1e-6)
-                        ns = 0
-                    else:
-                        th = _first_exit(b - x0, -d0, b - x1, -d1, 1e-6)
-                        ns = 1
-                        th2 = _first_exit(x0 + b, d0, x1 + b, d1, 1e-6)
-                        if th2 < th:
-                            th = th2
-                            ns = -1
+                    th, ns = _branch_exit(state[e], xv0[e], h * xv0[m + e], xv1[e], h * xv1[m + e], b)
                     th_e[e] = th
                     ns_e[e] = ns
                     if th < th_ev:
