@@ -169,10 +169,10 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt=None, s
 
 
 @njit(cache=True)
-def _error_norm(y, ynew, err, rtol, atol, floor):
+def _error_norm(y, ynew, err, rtol, atol):
     acc = 0.0
     for i in range(y.size):
-        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]), floor[i])
+        sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
         acc += (err[i] / sc) ** 2
     return np.sqrt(acc / y.size)
 
@@ -286,11 +286,11 @@ def _dense(out, y, ynew, k1, k7, r5, h, th):
 
 
 @njit(cache=True)
-def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events, floor,
+def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events,
                  gidx, P, PG, Minv, torque, nharm, omega):
     """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
 
-    Error norm: RMS of err_i / (atol + rtol max(|y_i|, |y_new_i|, floor_i)).  With ``fixed_step``
+    Error norm: RMS of err_i / (atol + rtol max(|y_i|, |y_new_i|)).  With ``fixed_step``
     true every step has size h0 (no error control; for order tests).  With ``events`` true the
     contact changes of Eq. (12) are located: each step keeps every mesh on the contact branch it
     started on (a smooth right-hand side), a branch exit inside an accepted step is found on the
@@ -375,7 +375,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         for i in range(nn):
             err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
-        en = _error_norm(y, ynew, err, rtol, atol, floor)
+        en = _error_norm(y, ynew, err, rtol, atol)
         if not np.isfinite(en):
             en = 1e10
         # PI step-size control (Hairer, Norsett & Wanner, Solving ODE I, IV.2; beta = 0.04)

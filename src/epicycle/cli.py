@@ -214,37 +214,35 @@ def _cmd_simulate(args, cfg=None):
     if args.out:
         summ["netcdf"] = str(sim.to_netcdf(args.out, sensor=cfg.sensor))
     if getattr(args, "sensor_plot", None) and summ.get("samples"):
-        from .plotting import plot_sensor
-        from .spectrum import Spectrum, amplitude_spectrum, characteristic_lines
-        sig = sim.sensor(cfg.sensor)
-        plot_sensor(sig).savefig(f"{args.sensor_plot}-time.png", dpi=110)
-        f, A = amplitude_spectrum(sig.total.values, sig.attrs["fs_hz"])
-        fr0 = sim.frequencies
-        spec = Spectrum(f, A, lines=characteristic_lines(fr0, 2.2 * fr0["f_m"], n_planets=cfg.train.n_planets),
-                        meta={"title": "sensor channel (sun + ring), flat-top window"})
-        spec.plot(f_max=2.2 * fr0["f_m"]).savefig(f"{args.sensor_plot}-spectrum.png", dpi=110)
+        from .spectrum import sensor_spectrum
+        sim.sensor(cfg.sensor).plot().savefig(f"{args.sensor_plot}-time.png", dpi=110)
+        spec = sensor_spectrum(sim, cfg.sensor)
+        spec.plot(f_max=spec.meta["f_max"]).savefig(f"{args.sensor_plot}-spectrum.png", dpi=110)
         summ["sensor_figures"] = [f"{args.sensor_plot}-time.png", f"{args.sensor_plot}-spectrum.png"]
     if args.plot:
-        fig = sim.plot(planet=1)
+        fig = sim.plot()
         fig.savefig(args.plot, dpi=110)
         summ["figure"] = args.plot
     fr = sim.frequencies
     summ.update(config=cfg.name, crack_length_mm=cfg.crack.length_mm, crack_post=cfg.crack.post,
                 crack_severity=cfg.crack.severity, input_torque_Nm=cfg.operating.input_torque,
                 sun_speed_rpm=cfg.operating.sun_speed_rpm, formulation=cfg.formulation,
-                f_c_hz=fr["f_c"], f_m_hz=fr["f_m"], periodicity_message=sim.periodicity.message)
+                f_c_hz=fr.f_c, f_m_hz=fr.f_m, periodicity_message=sim.periodicity.message,
+                references=[r.to_dict() for r in sim.references])
     lines = [
         f"{cfg.name}: crack {cfg.crack.length_mm:g} mm on post {cfg.crack.post} ({cfg.crack.severity}), "
         f"T_D = {cfg.operating.input_torque:.1f} N m, sun {cfg.operating.sun_speed_rpm:g} r/min, {cfg.formulation}",
         f"solver: {sim.status.message}",
         f"periodicity: {sim.periodicity.message}",
-        f"f_c = {fr['f_c']:.3f} Hz, f_m = {fr['f_m']:.2f} Hz",
+        f"f_c = {fr.f_c:.3f} Hz, f_m = {fr.f_m:.2f} Hz",
     ]
     if summ.get("samples"):
         for v in ("F_sp", "F_rp"):
             lines.append(f"{v} mean [N] per planet: " + ", ".join(f"{a:.1f}" for a in summ[f"{v}_mean_N"]))
-        lines.append("contact loss (sun, ring) per planet: " + ", ".join(
-            f"{a:.0%}/{b:.0%}" for a, b in zip(summ["contact_loss_fraction_sp"], summ["contact_loss_fraction_rp"])))
+        lines.append("teeth separated (sun, ring) per planet: " + ", ".join(
+            f"{a:.0%}/{b:.0%}" for a, b in zip(summ["separated_fraction_sp"], summ["separated_fraction_rp"])))
+        lines.append("back-flank contact (sun, ring) per planet: " + ", ".join(
+            f"{a:.0%}/{b:.0%}" for a, b in zip(summ["back_flank_fraction_sp"], summ["back_flank_fraction_rp"])))
     for key in ("netcdf", "figure", "sensor_figures"):
         if key in summ:
             lines.append(f"wrote {summ[key]}")
@@ -400,7 +398,8 @@ def _cmd_reproduce(args):
     counts = {}
     for c in rep.claims:
         counts[c.verdict] = counts.get(c.verdict, 0) + 1
-    res = {"report": str(path), "verdicts": counts, "claims": [c.__dict__ for c in rep.claims], "timings_s": rep.timings}
+    res = {"report": str(path), "verdicts": counts, "claims": [c.__dict__ for c in rep.claims], "timings_s": rep.timings,
+           "warnings": rep.warnings, "references": [r.to_dict() for r in rep.references]}
     text = [f"wrote {path}"] + [f"[{c.verdict}] {c.item}: {c.epicycle}" for c in rep.claims]
     text.append("verdicts: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     _print(res, args.json, "\n".join(text))
@@ -408,15 +407,9 @@ def _cmd_reproduce(args):
 
 
 def _cmd_periodic(args):
-    import warnings as _w
-
-    from .equations import build_system
-    from .periodic import find_periodic_orbit, steps_for
+    from .periodic import periodic_orbit
     cfg = _load(args)
-    with _w.catch_warnings():
-        _w.simplefilter("ignore", EpicycleWarning)
-        s = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation)
-    o = find_periodic_orbit(s, n=args.period, steps_per_period=steps_for(s, 1))
+    o = periodic_orbit(cfg, n=args.period)
     res = {"converged": o.converged, "stable": o.stable, "period_s": o.period, "mesh_periods": o.n,
            "iterations": o.iterations, "residual": o.residual, "message": o.message,
            "floquet_multipliers_abs": sorted((float(abs(m)) for m in o.multipliers), reverse=True)}
@@ -502,6 +495,22 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
         _PLAIN_SHOWWARNING(message, category, filename, lineno, file, line)
 
 
+#: library fields and parameters named in errors -> the command-line flags that set them
+_FLAGS = {"operating.sun_speed_rpm": "--sun-speed", "operating.input_torque_Nm": "--torque",
+          "operating.input_torque_percent": "--torque", "crack.length_mm": "--crack-length",
+          "crack.post": "--crack-post", "solver.duration_s": "--duration", "solver.lead_time_s": "--lead-time",
+          "solver.fs_hz": "--fs", "solver.rtol": "--rtol", "sensor.angle_deg": "--sensor-angle",
+          "sensor.noise_snr_db": "--noise-snr", "periodic.n_periods": "--period", "diagnose.feature": "--feature",
+          "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers"}
+
+
+def _with_flag(message: str) -> str:
+    """A library error with the command-line flag of the field it names appended."""
+    field = message.split(" ", 1)[0].rstrip(":")
+    flag = _FLAGS.get(field)
+    return f"{message} (command line: {flag})" if flag else message
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
@@ -515,7 +524,7 @@ def main(argv=None) -> int:
         try:
             return handler(args)
         except ConfigError as exc:
-            print(f"epicycle: error: {exc}", file=sys.stderr)
+            print(f"epicycle: error: {_with_flag(str(exc))}", file=sys.stderr)
             return 2
         except BrokenPipeError:  # output piped into head & co.
             return 0

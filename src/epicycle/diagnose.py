@@ -62,7 +62,7 @@ class Calibration:
 
 def _order(feature, n_planets):
     if feature not in FEATURES:
-        raise SignalError(f"--feature {feature!r}: not known (accepted: {', '.join(FEATURES)})")
+        raise SignalError(f"diagnose.feature = {feature!r}: not known (accepted: {', '.join(FEATURES)})")
     return 1 if feature == "fc" else n_planets
 
 
@@ -119,9 +119,19 @@ class Diagnosis:
     messages: tuple = ()
     calibration_key: str = ""
     extra: dict = field(default_factory=dict)
+    calibration: Calibration | None = None
+
+    def plot(self, ax=None):
+        """The calibration curve, the measured feature and the estimate; returns the figure
+        (delegates to :func:`epicycle.plotting.plot_diagnosis`)."""
+        from .plotting import plot_diagnosis
+        return plot_diagnosis(self, ax=ax)
 
     def to_dict(self):
         d = dict(self.__dict__)
+        cal = d.pop("calibration")
+        if cal is not None:
+            d["calibration"] = {"lengths_mm": list(cal.lengths_mm), "values": list(cal.values), "key": cal.key}
         d["interval_mm"] = list(self.interval_mm)
         d["candidates"] = [list(c) for c in self.candidates]
         d["messages"] = list(self.messages)
@@ -228,4 +238,4 @@ def diagnose(sig: Signal, config, feature="fc", calib: Calibration | None = None
             post, conf = None, None
     sev = severity(max(best[0], 0.0)) if best[0] > 0.5 * (L[1] - L[0]) else "crack-free"
     return Diagnosis(best[0], (best[1], best[2]), sev, post, conf, feature, value, sigma, K,
-                     tuple(candidates), tuple(msgs), calib.key)
+                     tuple(candidates), tuple(msgs), calib.key, calibration=calib)

@@ -31,7 +31,8 @@ from .mesh import MeshParameters
 from .operating import OperatingPoint
 from .train import GearTrain, characteristic_frequencies
 
-__all__ = ["FORMULATIONS", "KernelParams", "System", "build_system", "rhs_python", "mesh_response", "static_equilibrium"]
+__all__ = ["FORMULATIONS", "KernelParams", "System", "as_system", "rhs_python", "mesh_response", "static_equilibrium",
+           "warnings_for"]
 
 FORMULATIONS = ("lagrange", "paper")
 
@@ -77,6 +78,48 @@ class System:
     H: np.ndarray
     arrays: MeshArrays
     omega_m: float
+    config: object = None
+
+    @classmethod
+    def from_config(cls, config, warn: bool = True) -> "System":
+        """The model of a :class:`~epicycle.config.Config`: the one way the package builds a model.
+
+        With ``warn`` (default) the model's warnings (:func:`warnings_for`) are raised once, here, as
+        :class:`~epicycle.errors.EpicycleWarning`; analyses that build many models (the case runner)
+        pass ``warn=False`` and keep the warnings in their results.
+        """
+        return cls.assemble(config.train, config.mesh, config.operating, config.crack, config.formulation,
+                            warn=warn, config=config)
+
+    @classmethod
+    def assemble(cls, train: GearTrain, mesh: MeshParameters, operating: OperatingPoint,
+                 crack: CarrierCrack | None = None, formulation: str = "lagrange", warn: bool = True,
+                 config=None) -> "System":
+        """Assemble the model from its parts (for parts that no configuration describes, e.g. a
+        train with edited radii); :meth:`from_config` is the usual entry.
+
+        Warns (:class:`~epicycle.errors.EpicycleWarning`) when the crack's imposed mesh displacement
+        exceeds the backlash more than tenfold, when the torques are unbalanced and when explicit radii
+        disagree with the teeth.
+        """
+        system = _assemble(cls, train, mesh, operating, crack, formulation, config)
+        if warn:
+            level = _caller_stacklevel()
+            for w in system.warnings:
+                warnings.warn(w, EpicycleWarning, stacklevel=level)
+        return system
+
+    @cached_property
+    def warnings(self) -> tuple:
+        """Plain-text warnings about this model (:func:`warnings_for`)."""
+        return tuple(warnings_for(self))
+
+    def element_response(self, t, Y):
+        """Deflection x [m], elastic force and damping force [N] of every element at the states
+        ``Y`` (T, 2n) at times ``t`` (T,), by the compiled pass (twin: :func:`mesh_response`)."""
+        p = self.params
+        return _kernels.element_response(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(Y, dtype=float),
+                                         p.gidx, p.P, p.PG, p.nharm, p.omega)
 
     @cached_property
     def params(self) -> KernelParams:
@@ -179,15 +222,24 @@ def _matrices(train: GearTrain, formulation: str, compliant: bool = False):
     return M, G, H
 
 
-def build_system(train: GearTrain, mesh: MeshParameters, operating: OperatingPoint,
-                 crack: CarrierCrack | None = None, formulation: str = "lagrange",
-                 warn: bool = True) -> System:
-    """Assemble the model.
+def _caller_stacklevel() -> int:
+    """The ``stacklevel`` that attributes a warning to the first caller outside the epicycle package."""
+    import os
+    import sys
+    pkg = os.path.dirname(os.path.abspath(__file__))
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(pkg + os.sep):
+        frame = frame.f_back
+        level += 1
+    return level
 
-    Warns (:class:`~epicycle.errors.EpicycleWarning`) when the crack's imposed mesh displacement
-    exceeds the backlash more than tenfold, when the torques are unbalanced and when explicit radii
-    disagree with the teeth.
-    """
+
+def as_system(model, warn: bool = True) -> System:
+    """``model`` itself if it is a :class:`System`, else ``System.from_config(model, warn)``."""
+    return model if isinstance(model, System) else System.from_config(model, warn=warn)
+
+
+def _assemble(cls, train, mesh, operating, crack, formulation, config):
     crack = crack or CarrierCrack()
     crack.validate(train.n_planets)
     if mesh.n_planets != train.n_planets:
@@ -220,11 +272,7 @@ def build_system(train: GearTrain, mesh: MeshParameters, operating: OperatingPoi
         damp = np.concatenate([damp, 2 * crack.post_damping_ratio * np.sqrt(k_post * train.mass_planet)])
     arrays = MeshArrays(kmean=kmean, kvar=kvar, kcos=np.cos(kphase), ksin=np.sin(kphase), blash=blash, damp=damp,
                         eamp=eamp, ecos=np.cos(ephase), esin=np.sin(ephase), crack=d)
-    system = System(train, mesh, operating, crack, formulation, M, G, H, arrays, omega)
-    if warn:
-        for w in warnings_for(system):
-            warnings.warn(w, EpicycleWarning, stacklevel=2)
-    return system
+    return cls(train, mesh, operating, crack, formulation, M, G, H, arrays, omega, config)
 
 
 def sparse_rows(G, H, width=3):

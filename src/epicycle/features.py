@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,10 +25,11 @@ import xarray as xr
 from .crack import table4
 from .errors import ConfigError, check_int
 from .options import SolverOptions
-from .sensor import Sensor, sensor_signals
+from .sensor import Sensor
 from .spectrum import order_amplitudes
 
-__all__ = ["CrackFeature", "crack_feature", "FeatureCurves", "feature_curves", "TABLE4_LENGTHS", "feature_options"]
+__all__ = ["CrackFeature", "crack_feature", "FeatureCase", "CASE_OUTPUTS", "FeatureCurves", "feature_curves",
+           "TABLE4_LENGTHS", "feature_options"]
 
 TABLE4_LENGTHS = tuple(float(v) for v in table4()[0])
 
@@ -60,11 +60,10 @@ def crack_feature(signals: xr.Dataset, dataset: xr.Dataset | None = None, post: 
     vibration caused by Planet gear 1" of Figs. 13-14); otherwise those are NaN.  ``A_fc`` is the
     amplitude of the summed channel at 1 x f_c.
     """
-    fr = json.loads(signals.attrs["frequencies_json"])
     N = int(signals.attrs["n_planets"])
     fs = float(signals.attrs["fs_hz"])
     t0 = float(signals.time.values[0])
-    f_c = fr["f_c"]
+    f_c = float(signals.attrs["f_c_hz"])
     amps = {}
     for name in ("sun", "ring", "total"):
         a, K = order_amplitudes(signals[name].values, fs, f_c, [N], t0=t0)
@@ -88,45 +87,62 @@ def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:
                          fs=fs, max_steps=base.max_steps, divergence_limit=base.divergence_limit)
 
 
-def _run_case(task, indicators=False, signal_samples=None):
-    """One case (a configuration change set); runs in a worker process.
+#: the per-case scalar outputs of a feature case (:meth:`FeatureCase.run`), defined once: the feature
+#: curves and the sweep store hold exactly these
+CASE_OUTPUTS = ("A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
+                "mean_F_sp_cracked", "mean_F_sp_others")
 
-    Returns the feature amplitudes, status, periodicity and mean loads; with ``indicators`` also
-    the condition-indicator table of the sensor's summed channel (``"indicators"``), with
-    ``signal_samples`` the first that many samples of that channel (``"signal"``).
-    """
-    import warnings
 
-    from .config import Config
-    from .errors import EpicycleWarning
-    from .solve import simulate
-    data, source, changes, sensor, revolutions, fs = task
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", EpicycleWarning)
-        cfg = Config(data, source).replace(changes)
-        sim = simulate(cfg, feature_options(cfg, revolutions, fs))
-    if not sim.status.ok or sim.dataset.sizes["time"] < 2:
-        return {"status": sim.status.message, "periodicity": "unknown"}
-    sig = sensor_signals(sim.dataset, sensor)
-    f = crack_feature(sig, sim.dataset, cfg.crack.post)
-    means = sim.dataset.F_sp.mean("time").values
-    out = dict(f.to_dict(), status="success", periodicity=sim.periodicity.verdict,
-               mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
-               mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
-    if indicators:
-        from .indicators import indicator_table
-        from .io import Signal
-        tr = cfg.train
-        s = Signal(sig.total.values, float(sig.attrs["fs_hz"]), float(sig.time.values[0]),
-                   np.asarray(sig.attrs["tach_times_s"]))
-        out["indicators"] = indicator_table(s, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets,
-                                            sensor_angle=sensor.angle)
-    if signal_samples:
-        x = np.full(signal_samples, np.nan)
-        v = sig.total.values[:signal_samples]
-        x[:v.size] = v
-        out["signal"] = x
-    return out
+@dataclass(frozen=True)
+class FeatureCase:
+    """One feature run for the case runner (:mod:`epicycle.runner`): the base configuration (its
+    data and source), the ``changes`` that make this case, the sensor, the kept ``revolutions`` and
+    output rate ``fs`` [Hz]; with ``indicators`` also the condition-indicator table of the summed
+    channel, with ``signal_samples`` the first that many samples of that channel."""
+
+    config_data: dict
+    config_source: str
+    changes: dict
+    sensor: Sensor
+    revolutions: int = 10
+    fs: float = 20000.0
+    indicators: bool = False
+    signal_samples: int | None = None
+
+    def config(self):
+        from .config import Config
+        return Config(self.config_data, self.config_source).replace(self.changes)
+
+    def run(self) -> dict:
+        """Simulate, read the sensor and compute the feature: a dict with :data:`CASE_OUTPUTS`,
+        ``status`` ("success" or the solver's message), ``periodicity`` and ``warnings``."""
+        from .equations import System
+        from .solve import simulate
+        cfg = self.config()
+        system = System.from_config(cfg, warn=False)          # warnings travel in the result
+        sim = simulate(system, feature_options(cfg, self.revolutions, self.fs))
+        if not sim.status.ok or sim.dataset.sizes["time"] < 2:
+            return {"status": sim.status.message, "periodicity": "unknown", "warnings": list(sim.warnings)}
+        sig = sim.sensor(self.sensor)
+        f = crack_feature(sig, sim.dataset, cfg.crack.post)
+        means = sim.dataset.F_sp.mean("time").values
+        out = dict(f.to_dict(), status="success", periodicity=sim.periodicity.verdict, warnings=list(sim.warnings),
+                   mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
+                   mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
+        if self.indicators:
+            from .indicators import indicator_table
+            from .io import Signal
+            tr = cfg.train
+            s = Signal(sig.total.values, float(sig.attrs["fs_hz"]), float(sig.time.values[0]),
+                       np.asarray(sig.attrs["tach_times_s"]))
+            out["indicators"] = indicator_table(s, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets,
+                                                sensor_angle=self.sensor.angle)
+        if self.signal_samples:
+            x = np.full(self.signal_samples, np.nan)
+            v = sig.total.values[:self.signal_samples]
+            x[:v.size] = v
+            out["signal"] = x
+        return out
 
 
 def _linear_fit(x, y):
@@ -144,12 +160,11 @@ class FeatureCurves:
     ``length_mm``), ``.fits`` (linear fits of A_total against length for each torque and against
     torque for each length, with R^2), ``.plot()`` (Figs. 13, 14, 15 analogues)."""
 
-    def __init__(self, dataset: xr.Dataset):
+    def __init__(self, dataset: xr.Dataset, fits: dict, config=None, references=()):
         self.dataset = dataset
-
-    @property
-    def fits(self) -> dict:
-        return json.loads(self.dataset.attrs["fits_json"])
+        self.fits = fits
+        self.config = config
+        self.references = tuple(references)
 
     def plot(self):
         """Three figures in the manner of Figs. 13, 14, 15; returns a list of figures."""
@@ -163,12 +178,17 @@ class FeatureCurves:
         return path
 
     def to_netcdf(self, path):
-        self.dataset.to_netcdf(path)
+        """The dataset with the fits (``fits_json``), configuration and references as attributes."""
+        ds = self.dataset.copy()
+        ds.attrs.update(fits_json=json.dumps(self.fits), references="\n".join(r.line() for r in self.references))
+        if self.config is not None:
+            ds.attrs["config_toml"] = self.config.to_toml()
+        ds.to_netcdf(path)
         return path
 
 
 def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 100), sensor=Sensor(),
-                   revolutions=10, fs=20000.0, workers=None, progress=True) -> FeatureCurves:
+                   revolutions=10, fs=20000.0, workers=None, progress=True, scheduler=None) -> FeatureCurves:
     """Simulate every (torque, crack length) case and compute the N f_c feature.
 
     Parameters
@@ -180,14 +200,13 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
     torques_percent : sequence of float or None
         Input torques [% of rated]; ``None`` keeps the configuration's own torque.
     workers : int or None
-        Processes (default: every core); 1 runs in this process.
+        Processes of the case runner's local Dask cluster (default: every core); 1 runs in this process.
+    scheduler : str or None
+        Address of an existing Dask scheduler instead of a local cluster.
     progress : bool
         Show a tqdm progress bar on stderr.
     """
-    from concurrent.futures import ProcessPoolExecutor
-    import multiprocessing
-
-    from tqdm import tqdm
+    from .runner import run_cases
 
     lengths = np.asarray(lengths, dtype=float)
     own_torque = torques_percent is None
@@ -203,31 +222,18 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
     check_int("features.revolutions", revolutions, 1, 10000)
     for l in lengths:
         config.replace({"crack.length_mm": float(l)})       # validate before running anything
-    workers = os.cpu_count() if workers is None else check_int("features.workers", workers, 1, 1024)
-    tasks, keys = [], []
+    cases = []
     for tq in torques:
         for l in lengths:
             changes = {"crack.length_mm": float(l)}
             if not own_torque:
                 changes.update({"operating.input_torque_percent": float(tq), "operating.input_torque_Nm": None})
-            tasks.append((config.data, config.source, changes, sensor, revolutions, fs))
-            keys.append((tq, l))
-    bar = tqdm(total=len(tasks), desc="feature curves", unit="run", disable=not progress)
-    results = []
-    if workers == 1:
-        for t in tasks:
-            results.append(_run_case(t))
-            bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as ex:
-            for r in ex.map(_run_case, tasks):
-                results.append(r)
-                bar.update()
-    bar.close()
+            cases.append(FeatureCase(config.data, config.source, changes, sensor, revolutions, fs))
+    outcomes = run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="feature curves")
+    results = [o.value if o.ok else {"status": o.error, "periodicity": "unknown"} for o in outcomes]
     shape = (torques.size, lengths.size)
     data = {}
-    for var in ("A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
-                "mean_F_sp_cracked", "mean_F_sp_others"):
+    for var in CASE_OUTPUTS:
         data[var] = (("torque_percent", "length_mm"),
                      np.array([r.get(var, math.nan) for r in results]).reshape(shape), {"units": "N"})
     for var in ("status", "periodicity"):
@@ -235,11 +241,17 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
     A = data["A_total"][1]
     fits = {"against_length": {f"{tq:g}": _linear_fit(lengths, A[i]) for i, tq in enumerate(torques)},
             "against_torque": {f"{l:g}": _linear_fit(torques, A[:, j]) for j, l in enumerate(lengths)}}
-    attrs = {"config_toml": config.to_toml(), "order": int(config.train.n_planets),
+    attrs = {"order": int(config.train.n_planets),
              "estimator": "amplitude at N f_c over whole carrier revolutions (epicycle.features)",
              "revolutions": revolutions, "fs_hz": fs, "sensor_angle_rad": sensor.angle,
              "sensor_width_rad": sensor.width if sensor.width is not None else 2 * math.pi / config.train.n_planets,
-             "crack_post": config.crack.post, "crack_model": config.crack.model, "formulation": config.formulation,
-             "fits_json": json.dumps(fits)}
+             "crack_post": config.crack.post, "crack_model": config.crack.model, "formulation": config.formulation}
     ds = xr.Dataset(data, coords={"torque_percent": torques, "length_mm": lengths}, attrs=attrs)
-    return FeatureCurves(ds)
+    return FeatureCurves(ds, fits, config, tuple(dict.fromkeys(_feature_references(config, lengths))))
+
+
+def _feature_references(config, lengths):
+    from .equations import System
+    from .references import cite, references_for
+    sys_ = System.from_config(config.replace({"crack.length_mm": float(np.max(lengths))}), warn=False)
+    return references_for(sys_) + cite("mcfadden-smith1985", "inalpolat-kahraman2009")

@@ -11,16 +11,15 @@ multivalued: jumps and hysteresis show up as the two sweeps separating.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
 
-from .errors import ConfigError, EpicycleWarning
-from .periodic import find_periodic_orbit, steps_for
+from .errors import ConfigError
+from .periodic import find_periodic_orbit
 
-__all__ = ["SpeedSweep", "sweep_speed", "resonance_speeds", "FIG10_SPEEDS"]
+__all__ = ["SpeedSweep", "SpeedSweepCase", "sweep_speed", "resonance_speeds", "dimensionless_mesh_forces", "FIG10_SPEEDS"]
 
 FIG10_SPEEDS = (100.0, 15000.0)
 
@@ -38,40 +37,78 @@ def resonance_speeds(config, harmonics=(1, 2, 3)):
     return sorted(res)
 
 
-def _one_direction(task):
-    data, source, speeds, steps_factor = task
-    from .config import Config
-    from .equations import build_system, mesh_response
-    cfg0 = Config(data, source)
-    out = []
-    y = None
-    for rpm in speeds:
-        cfg = cfg0.replace({"operating.sun_speed_rpm": float(rpm)})
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", EpicycleWarning)
-            s = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation)
-        steps = steps_for(s, 1, per_fastest_period=steps_factor)
-        orbit = find_periodic_orbit(s, y_guess=y, n=1, steps_per_period=steps, march_periods=60)
-        row = {"speed_rpm": float(rpm), "converged": orbit.converged, "message": orbit.message}
-        if orbit.converged:
-            y = orbit.y0
-            traj = orbit.trajectory[:-1]
-            n = s.n_dof
-            t = np.arange(traj.shape[0]) * orbit.period / traj.shape[0]
-            r = mesh_response(s, t, traj[:, :n], traj[:, n:])
-            N = cfg.train.n_planets
-            b0 = cfg.mesh.B_sp if cfg.mesh.B_sp > 0 else 1e-6
-            Fsp = r["F"][:, :N].sum(1) / (cfg.mesh.k_sp * b0)
-            Frp = r["F"][:, N:2 * N].sum(1) / (cfg.mesh.k_rp * b0)
-            contact = np.abs(r["x"][:, :2 * N]) <= s.arrays.blash[None, :2 * N]
-            row.update(rms_sp=float(np.sqrt(np.mean(Fsp ** 2))), p2p_sp=float(np.ptp(Fsp)),
-                       rms_rp=float(np.sqrt(np.mean(Frp ** 2))), p2p_rp=float(np.ptp(Frp)),
-                       contact_loss=float(contact.mean()), stable=orbit.stable,
-                       max_multiplier=orbit.max_multiplier, iterations=orbit.iterations)
-        else:
-            y = None
-        out.append(row)
-    return out
+@dataclass(frozen=True)
+class SpeedSweepCase:
+    """One direction of a speed sweep for the case runner: the configuration (data and source), the
+    sun ``speeds`` [r/min] in sweep order, and the RK4 steps per period of the fastest mode
+    (``steps_factor``).  Continuation runs along the speeds, so one direction is one case."""
+
+    config_data: dict
+    config_source: str
+    speeds: tuple
+    steps_factor: int = 40
+
+    def run(self) -> list:
+        """One row per speed: ``speed_rpm``, ``converged``, ``message`` and, for a found orbit, the RMS
+        and peak-to-peak dimensionless mesh forces, contact loss, stability and Newton iterations."""
+        from .config import Config
+        from .equations import System, mesh_response
+        from .options import PeriodicOptions
+        cfg0 = Config(self.config_data, self.config_source)
+        opts = PeriodicOptions(steps_per_fastest_period=self.steps_factor)
+        out = []
+        y = None
+        for rpm in self.speeds:
+            cfg = cfg0.replace({"operating.sun_speed_rpm": float(rpm)})
+            s = System.from_config(cfg, warn=False)
+            orbit = find_periodic_orbit(s, y_guess=y, n=1, options=opts)
+            row = {"speed_rpm": float(rpm), "converged": orbit.converged, "message": orbit.message}
+            if orbit.converged:
+                y = orbit.y0
+                traj = orbit.trajectory[:-1]
+                n = s.n_dof
+                t = np.arange(traj.shape[0]) * orbit.period / traj.shape[0]
+                r = mesh_response(s, t, traj[:, :n], traj[:, n:])
+                N = cfg.train.n_planets
+                Fsp, Frp = dimensionless_mesh_forces(r["F"], N, cfg.mesh.k_sp, cfg.mesh.k_rp, cfg.mesh.B_sp)
+                contact = np.abs(r["x"][:, :2 * N]) <= s.arrays.blash[None, :2 * N]
+                row.update(rms_sp=float(np.sqrt(np.mean(Fsp ** 2))), p2p_sp=float(np.ptp(Fsp)),
+                           rms_rp=float(np.sqrt(np.mean(Frp ** 2))), p2p_rp=float(np.ptp(Frp)),
+                           contact_loss=float(contact.mean()), stable=orbit.stable,
+                           max_multiplier=orbit.max_multiplier, iterations=orbit.iterations)
+            else:
+                y = None
+            out.append(row)
+        return out
+
+
+def dimensionless_mesh_forces(F, n_planets, k_sp, k_rp, half_backlash):
+    """Dimensionless total mesh forces of Eq. (25) with Eq. (20)'s scales.
+
+    F_sp_bar = sum_i F_spi / (k_sp b_0), F_rp_bar = sum_i F_rpi / (k_rp b_0), b_0 the half backlash
+    (1 um when the backlash is zero).
+
+    Parameters
+    ----------
+    F : ndarray, shape (T, >= 2N)
+        Element forces [N]: sun meshes 1..N, then ring meshes 1..N.
+    n_planets : int
+    k_sp, k_rp : float
+        Mean mesh stiffnesses [N/m] (Eq. 10).
+    half_backlash : float
+        b_0 [m].
+
+    Returns
+    -------
+    (F_sp_bar, F_rp_bar) : ndarrays of shape (T,)
+
+    References
+    ----------
+    Fan et al. 2016, Eq. (20), (25).
+    """
+    N = n_planets
+    b0 = half_backlash if half_backlash > 0 else 1e-6
+    return F[:, :N].sum(1) / (k_sp * b0), F[:, N:2 * N].sum(1) / (k_rp * b0)
 
 
 @dataclass
@@ -103,27 +140,28 @@ class SpeedSweep:
                 "softening": bool(np.nanmean(sep[region]) > 0)}
 
 
-def sweep_speed(config, speeds_rpm, directions=("up", "down"), steps_factor=40, workers=None, progress=True):
-    """Sweep the sun speed up and/or down with continuation; one process per direction."""
-    from concurrent.futures import ProcessPoolExecutor
-    import multiprocessing
-    import os
+def sweep_speed(config, speeds_rpm, directions=("up", "down"), steps_factor=40, workers=None, progress=True,
+                scheduler=None):
+    """Sweep the sun speed up and/or down with continuation; each direction is one case of the case
+    runner (:func:`epicycle.runner.run_cases`: a local Dask cluster by default, in this process with
+    ``workers=1``, or ``scheduler``)."""
+    from .runner import run_cases
 
     speeds = np.asarray(speeds_rpm, dtype=float)
     if speeds.size < 2 or np.any(speeds <= 0) or np.any(np.diff(speeds) <= 0):
         raise ConfigError("sweep-speed: need at least 2 increasing speeds > 0 r/min")
     for d in directions:
         if d not in ("up", "down"):
-            raise ConfigError(f"--direction {d!r}: not known (accepted: up, down, both)")
+            raise ConfigError(f"sweep_speed directions: {d!r} not known (accepted: 'up', 'down')")
     if config.formulation != "lagrange":
         raise ConfigError("sweep-speed: needs model.formulation = 'lagrange' (the printed equations diverge)")
-    tasks = [(config.data, config.source, speeds if d == "up" else speeds[::-1], steps_factor) for d in directions]
-    workers = min(len(tasks), os.cpu_count() or 1) if workers is None else workers
-    if workers > 1:
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as ex:
-            results = list(ex.map(_one_direction, tasks))
-    else:
-        results = [_one_direction(t) for t in tasks]
+    cases = [SpeedSweepCase(config.data, config.source, tuple(float(v) for v in (speeds if d == "up" else speeds[::-1])),
+                            steps_factor) for d in directions]
+    outcomes = run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="speed sweep")
+    for o in outcomes:
+        if not o.ok:
+            raise RuntimeError(f"sweep_speed: the {directions[o.index]!r} sweep failed: {o.error}")
+    results = [o.value for o in outcomes]
     vars_ = ("rms_sp", "p2p_sp", "rms_rp", "p2p_rp", "contact_loss", "max_multiplier")
     data = {v: (("direction", "speed_rpm"), np.full((len(directions), speeds.size), np.nan)) for v in vars_}
     data["stable"] = (("direction", "speed_rpm"), np.zeros((len(directions), speeds.size), dtype=np.int8))

@@ -117,6 +117,12 @@ def backlash(x, half_backlash):
     return np.where(x > b, x - b, np.where(x < -b, x + b, 0.0))
 
 
+#: The one contact-state encoding (kernels, results, files): the branch of Eq. (12).
+CONTACT_DRIVE, CONTACT_SEPARATED, CONTACT_BACK = 1, 0, -1
+CONTACT_FLAG_VALUES = (CONTACT_DRIVE, CONTACT_SEPARATED, CONTACT_BACK)
+CONTACT_FLAG_MEANINGS = "drive_flank_contact separated back_flank_contact"
+
+
 def contact_state(x, half_backlash):
     """Which branch of Eq. (12) a deflection is on: 1 drive flank (x > B), -1 back flank
     (x < -B), 0 teeth apart (|x| <= B).

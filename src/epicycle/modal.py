@@ -20,8 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .config import Config
-from .equations import System, build_system
+from .equations import System, as_system
 
 __all__ = ["Mode", "ModalResult", "modes"]
 
@@ -52,6 +51,12 @@ class ModalResult:
 
     def to_dict(self) -> dict:
         return {"formulation": self.formulation, "modes": [m.to_dict(self.dof_names) for m in self.modes]}
+
+    def plot(self, ax=None):
+        """Mode shapes (one bar group per DOF, one colour per mode) with their frequencies; returns
+        the figure (delegates to :func:`epicycle.plotting.plot_modes`)."""
+        from .plotting import plot_modes
+        return plot_modes(self, ax=ax)
 
 
 def _classify(shape, freq, f_max, n_planets):
@@ -86,16 +91,12 @@ def system_modes(system: System) -> ModalResult:
     return ModalResult(system.formulation, tuple(system.dof_names), tuple(out))
 
 
-def modes(config: Config) -> ModalResult:
+def modes(model) -> ModalResult:
     """Natural frequencies [Hz] and mode shapes of the configured train (mean stiffness, no backlash).
 
-    The crack does not enter the linear mean system (its imposed shift is a forcing, not a
-    stiffness), so cracked and healthy trains have the same modes here.
+    ``model``: a :class:`~epicycle.config.Config` or an assembled :class:`~epicycle.equations.System`.
+    The imposed-shift crack does not enter the linear mean system (its shift is a forcing, not a
+    stiffness), so cracked and healthy trains have the same modes here.  The model's warnings (crack
+    forcing, torque balance) concern the time response and are not raised here.
     """
-    import warnings
-
-    from .errors import EpicycleWarning
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", EpicycleWarning)
-        system = build_system(config.train, config.mesh, config.operating, config.crack, config.formulation)
-    return system_modes(system)
+    return system_modes(as_system(model, warn=False))

@@ -1,54 +1,18 @@
-"""Solver methods and options: small immutable objects (diffrax style)."""
+"""Solver and periodic-route options: small immutable objects (diffrax style).
+
+The methods themselves (:class:`~epicycle.methods.Dopri5`, :class:`~epicycle.methods.RK4`,
+:class:`~epicycle.methods.RK4Variational`) live in :mod:`epicycle.methods`, the only module that
+calls the compiled solvers; they are re-exported here.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from .errors import ConfigError, check_int, check_range
+from .methods import METHODS, RK4, Dopri5, RK4Variational
 
-__all__ = ["Dopri5", "RK4", "SolverOptions", "METHODS"]
-
-
-@dataclass(frozen=True)
-class Dopri5:
-    """Adaptive Dormand-Prince 5(4) with 4th-order dense output.
-
-    ``rtol``/``atol`` act on the state (angles [rad] and angular velocities [rad/s]) with the
-    usual mixed norm  sqrt(mean((err_i / (atol + rtol max(|y_i|, |y_new_i|)))^2)) <= 1.
-    ``events=True`` (default) locates every contact change of Eq. (12) and cuts the step there
-    (docs/model.md, section "Numerics"); ``False`` steps across them like scipy's ``solve_ivp``.
-    """
-
-    rtol: float = 1e-6
-    atol: float = 1e-12
-    first_step: float = 1e-6
-    max_step: float = 1e-3
-    events: bool = True
-
-    def __post_init__(self):
-        check_range("solver.rtol", self.rtol, 1e-14, 1e-1)
-        check_range("solver.atol", self.atol, 1e-20, 1e-2)
-        check_range("solver.first_step_s", self.first_step, 0, 1, lo_open=True, unit="s")
-        check_range("solver.max_step_s", self.max_step, 0, 1, lo_open=True, unit="s")
-        if not isinstance(self.events, bool):
-            raise ConfigError(f"solver.events = {self.events!r}: accepted true or false")
-
-    name = "dopri5"
-
-
-@dataclass(frozen=True)
-class RK4:
-    """Classical fixed-step Runge-Kutta of order 4 (cubic Hermite output)."""
-
-    step: float = 2e-6
-
-    def __post_init__(self):
-        check_range("solver.rk4_step_s", self.step, 0, 1e-2, lo_open=True, unit="s")
-
-    name = "rk4"
-
-
-METHODS = {"dopri5": Dopri5, "rk4": RK4}
+__all__ = ["Dopri5", "RK4", "RK4Variational", "SolverOptions", "PeriodicOptions", "METHODS"]
 
 
 @dataclass(frozen=True)
@@ -86,3 +50,49 @@ class SolverOptions:
         check_range("solver.fs_hz", self.fs, 1, 1e8, unit="Hz")
         check_int("solver.max_steps", self.max_steps, 1, 10 ** 12)
         check_range("solver.divergence_limit_rad", self.divergence_limit, 0, 1e6, lo_open=True, unit="rad")
+
+
+@dataclass(frozen=True)
+class PeriodicOptions:
+    """How periodic orbits are found (shooting on the mesh period) and synthesised as signals.
+
+    Parameters
+    ----------
+    newton_tol : float
+        Relative residual |y(nT) - y0| / scale at which Newton stops (default 1e-8).
+    max_newton : int
+        Newton iterations per start (default 25).
+    march_periods : int
+        Mesh periods time-marched from the guess before Newton restarts (default 60).
+    march : Dopri5
+        The method of that preliminary march (default rtol 1e-6, atol 1e-12, first step 1e-7 s).
+    synthesis : Dopri5
+        The method that samples one orbit period densely for a synthesised signal
+        (default rtol 1e-10, atol 1e-15, first step 1e-7 s, max step 1e-4 s).
+    steps_per_fastest_period : int
+        RK4 steps of the variational equations per period of the fastest linear mode (default 40).
+    min_steps : int
+        At least this many RK4 steps per mesh period (default 400).
+    max_steps : int
+        Step limit of the march and the synthesis (default 1e7).
+    """
+
+    newton_tol: float = 1e-8
+    max_newton: int = 25
+    march_periods: int = 60
+    march: Dopri5 = Dopri5(rtol=1e-6, atol=1e-12, first_step=1e-7, max_step=1e-3)
+    synthesis: Dopri5 = Dopri5(rtol=1e-10, atol=1e-15, first_step=1e-7, max_step=1e-4)
+    steps_per_fastest_period: int = 40
+    min_steps: int = 400
+    max_steps: int = 10_000_000
+
+    def __post_init__(self):
+        check_range("periodic.newton_tol", self.newton_tol, 1e-15, 1e-1)
+        check_int("periodic.max_newton", self.max_newton, 0, 1000)
+        check_int("periodic.march_periods", self.march_periods, 0, 10 ** 6)
+        check_int("periodic.steps_per_fastest_period", self.steps_per_fastest_period, 4, 10 ** 5)
+        check_int("periodic.min_steps", self.min_steps, 4, 10 ** 7)
+        check_int("periodic.max_steps", self.max_steps, 1, 10 ** 12)
+        for key, m in (("periodic.march", self.march), ("periodic.synthesis", self.synthesis)):
+            if not isinstance(m, Dopri5):
+                raise ConfigError(f"{key} = {m!r}: expected a Dopri5 method")

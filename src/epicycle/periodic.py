@@ -20,10 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _kernels as K
+from .equations import as_system
+from .options import PeriodicOptions
 
 __all__ = ["PeriodicOrbit", "shoot", "floquet_multipliers", "monodromy_python", "gear_period_map",
-           "find_periodic_orbit", "rigid_mode"]
+           "find_periodic_orbit", "periodic_orbit", "rigid_mode", "simulate_periodic", "periodic_crack_feature",
+           "orbit_order_amplitudes", "steps_for"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,12 @@ class PeriodicOrbit:
     @property
     def max_multiplier(self) -> float:
         return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
+
+    def plot(self, ax=None):
+        """Floquet multipliers in the complex plane with the unit circle; returns the figure
+        (delegates to :func:`epicycle.plotting.plot_floquet`)."""
+        from .plotting import plot_floquet
+        return plot_floquet(self, ax=ax)
 
 
 def rigid_mode(G):
@@ -127,18 +135,18 @@ def monodromy_python(f, jac, y0, t0, T, n_steps):
 
 
 def gear_period_map(system, n=1, steps_per_period=1000):
-    """The compiled period map of an assembled system over ``n`` mesh periods, starting at t = 0."""
+    """The compiled period map of an assembled system over ``n`` mesh periods, starting at t = 0
+    (:class:`~epicycle.methods.RK4Variational`)."""
     from .errors import ConfigError, check_int
+    from .methods import RK4Variational
     if system.formulation != "lagrange":
         raise ConfigError("periodic orbits need model.formulation = 'lagrange' (the printed equations diverge)")
-    check_int("--period", n, 1, 64)
-    check_int("steps_per_period", steps_per_period, 4, 10 ** 7)
-    p = system.params
-    Cd = -np.linalg.solve(system.M, system.damping_matrix)
+    check_int("periodic.n_periods", n, 1, 64)
+    method = RK4Variational(steps_per_period)
     T = n * 2 * math.pi / system.omega_m
 
     def period_map(y0):
-        traj, Phi = K.rk4_monodromy(np.ascontiguousarray(y0), 0.0, T, n * steps_per_period, Cd, *p)
+        traj, Phi = method.integrate(system, y0, n)
         return traj[-1].copy(), Phi, traj
     return period_map, T
 
@@ -150,14 +158,17 @@ def _scale(system, y):
     return np.r_[np.full(n, sq), np.full(n, sv)]
 
 
-def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=1000, tol=1e-8, max_iter=25,
-                        march_periods=60):
+def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=None, options: PeriodicOptions | None = None):
     """Periodic orbit of ``n`` mesh periods; falls back to time-marching when Newton fails.
 
     Without a guess (or when Newton from the guess fails) the system is first marched
-    ``march_periods`` mesh periods from the guess (zero deviation by default) and Newton restarts
-    from there.  The message says which route was taken.
+    ``options.march_periods`` mesh periods from the guess (zero deviation by default) with
+    ``options.march`` and Newton restarts from there.  The message says which route was taken.
+    ``steps_per_period`` defaults to :func:`steps_for` with the options' step rule.
     """
+    options = options or PeriodicOptions()
+    if steps_per_period is None:
+        steps_per_period = steps_for(system, 1, options.steps_per_fastest_period, options.min_steps)
     period_map, T = gear_period_map(system, n, steps_per_period)
     null = rigid_mode(system.G)
     nn = 2 * system.n_dof
@@ -165,15 +176,16 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=1000, tol=1e
     y0 = np.zeros(nn) if y_guess is None else np.asarray(y_guess, dtype=float)
     if y_guess is not None:
         tries.append(("continuation from the previous orbit", y0))
-    tries.append((f"after time-marching {march_periods} mesh periods", None))
+    tries.append((f"after time-marching {options.march_periods} mesh periods", None))
     msgs = []
     for label, start in tries:
         if start is None:
-            start = _march(system, y0, march_periods * 2 * math.pi / system.omega_m)
+            start = _march(system, y0, options.march_periods * 2 * math.pi / system.omega_m, options)
             if start is None:
                 msgs.append("time-marching failed")
                 break
-        y, ok, it, res, Phi, traj = shoot(period_map, start, _scale(system, start), tol, max_iter)
+        y, ok, it, res, Phi, traj = shoot(period_map, start, _scale(system, start), options.newton_tol,
+                                          options.max_newton)
         if ok:
             mult = floquet_multipliers(Phi, null)
             stable = bool(np.max(np.abs(mult)) < 1 + 1e-6)
@@ -186,11 +198,9 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=1000, tol=1e
                          "; ".join(msgs) + f": no period-{n} orbit found; use simulate() (time-marching)")
 
 
-def _march(system, y0, duration):
-    p = system.params
-    Y, code, *_ = K.dopri5_solve(np.ascontiguousarray(y0), 0.0, duration, np.array([duration]), 1e-6, 1e-12,
-                                 1e-7, 1e-3, 10 ** 7, 1.0, False, True, np.zeros(y0.size), *p)
-    return Y[0].copy() if code == K.SUCCESS else None
+def _march(system, y0, duration, options):
+    raw = options.march.integrate(system, y0, duration, np.array([duration]), max_steps=options.max_steps)
+    return raw.y[0].copy() if raw.ok else None
 
 
 def steps_for(system, n=1, per_fastest_period=40, minimum=400):
@@ -201,52 +211,55 @@ def steps_for(system, n=1, per_fastest_period=40, minimum=400):
     return max(minimum, int(math.ceil(T * f_max * per_fastest_period / n)))
 
 
-def simulate_periodic(config, n=1, duration=None, fs=None, lead_time=None):
+def periodic_orbit(model, n=1, options: PeriodicOptions | None = None) -> PeriodicOrbit:
+    """The period-``n`` orbit of a configuration or :class:`~epicycle.equations.System` by shooting."""
+    return find_periodic_orbit(as_system(model), n=n, options=options)
+
+
+def simulate_periodic(model, n=1, duration=None, fs=None, lead_time=None, options: PeriodicOptions | None = None):
     """The steady state by shooting, synthesised as a time signal; a :class:`~epicycle.result.Simulation`.
 
     The orbit is sampled at t = lead + k / fs (the same time axis as :func:`epicycle.simulate`), the
-    state at t being the orbit's at t mod (n T_m).  Falls back to :func:`epicycle.simulate` (with
-    the reason in its periodicity message) when no orbit is found.
+    state at t being the orbit's at t mod (n T_m), by ``options.synthesis``.  Falls back to
+    :func:`epicycle.simulate` (with the reason in its periodicity message) when no orbit is found.
     """
-    import warnings
+    import time as _time
 
-    from .equations import build_system, warnings_for
-    from .errors import EpicycleWarning
-    from .result import Periodicity, Simulation, SolverStatus, build_dataset
+    from .methods import solver_status
+    from .result import Periodicity, build_dataset
     from .solve import simulate
     from .train import characteristic_frequencies
 
+    options = options or PeriodicOptions()
+    system = as_system(model)
+    config = system.config
     opts = config.solver
     duration = opts.duration if duration is None else duration
     fs = opts.fs if fs is None else fs
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", EpicycleWarning)
-        system = build_system(config.train, config.mesh, config.operating, config.crack, config.formulation)
     freqs = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     lead = (config.train.teeth_ring / freqs.f_m) if lead_time is None else lead_time
-    import time as _time
     wall = _time.perf_counter()
-    orbit = find_periodic_orbit(system, n=n, steps_per_period=steps_for(system, 1))
+    orbit = find_periodic_orbit(system, n=n, options=options)
     if not orbit.converged:
-        sim = simulate(config)
-        sim.dataset.attrs["periodicity_message"] = orbit.message + "; " + sim.dataset.attrs["periodicity_message"]
+        sim = simulate(system)
+        p = sim.periodicity
+        sim.periodicity = Periodicity(p.verdict, p.period, p.mismatch, orbit.message + "; " + p.message)
         return sim
     t = lead + np.arange(int(round(duration * fs))) / fs
     tau = np.mod(t, orbit.period)
     order = np.argsort(tau)
-    p = system.params
-    Y, code, t_stop, where, stats = K.dopri5_solve(orbit.y0, 0.0, orbit.period, tau[order], 1e-10, 1e-15, 1e-7, 1e-4,
-                                                   10 ** 7, 1.0, False, True, np.zeros(orbit.y0.size), *p)
-    Ys = np.empty_like(Y)
-    Ys[order] = Y
+    raw = options.synthesis.integrate(system, orbit.y0, orbit.period, tau[order], max_steps=options.max_steps)
+    Ys = np.empty_like(raw.y)
+    Ys[order] = raw.y
     wall = _time.perf_counter() - wall
-    status = SolverStatus(True, "success", f"success (periodic route): {orbit.message}; synthesised {t.size} samples "
-                          f"in {wall * 1e3:.0f} ms", {"method": "shooting", "wall_time_s": wall,
-                                                       "newton_iterations": orbit.iterations,
-                                                       "max_floquet_multiplier": orbit.max_multiplier})
+    status = solver_status(raw, system, options.max_steps, 1.0, options.synthesis.events)
+    if status.ok:
+        status = type(status)(True, "success", f"success (periodic route): {orbit.message}; synthesised {t.size} "
+                              f"samples in {wall * 1e3:.0f} ms",
+                              dict(status.info, method="shooting", wall_time_s=wall, newton_iterations=orbit.iterations,
+                                   max_floquet_multiplier=orbit.max_multiplier))
     per = Periodicity(f"period-{n}", n, orbit.residual, orbit.message)
-    ds = build_dataset(system, config, t, Ys, status, per, freqs, lead, warnings_for(system))
-    return Simulation(ds)
+    return build_dataset(system, t, Ys, status, per, freqs, lead)
 
 
 def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14):
@@ -272,8 +285,7 @@ def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14)
     traj = orbit.trajectory[:-1]                       # uniform RK4 steps over one period
     M = traj.shape[0]
     t = np.arange(M) * orbit.period / M
-    p = system.params
-    _, fe, fd = K.element_response(t, np.ascontiguousarray(traj), p.gidx, p.P, p.PG, p.nharm, p.omega)
+    _, fe, fd = system.element_response(t, traj)
     F = fe + fd
     Fk = np.fft.fft(F[:, :2 * N], axis=0) / M          # coefficients of exp(+i k w_o t)
     k = np.fft.fftfreq(M, 1 / M).astype(int)
@@ -296,21 +308,15 @@ def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14)
     return {"sun": 2 * np.abs(sun), "ring": 2 * np.abs(ring), "total": 2 * np.abs(sun + ring)}
 
 
-def periodic_crack_feature(config, n=1, sensor=None):
+def periodic_crack_feature(model, n=1, sensor=None, options: PeriodicOptions | None = None):
     """The crack feature (:class:`epicycle.features.CrackFeature`) of the periodic steady state,
     from the orbit's Fourier series (:func:`orbit_order_amplitudes`); None if no orbit is found."""
-    import warnings
-
-    from .equations import build_system
-    from .errors import EpicycleWarning
     from .features import CrackFeature
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", EpicycleWarning)
-        system = build_system(config.train, config.mesh, config.operating, config.crack, config.formulation)
-    orbit = find_periodic_orbit(system, n=n, steps_per_period=steps_for(system, 1))
+    system = as_system(model)
+    orbit = find_periodic_orbit(system, n=n, options=options)
     if not orbit.converged:
         return None
-    N = config.train.n_planets
-    a = orbit_order_amplitudes(system, orbit, [N, 1], sensor or config.sensor)
+    N = system.train.n_planets
+    a = orbit_order_amplitudes(system, orbit, [N, 1], sensor or system.config.sensor)
     return CrackFeature(float(a["sun"][0]), float(a["ring"][0]), float(a["sun"][0] + a["ring"][0]),
                         float(a["total"][0]), float(a["total"][1]), math.nan, math.nan, N, 0)

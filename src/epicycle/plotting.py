@@ -1,35 +1,60 @@
-"""Figures.  The only module that imports matplotlib (with the non-interactive Agg backend unless a
-backend was already chosen); computation modules never import it."""
+"""Figures.  The only module that imports matplotlib; computation modules never import it.
+
+Figures are built as :class:`matplotlib.figure.Figure` objects without pyplot, so importing this
+module or drawing a figure never changes the user's backend or pyplot state.  Every function takes
+``ax=None`` (draw into the given axes, which must match the figure's layout) and returns the figure.
+"""
 
 from __future__ import annotations
 
-import matplotlib
+import math
 
-if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-    matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure
 
-from .spectrum import amplitude_spectrum  # noqa: E402
+from .spectrum import amplitude_spectrum
 
-__all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves"]
+__all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves", "plot_speed_sweep",
+           "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_diagnosis"]
 
 
-def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None):
+def _axes(ax, shape, figsize, **kw):
+    """(figure, axes of ``shape``): a new constrained-layout Figure, or the figure of the given axes."""
+    if ax is None:
+        fig = Figure(figsize=figsize, layout="constrained")
+        return fig, fig.subplots(*shape, squeeze=False, **kw)
+    axes = np.asarray(ax, dtype=object).reshape(-1)
+    need = shape[0] * shape[1]
+    if axes.size != need:
+        raise ValueError(f"ax: this figure draws {need} axes in a {shape[0]} x {shape[1]} layout, got {axes.size}")
+    return axes[0].figure, axes.reshape(shape)
+
+
+def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None, ax=None):
     """Mesh forces of one planet over the last ``mesh_periods`` mesh periods, and their spectra.
 
-    Returns the matplotlib Figure.  Lines mark f_c multiples (dotted) and f_m harmonics (dashed).
+    ``ax``: four axes (2 x 2: time and spectrum of the sun and ring meshes), or one axes for the two
+    time traces only.  Returns the matplotlib Figure.  Dashed lines mark f_m harmonics.
     """
     ds = sim.dataset
     fr = sim.frequencies
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), constrained_layout=True)
     t = ds.time.values
+    if ax is not None and np.asarray(ax, dtype=object).size == 1:
+        one = np.asarray(ax, dtype=object).reshape(-1)[0]
+        if t.size >= 2:
+            keep = t >= t[-1] - mesh_periods / fr.f_m
+            for var, label in (("F_sp", "sun-planet"), ("F_rp", "ring-planet")):
+                one.plot(t[keep], ds[var].sel(planet=planet).values[keep] * 1e-3, lw=0.6, label=label)
+            one.legend(fontsize=7)
+        one.set(xlabel="time [s]", ylabel="force [kN]", title=f"mesh forces, planet {planet}")
+        return one.figure
+    fig, axes = _axes(ax, (2, 2), (11, 6.5))
     if t.size < 2:
         fig.suptitle(f"no samples: {sim.status.message}")
         return fig
     fs = 1.0 / (t[1] - t[0])
-    keep = t >= t[-1] - mesh_periods / fr["f_m"]
-    f_max = f_max or min(fs / 2, 4 * fr["f_m"])
+    keep = t >= t[-1] - mesh_periods / fr.f_m
+    f_max = f_max or min(fs / 2, 4 * fr.f_m)
     for col, (var, label) in enumerate((("F_sp", "sun-planet"), ("F_rp", "ring-planet"))):
         y = ds[var].sel(planet=planet).values
         ax = axes[0, col]
@@ -40,31 +65,32 @@ def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None):
         ax = axes[1, col]
         sel = f <= f_max
         ax.semilogy(f[sel], np.maximum(A[sel], 1e-12), lw=0.6)
-        for h in range(1, int(f_max / fr["f_m"]) + 1):
-            ax.axvline(h * fr["f_m"], color="C3", ls="--", lw=0.6)
+        for h in range(1, int(f_max / fr.f_m) + 1):
+            ax.axvline(h * fr.f_m, color="C3", ls="--", lw=0.6)
         ax.set(xlabel="frequency [Hz]", ylabel="amplitude [N]", title=f"spectrum ({label}); dashed: f_m harmonics")
-    a = ds.attrs
-    fig.suptitle(f"{a.get('title', '')} | crack {a['crack_length_mm']:g} mm on post {a['crack_post']} "
-                 f"({a['crack_severity']}) | T_D {a['input_torque_Nm']:.1f} N m | {a['formulation']} | "
-                 f"{a['periodicity']}", fontsize=9)
+    cr, op = sim.config.crack, sim.config.operating
+    fig.suptitle(f"{ds.attrs.get('title', '')} | crack {cr.length_mm:g} mm on post {cr.post} "
+                 f"({cr.severity}) | T_D {op.input_torque:.1f} N m | {sim.config.formulation} | "
+                 f"{sim.periodicity.verdict}", fontsize=9)
     return fig
 
 
-def plot_sensor(signals, revolutions=2.0):
-    """Sensor channels over ``revolutions`` carrier revolutions with planet passes marked (Fig. 11)."""
-    import json
-    fr = json.loads(signals.attrs["frequencies_json"])
+def plot_sensor(signals, revolutions=2.0, ax=None):
+    """Sensor channels over ``revolutions`` carrier revolutions with planet passes marked (Fig. 11);
+    ``ax``: two axes (sun side, ring side)."""
+    f_c = float(signals.attrs["f_c_hz"])
     N = int(signals.attrs["n_planets"])
     t = signals.time.values
-    keep = t <= t[0] + revolutions / fr["f_c"]
-    fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True, constrained_layout=True)
+    keep = t <= t[0] + revolutions / f_c
+    fig, axes = _axes(ax, (2, 1), (11, 6), sharex=ax is None)
+    axes = axes[:, 0]
     psi = float(signals.attrs["sensor_angle_rad"])
     for ax, name, label in ((axes[0], "sun", "(a) sun gear / planet pairs"), (axes[1], "ring", "(b) ring gear / planet pairs")):
         ax.plot(t[keep], signals[name].values[keep] * 1e-3, lw=0.5)
         ax.set(ylabel="sensor signal [kN]", title=label)
-        k0 = np.ceil((t[0] * fr["f_c"] - psi / (2 * np.pi)) * N)
+        k0 = np.ceil((t[0] * f_c - psi / (2 * np.pi)) * N)
         for k in np.arange(k0, k0 + revolutions * N + 1):
-            tp = (k / N + psi / (2 * np.pi)) / fr["f_c"]
+            tp = (k / N + psi / (2 * np.pi)) / f_c
             if t[0] <= tp <= t[keep][-1]:
                 planet = int(k % N) + 1
                 ax.axvline(tp, color="C3" if planet == 1 else "0.6", lw=0.8 if planet == 1 else 0.5, ls="--")
@@ -75,7 +101,8 @@ def plot_sensor(signals, revolutions=2.0):
 
 def plot_spectrum(spec, ax=None, f_max=None, label_lines=True, log=True):
     """A :class:`~epicycle.spectrum.Spectrum` with its characteristic lines labelled."""
-    fig, ax = (plt.subplots(figsize=(11, 4), constrained_layout=True) if ax is None else (ax.figure, ax))
+    fig, axs = _axes(ax, (1, 1), (11, 4))
+    ax = axs[0, 0]
     sel = np.ones_like(spec.x, dtype=bool) if f_max is None else spec.x <= f_max
     (ax.semilogy if log else ax.plot)(spec.x[sel], np.maximum(spec.amplitude[sel], 1e-12), lw=0.6)
     if label_lines:
@@ -122,9 +149,10 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
     post = ds.attrs.get("crack_post", 1)
     n = len(torques)
     if figs is None:
-        fig13, axes13 = plt.subplots(2, n, figsize=(3.2 * n, 6), squeeze=False, constrained_layout=True)
-        fig14, axes14 = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
-        fig15, axes15 = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+        fig13, axes13 = _axes(None, (2, n), (3.2 * n, 6))
+        fig14, axes14 = _axes(None, (1, 3), (13, 4))
+        fig15, axes15 = _axes(None, (1, 2), (11, 4))
+        axes14, axes15 = axes14[0], axes15[0]
     else:
         fig13, fig14, fig15 = figs
         axes13 = np.array(fig13.axes).reshape(2, n)
@@ -156,11 +184,12 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
     return [fig13, fig14, fig15]
 
 
-def plot_speed_sweep(sweep):
+def plot_speed_sweep(sweep, ax=None):
     """RMS dimensionless mesh forces against sun speed, up (line) and down (markers); hollow markers
-    are unstable orbits; dashed lines mark resonances h f_m = f_n."""
+    are unstable orbits; dashed lines mark resonances h f_m = f_n.  ``ax``: two axes."""
     ds = sweep.dataset
-    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True, constrained_layout=True)
+    fig, axes = _axes(ax, (2, 1), (10, 7), sharex=ax is None)
+    axes = axes[:, 0]
     for ax, var, title in ((axes[0], "rms_sp", "sun-planet: RMS of sum F_sp / (k_sp b_0)"),
                            (axes[1], "rms_rp", "ring-planet: RMS of sum F_rp / (k_rp b_0)")):
         for k, d in enumerate(ds.direction.values):
@@ -182,9 +211,10 @@ def plot_speed_sweep(sweep):
     return fig
 
 
-def plot_shift_law(lengths, shifts_deg, published, refit):
+def plot_shift_law(lengths, shifts_deg, published, refit, ax=None):
     """Fig. 8 analogue: Table 4's post shifts, the Eq. (14) curve of post 1 and a least-squares refit."""
-    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    fig, axs = _axes(ax, (1, 1), (8, 4.5))
+    ax = axs[0, 0]
     for k in range(shifts_deg.shape[1]):
         ax.plot(lengths, shifts_deg[:, k], "o-" if k == 0 else "o:", ms=3, lw=0.8, label=f"Table 4, post {k + 1}")
     L = np.linspace(0, lengths.max(), 200)
@@ -196,12 +226,69 @@ def plot_shift_law(lengths, shifts_deg, published, refit):
     return fig
 
 
-def plot_tsa(average, residual):
-    """A one-revolution time-synchronous average and its residual signal."""
-    fig, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True, constrained_layout=True)
+def plot_tsa(average, residual, ax=None, unit="N"):
+    """A one-revolution time-synchronous average and its residual signal [``unit``]; ``ax``: two axes."""
+    fig, axes = _axes(ax, (2, 1), (10, 5), sharex=ax is None)
+    axes = axes[:, 0]
     ang = np.arange(average.size) / average.size * 360
     axes[0].plot(ang, average, lw=0.6)
-    axes[0].set(title="time-synchronous average (one carrier revolution)", ylabel="signal")
+    axes[0].set(title="time-synchronous average (one carrier revolution)", ylabel=f"signal [{unit}]")
     axes[1].plot(ang, residual, lw=0.6, color="C1")
-    axes[1].set(title="residual (shaft and mesh harmonics removed)", xlabel="carrier angle [deg]", ylabel="signal")
+    axes[1].set(title="residual (shaft and mesh harmonics removed)", xlabel="carrier angle [deg]",
+                ylabel=f"signal [{unit}]")
+    return fig
+
+
+def plot_floquet(orbit, ax=None):
+    """Floquet multipliers of a :class:`~epicycle.periodic.PeriodicOrbit` and the unit circle."""
+    fig, axs = _axes(ax, (1, 1), (5, 5))
+    ax = axs[0, 0]
+    phi = np.linspace(0, 2 * math.pi, 361)
+    ax.plot(np.cos(phi), np.sin(phi), color="0.6", lw=0.8, label="|mu| = 1")
+    mu = np.asarray(orbit.multipliers)
+    if mu.size:
+        bad = np.abs(mu) > 1 + 1e-6
+        ax.plot(mu.real[~bad], mu.imag[~bad], "o", ms=4, color="C0", label="stable")
+        if bad.any():
+            ax.plot(mu.real[bad], mu.imag[bad], "x", ms=6, color="C3", label="unstable")
+    ax.set(aspect="equal", xlabel="Re mu", ylabel="Im mu",
+           title=f"Floquet multipliers, period-{orbit.n} orbit (largest |mu| = {orbit.max_multiplier:.4f})")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def plot_modes(result, ax=None, include_rigid=False):
+    """Mode shapes of a :class:`~epicycle.modal.ModalResult`: one bar group per DOF, one bar per mode."""
+    fig, axs = _axes(ax, (1, 1), (10, 4))
+    ax = axs[0, 0]
+    modes = [m for m in result.modes if include_rigid or m.kind != "rigid-body"]
+    n_dof = len(result.dof_names)
+    width = 0.8 / max(len(modes), 1)
+    x = np.arange(n_dof)
+    for k, m in enumerate(modes):
+        ax.bar(x + (k - (len(modes) - 1) / 2) * width, m.shape, width, label=f"{m.frequency:.0f} Hz ({m.kind})")
+    ax.set_xticks(x, result.dof_names, rotation=30, fontsize=7)
+    ax.set(ylabel="shape (largest entry 1) [-]", title=f"modes of the mean linear system ({result.formulation})")
+    ax.legend(fontsize=6, ncol=2)
+    return fig
+
+
+def plot_diagnosis(diagnosis, ax=None):
+    """The calibration curve of a :class:`~epicycle.diagnose.Diagnosis`, the measured feature with its
+    2 sigma band, and the estimated length with its interval."""
+    fig, axs = _axes(ax, (1, 1), (8, 4.5))
+    ax = axs[0, 0]
+    cal = diagnosis.calibration
+    if cal is not None:
+        L, V = cal.as_arrays()
+        ax.plot(L, V, "o-", ms=3, lw=0.8, label="model calibration")
+    v, s = diagnosis.value, diagnosis.sigma
+    ax.axhspan(v - 2 * s, v + 2 * s, color="C1", alpha=0.2, label="measured feature +/- 2 sigma")
+    ax.axhline(v, color="C1", lw=0.8)
+    lo, hi = diagnosis.interval_mm
+    ax.axvspan(lo, hi, color="C2", alpha=0.15, label="length interval")
+    ax.axvline(diagnosis.length_mm, color="C2", lw=1.0, label=f"estimate {diagnosis.length_mm:.1f} mm")
+    ax.set(xlabel="crack length [mm]", ylabel="feature amplitude [N]",
+           title=f"diagnosis: {diagnosis.severity}, feature {diagnosis.feature}")
+    ax.legend(fontsize=7)
     return fig

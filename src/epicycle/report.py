@@ -45,6 +45,7 @@ def write_report(rep, out_dir) -> Path:
         ds.to_netcdf(out / "data" / name)
     claims = [c.__dict__ for c in rep.claims]
     (out / "claims.json").write_text(json.dumps(claims, indent=1))
+    (out / "references.json").write_text(json.dumps([r.to_dict() for r in rep.references], indent=1))
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>epicycle: Fan et al. 2016 reproduced</title>"
              f"<style>{_CSS}</style></head><body>",
              "<h1>Fan et al. (2016), reproduced by epicycle</h1>",
@@ -67,6 +68,12 @@ def write_report(rep, out_dir) -> Path:
         fig.savefig(out / "figures" / f"{name}.svg")
         parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{_png(fig)}'>"
                      f"<figcaption>{html.escape(caption)} (files: figures/{name}.png, .svg)</figcaption></figure>")
+    if rep.warnings:
+        parts.append("<h2>Model warnings met on the way</h2><ul>" +
+                     "".join(f"<li>{html.escape(w)}</li>" for w in rep.warnings) + "</ul>")
+    parts.append("<h2>References of the models used</h2><ol>" +
+                 "".join(f"<li><b>{html.escape(r.key)}</b> ({html.escape(r.role)}): {html.escape(r.citation)}</li>"
+                         for r in rep.references) + "</ol>")
     timing = ", ".join(f"{k}: {v:.1f} s" for k, v in rep.timings.items())
     parts.append(f"<p>Timings: {html.escape(timing)}.</p>{_CHECK}</body></html>")
     path = out / "index.html"

@@ -38,6 +38,8 @@ class Reproduction:
     figures: dict = field(default_factory=dict)     # name -> (caption, matplotlib figure)
     data: dict = field(default_factory=dict)        # file name -> xarray Dataset
     timings: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)    # the models' warnings met on the way
+    references: list = field(default_factory=list)  # epicycle.references.Reference of every model used
 
 
 def _pct(a, b):
@@ -45,7 +47,20 @@ def _pct(a, b):
 
 
 def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
-    """Run everything the paper shows.  ``quick`` uses coarser grids (for tests), not for results."""
+    """Run everything the paper shows.  ``quick`` uses coarser grids (for tests), not for results.
+
+    The models' warnings raised on the way (e.g. the imposed shift far past the backlash) are
+    recorded, not printed, and listed in ``Reproduction.warnings``; the caller's warning filters
+    are left as they were.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", EpicycleWarning)
+        rep = _reproduce(quick, workers, progress)
+    rep.warnings = sorted({str(w.message) for w in caught if issubclass(w.category, EpicycleWarning)})
+    return rep
+
+
+def _reproduce(quick, workers, progress) -> Reproduction:
     import time
 
     from tqdm import tqdm
@@ -62,7 +77,6 @@ def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
              "Figs. 13-15 (imposed shift)", "Figs. 13-15 (compliant post)", "diagnosis"]
     bar = tqdm(total=len(steps), desc="reproduce", unit="step", disable=not progress)
     fan = load_preset("fan2016")
-    warnings.simplefilter("ignore", EpicycleWarning)
 
     def done(name, t0):
         rep.timings[name] = time.perf_counter() - t0
@@ -157,14 +171,14 @@ def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
     frq = sim.frequencies
     f, A = amplitude_spectrum(sig.total.values, sig.attrs["fs_hz"])
     rep.figures["fig12_sensor_spectrum"] = ("Fig. 12 analogue: amplitude spectrum of the summed channel (flat-top).",
-                                            Spectrum(f, A, lines=characteristic_lines(frq, 2.2 * frq["f_m"]),
-                                                     meta={"title": "60 mm crack, 50 % torque"}).plot(f_max=2.2 * frq["f_m"]))
+                                            Spectrum(f, A, lines=characteristic_lines(frq, 2.2 * frq.f_m),
+                                                     meta={"title": "60 mm crack, 50 % torque"}).plot(f_max=2.2 * frq.f_m))
     t = sig.time.values
     per_rev = []
     for k in range(5):
         seg = sig.weight.values[:, k] > 0.5
         per_rev.append(float(np.mean(sig.sun.values[seg])))
-    a_orders, _ = order_amplitudes(sig.total.values, sig.attrs["fs_hz"], frq["f_c"], [1, 5, 132], t0=float(t[0]))
+    a_orders, _ = order_amplitudes(sig.total.values, sig.attrs["fs_hz"], frq.f_c, [1, 5, 132], t0=float(t[0]))
     rep.claims.append(Claim("Fig. 11: five peaks per revolution, a sharp change when planet 1 passes",
                             "an apparent decrease (sun side) and an increase (ring side) at planet 1's pass",
                             f"mean sun-side signal during each planet's pass [kN]: {', '.join(f'{v / 1e3:.1f}' for v in per_rev)}",
@@ -233,4 +247,8 @@ def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
                             "(tested round trip: 60 mm at 43 % torque, 20 dB noise, every post found)"))
     done(steps[7], t0)
     bar.close()
+    from .references import cite
+    refs = list(sim.references) + list(curves["imposed"].references) + list(curves["compliant"].references)
+    refs += list(cite("fan2016-printed", "alshyyab-kahraman2007", "nayfeh-balachandran1995"))
+    rep.references = list(dict.fromkeys(refs))
     return rep

@@ -6,17 +6,16 @@ Plotting is delegated to :mod:`epicycle.plotting`, imported only when ``.plot()`
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from .errors import SignalError
+from .errors import ConfigError, SignalError
 
 __all__ = ["SolverStatus", "Periodicity", "Simulation", "load_result", "build_dataset"]
-
-CONTACT_MEANING = "0 = drive-side contact, 1 = separated (inside the backlash), 2 = back-side contact"
 
 
 @dataclass(frozen=True)
@@ -49,66 +48,42 @@ def _version():
         return "unknown"
 
 
-def build_dataset(system, config, t, Y, status, per, freqs, lead, notes):
-    """Assemble the result Dataset from sampled states (see :class:`Simulation`)."""
-    from ._kernels import element_response
+def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=()):
+    """The :class:`Simulation` of sampled states ``Y`` (T, 2n) at times ``t`` of ``system``."""
+    from .mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES, contact_state
+    from .references import references_for
 
     n = system.n_dof
     N = system.train.n_planets
     q, qdot = Y[:, :n], Y[:, n:]
-    p = system.params
-    x, f_el, f_d = element_response(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(Y), p.gidx, p.P,
-                                    p.PG, p.nharm, p.omega)
-    r = {"x": x, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}
+    x, f_el, f_d = system.element_response(t, Y)
+    F = f_el + f_d
     nr = 2 + N                                    # rotational DOFs
     planets = np.arange(1, N + 1)
     dims = ("time", "planet")
-
-    def contact(x, b):
-        return np.where(x > b, 0, np.where(x < -b, 2, 1)).astype(np.int8)
-
+    contact_attrs = {"flag_values": np.array(CONTACT_FLAG_VALUES, dtype=np.int8), "flag_meanings": CONTACT_FLAG_MEANINGS}
     data = {
         "theta": (("time", "dof"), q[:, :nr], {"units": "rad", "long_name": "deviation from nominal rotation"}),
         "omega": (("time", "dof"), qdot[:, :nr], {"units": "rad/s", "long_name": "deviation of angular velocity"}),
     }
     if system.compliant:
         data["u_post"] = (dims, q[:, nr:], {"units": "m", "long_name": "tangential displacement of the planet centre on its post"})
-        data["F_post"] = (dims, r["F"][:, 2 * N:], {"units": "N", "long_name": "post spring force (elastic + damping)"})
+        data["F_post"] = (dims, F[:, 2 * N:], {"units": "N", "long_name": "post spring force (elastic + damping)"})
     for name, sl in (("sp", slice(0, N)), ("rp", slice(N, 2 * N))):
         label = "sun-planet" if name == "sp" else "ring-planet"
-        data[f"x_{name}"] = (dims, r["x"][:, sl], {"units": "m", "long_name": f"{label} mesh deflection"})
-        data[f"F_{name}"] = (dims, r["F"][:, sl], {"units": "N", "long_name": f"{label} mesh force (elastic + damping)"})
-        data[f"F_{name}_elastic"] = (dims, r["F_elastic"][:, sl], {"units": "N"})
-        data[f"F_{name}_damping"] = (dims, r["F_damping"][:, sl], {"units": "N"})
-        data[f"contact_{name}"] = (dims, contact(r["x"][:, sl], system.arrays.blash[sl]),
-                                   {"long_name": f"{label} contact state", "flag_meanings": CONTACT_MEANING})
-    attrs = {
-        "title": f"epicycle simulation of {config.name}",
-        "epicycle_version": _version(),
-        "config_toml": config.to_toml(),
-        "formulation": system.formulation,
-        "solver_ok": int(status.ok),
-        "solver_status": status.code,
-        "solver_message": status.message,
-        "solver_info": json.dumps(status.info),
-        "periodicity": per.verdict,
-        "periodicity_period": per.period,
-        "periodicity_mismatch": per.mismatch,
-        "periodicity_message": per.message,
-        "lead_time_s": lead,
-        "crack_length_mm": system.crack.length_mm,
-        "crack_post": system.crack.post,
-        "crack_model": system.crack.model,
-        "crack_severity": system.crack.severity,
-        "crack_amplitude_rad": system.crack.amplitude,
-        "input_torque_Nm": system.operating.input_torque,
-        "load_torque_Nm": system.operating.load_torque,
-        "sun_speed_rpm": system.operating.sun_speed_rpm,
-        "frequencies_json": json.dumps(freqs.to_dict()),
-        "warnings": "\n".join(notes),
-    }
-    return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "planet": planets,
-                                    "dof": system.dof_names[:nr]}, attrs=attrs)
+        data[f"x_{name}"] = (dims, x[:, sl], {"units": "m", "long_name": f"{label} mesh deflection"})
+        data[f"F_{name}"] = (dims, F[:, sl], {"units": "N", "long_name": f"{label} mesh force (elastic + damping)"})
+        data[f"F_{name}_elastic"] = (dims, f_el[:, sl], {"units": "N"})
+        data[f"F_{name}_damping"] = (dims, f_d[:, sl], {"units": "N"})
+        data[f"contact_{name}"] = (dims, contact_state(x[:, sl], system.arrays.blash[sl]).astype(np.int8),
+                                   dict(contact_attrs, long_name=f"{label} contact state (Eq. 12 branch)"))
+    config = system.config
+    attrs = {"title": f"epicycle simulation of {config.name}", "formulation": system.formulation,
+             "lead_time_s": float(lead)}
+    ds = xr.Dataset(data, coords={"time": ("time", np.asarray(t, dtype=float), {"units": "s"}), "planet": planets,
+                                  "dof": system.dof_names[:nr]}, attrs=attrs)
+    return Simulation(ds, config, status, per, freqs, tuple(system.warnings) + tuple(extra_warnings),
+                      references_for(system))
 
 
 class Simulation:
@@ -118,93 +93,122 @@ class Simulation:
     (sun, carrier, planet1..N) and variables ``theta`` [rad], ``omega`` [rad/s] (deviations from
     nominal rotation; planets relative to the carrier), ``x_sp``, ``x_rp`` [m] mesh deflections,
     ``F_sp``, ``F_rp`` [N] mesh forces with their ``_elastic`` and ``_damping`` parts, and
-    ``contact_sp``, ``contact_rp`` flags.  Its attributes carry the configuration as TOML text,
-    the package version, the formulation, the solver status and statistics and the periodicity.
+    ``contact_sp``, ``contact_rp`` (the branch of Eq. (12): 1 drive flank, 0 separated, -1 back flank).
+    The run's description is held as objects: ``config`` (:class:`~epicycle.config.Config`),
+    ``status`` (:class:`SolverStatus`), ``periodicity`` (:class:`Periodicity`), ``frequencies``
+    (:class:`~epicycle.train.Frequencies`), ``warnings`` and ``references`` (the models used, from
+    :mod:`epicycle.references`).  Only :meth:`to_netcdf` and :func:`load_result` turn them into text.
     """
 
-    def __init__(self, dataset: xr.Dataset):
+    def __init__(self, dataset: xr.Dataset, config, status: SolverStatus, periodicity: Periodicity, frequencies,
+                 warnings=(), references=()):
         self.dataset = dataset
+        self.config = config
+        self.status = status
+        self.periodicity = periodicity
+        self.frequencies = frequencies
+        self.warnings = tuple(warnings)
+        self.references = tuple(references)
 
     def __repr__(self):
-        a = self.dataset.attrs
-        return (f"<Simulation {a.get('title', '')}: {a['solver_message']}; {a['periodicity']}; "
-                f"{self.dataset.sizes.get('time', 0)} samples>")
-
-    @property
-    def status(self) -> SolverStatus:
-        a = self.dataset.attrs
-        return SolverStatus(bool(a["solver_ok"]), a["solver_status"], a["solver_message"], json.loads(a["solver_info"]))
-
-    @property
-    def periodicity(self) -> Periodicity:
-        a = self.dataset.attrs
-        return Periodicity(a["periodicity"], int(a["periodicity_period"]), float(a["periodicity_mismatch"]),
-                           a["periodicity_message"])
-
-    @property
-    def frequencies(self) -> dict:
-        return json.loads(self.dataset.attrs["frequencies_json"])
-
-    @property
-    def warnings(self) -> list[str]:
-        w = self.dataset.attrs.get("warnings", "")
-        return w.split("\n") if w else []
+        return (f"<Simulation {self.dataset.attrs.get('title', '')}: {self.status.message}; "
+                f"{self.periodicity.verdict}; {self.dataset.sizes.get('time', 0)} samples>")
 
     @property
     def config_toml(self) -> str:
-        return self.dataset.attrs["config_toml"]
+        return self.config.to_toml()
 
     def summary(self) -> dict:
-        """Key numbers of the run (mean and peak-to-peak mesh forces per planet, status)."""
+        """Key numbers of the run (mean and peak-to-peak mesh forces per planet, contact, status)."""
         ds = self.dataset
         out = {"status": self.status.code, "message": self.status.message, "periodicity": self.periodicity.verdict,
-               "samples": int(ds.sizes.get("time", 0)), "warnings": self.warnings}
+               "samples": int(ds.sizes.get("time", 0)), "warnings": list(self.warnings),
+               "references": [r.key for r in self.references]}
         if ds.sizes.get("time", 0):
             for v in ("F_sp", "F_rp"):
                 out[f"{v}_mean_N"] = [float(a) for a in ds[v].mean("time").values]
                 out[f"{v}_p2p_N"] = [float(a) for a in (ds[v].max("time") - ds[v].min("time")).values]
-            out["contact_loss_fraction_sp"] = [float(a) for a in (ds.contact_sp != 0).mean("time").values]
-            out["contact_loss_fraction_rp"] = [float(a) for a in (ds.contact_rp != 0).mean("time").values]
+            for name in ("sp", "rp"):
+                c = ds[f"contact_{name}"]
+                out[f"separated_fraction_{name}"] = [float(a) for a in (c == 0).mean("time").values]
+                out[f"back_flank_fraction_{name}"] = [float(a) for a in (c == -1).mean("time").values]
         return out
 
-    def plot(self, planet: int = 1, ax=None, **kwargs):
-        """Mesh forces of ``planet`` over a few carrier revolutions and their spectrum.
+    def plot(self, planet: int | None = None, ax=None, **kwargs):
+        """Mesh forces of ``planet`` (default: the cracked post's planet) over a few carrier
+        revolutions and their spectrum.
 
-        Delegates to :func:`epicycle.plotting.plot_mesh_forces`; returns the figure.
+        Delegates to :func:`epicycle.plotting.plot_mesh_forces`; with ``ax`` (a pair of axes, or one
+        axes for the time panel only) it draws there.  Returns the figure.
         """
         from .plotting import plot_mesh_forces
-        return plot_mesh_forces(self, planet=planet, **kwargs)
+        planet = self.config.crack.post if planet is None else planet
+        return plot_mesh_forces(self, planet=planet, ax=ax, **kwargs)
 
     def sensor(self, sensor=None):
-        """The virtual ring sensor's channels (:func:`epicycle.sensor.sensor_signals`)."""
-        from .sensor import Sensor, sensor_signals
-        return sensor_signals(self.dataset, sensor or Sensor())
+        """The virtual ring sensor's channels (:func:`epicycle.sensor.sensor_signals`); default: the
+        configuration's sensor."""
+        from .sensor import sensor_signals
+        return sensor_signals(self, sensor or self.config.sensor)
 
     def to_netcdf(self, path, sensor=None) -> Path:
-        """Write the dataset to a netCDF file; returns the path.
+        """Write the result to a netCDF file; returns the path.
 
-        With a :class:`~epicycle.sensor.Sensor` its channels are added as ``sensor_sun``,
-        ``sensor_ring``, ``sensor_total`` (same time axis) with ``sensor_*`` attributes, so that
-        ``epicycle diagnose`` can read the file.
+        The description objects become attributes here (and only here): ``config_toml``,
+        ``solver_*``, ``periodicity*``, ``frequencies_json``, ``warnings``, ``references``
+        (one line per model used) and ``epicycle_version``.  With a :class:`~epicycle.sensor.Sensor`
+        its channels are added as ``sensor_sun``, ``sensor_ring``, ``sensor_total`` (same time axis)
+        with ``sensor_*`` attributes, so that ``epicycle diagnose`` can read the file.
         """
         path = Path(path)
-        ds = self.dataset
+        ds = self.dataset.copy()
+        refs = self.references
+        if sensor is not None:
+            from .references import cite
+            refs = refs + tuple(r for r in cite("mcfadden-smith1985", "inalpolat-kahraman2009") if r not in refs)
+        ds.attrs.update(self._attrs(refs))
         if sensor is not None:
             sig = self.sensor(sensor)
             if sig.sizes["time"] != ds.sizes["time"]:
-                raise ValueError("sensor.fs_hz differs from the simulation's; write the sensor signal separately")
-            ds = ds.copy()
+                raise ConfigError(f"sensor.fs_hz = {sensor.fs:g} Hz differs from solver.fs_hz = "
+                                  f"{1 / float(ds.time[1] - ds.time[0]):g} Hz: a netCDF result holds one time axis "
+                                  "(set sensor.fs_hz equal to solver.fs_hz, or leave it unset)")
             for name in ("sun", "ring", "total"):
                 ds[f"sensor_{name}"] = ("time", sig[name].values, sig[name].attrs)
             for k, v in sig.attrs.items():
-                if k not in ("frequencies_json",):
-                    ds.attrs[f"sensor_{k}"] = v
+                ds.attrs[f"sensor_{k}"] = v
         ds.to_netcdf(path)
         return path
 
+    def _attrs(self, references) -> dict:
+        st, per, cr, op = self.status, self.periodicity, self.config.crack, self.config.operating
+        return {
+            "epicycle_version": _version(),
+            "config_toml": self.config.to_toml(),
+            "solver_ok": int(st.ok), "solver_status": st.code, "solver_message": st.message,
+            "solver_info": json.dumps(st.info),
+            "periodicity": per.verdict, "periodicity_period": per.period,
+            "periodicity_mismatch": per.mismatch if math.isfinite(per.mismatch) else -1.0,
+            "periodicity_message": per.message,
+            "frequencies_json": json.dumps(self.frequencies.to_dict()),
+            "crack_length_mm": cr.length_mm, "crack_post": cr.post, "crack_model": cr.model,
+            "crack_severity": cr.severity, "crack_amplitude_rad": cr.amplitude,
+            "input_torque_Nm": op.input_torque, "load_torque_Nm": op.load_torque, "sun_speed_rpm": op.sun_speed_rpm,
+            "contact_encoding": "contact_sp, contact_rp: 1 drive-flank contact, 0 separated (inside the backlash), "
+                                "-1 back-flank contact (the branch of Eq. 12)",
+            "warnings": "\n".join(self.warnings),
+            "references": "\n".join(r.line() for r in references),
+        }
+
 
 def load_result(path) -> Simulation:
-    """Read a :class:`Simulation` written by :meth:`Simulation.to_netcdf`."""
+    """Read a :class:`Simulation` written by :meth:`Simulation.to_netcdf` (objects rebuilt)."""
+    import tomllib
+
+    from .config import Config
+    from .references import Reference
+    from .train import Frequencies
+
     p = Path(path)
     if not p.is_file():
         raise SignalError(f"result {str(path)!r}: no such file")
@@ -212,6 +216,22 @@ def load_result(path) -> Simulation:
         ds = xr.load_dataset(p)
     except Exception as exc:  # noqa: BLE001 - any reader failure means "not a result file"
         raise SignalError(f"result {str(path)!r}: not a readable netCDF file ({type(exc).__name__})") from None
-    if "solver_message" not in ds.attrs or "F_sp" not in ds:
+    a = dict(ds.attrs)
+    if "solver_message" not in a or "F_sp" not in ds:
         raise SignalError(f"result {str(path)!r}: not an epicycle simulation (no solver status or F_sp)")
-    return Simulation(ds)
+    try:
+        config = Config(tomllib.loads(a["config_toml"]), f"netCDF result {p.name}")
+        status = SolverStatus(bool(a["solver_ok"]), str(a["solver_status"]), str(a["solver_message"]),
+                              json.loads(a["solver_info"]))
+        mism = float(a["periodicity_mismatch"])
+        per = Periodicity(str(a["periodicity"]), int(a["periodicity_period"]), mism if mism >= 0 else math.nan,
+                          str(a["periodicity_message"]))
+        freqs = Frequencies(**json.loads(a["frequencies_json"]))
+        refs = tuple(Reference.from_line(line) for line in str(a.get("references", "")).split("\n") if line)
+    except (KeyError, ValueError, TypeError, tomllib.TOMLDecodeError, ConfigError) as exc:
+        raise SignalError(f"result {str(path)!r}: its attributes are not those of an epicycle simulation "
+                          f"({type(exc).__name__}: {exc})") from None
+    warns = tuple(w for w in str(a.get("warnings", "")).split("\n") if w)
+    keep = {k: v for k, v in a.items() if k in ("title", "formulation", "lead_time_s") or k.startswith("sensor_")}
+    ds.attrs = keep
+    return Simulation(ds, config, status, per, freqs, warns, refs)

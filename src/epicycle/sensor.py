@@ -32,12 +32,10 @@ from fractions import Fraction
 from typing import Callable
 
 import numpy as np
-import scipy.signal
-import xarray as xr
 
 from .errors import ConfigError, check_range
 
-__all__ = ["Sensor", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times"]
+__all__ = ["Sensor", "SensorSignals", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times"]
 
 
 def hann_weight(delta, width):
@@ -110,19 +108,21 @@ def _wrap(a):
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def sensor_signals(dataset: xr.Dataset, sensor: Sensor = Sensor()) -> xr.Dataset:
-    """The sensor's channels for a simulation result dataset.
+def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
+    """The sensor's channels for a :class:`~epicycle.result.Simulation`.
 
     Returns
     -------
     xarray.Dataset
         ``sun``, ``ring``, ``total`` [N] on ``time``, the per-planet ``weight`` and the
         attribute ``tach_times_s`` (once-per-revolution reference); attributes record the
-        sensor settings and the characteristic frequencies.
+        sensor settings and the characteristic frequencies (``f_c_hz``, ``f_m_hz``, ...).
     """
-    import json
+    import scipy.signal
+    import xarray as xr
 
-    fr = json.loads(dataset.attrs["frequencies_json"])
+    dataset = sim.dataset
+    fr = sim.frequencies.to_dict()
     N = dataset.sizes["planet"]
     t = dataset.time.values
     if t.size < 2:
@@ -153,11 +153,38 @@ def sensor_signals(dataset: xr.Dataset, sensor: Sensor = Sensor()) -> xr.Dataset
         "noise_seed": sensor.seed,
         "fs_hz": fs,
         "tach_times_s": tach_pulse_times(t[0], t[-1] + 1 / fs, fr["f_c"]),
-        "frequencies_json": dataset.attrs["frequencies_json"],
+        **{f"{k}_hz" if k.startswith("f_") else k: float(v) for k, v in fr.items()},
         "n_planets": N,
     }
     data = {k: ("time", v, {"units": "N", "long_name": f"{k}-side sensor channel" if k != "total" else "sun + ring"})
             for k, v in channels.items()}
     data["weight"] = (("time", "planet"), w, {"long_name": "transmission-path weight"})
-    return xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "planet": dataset.planet.values},
-                      attrs=attrs)
+    return SensorSignals(xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "planet": dataset.planet.values},
+                                    attrs=attrs))
+
+
+class SensorSignals:
+    """The virtual sensor's channels: ``.dataset`` (xarray: ``sun``, ``ring``, ``total`` [N] on
+    ``time``, per-planet ``weight``; attributes: sensor settings, ``fs_hz``, ``tach_times_s``,
+    characteristic frequencies ``f_c_hz``, ...).  Reading it like the dataset (``sig.total``,
+    ``sig["ring"]``, ``sig.attrs``) reads the dataset; ``.plot()`` draws Fig. 11's view."""
+
+    def __init__(self, dataset: xr.Dataset):
+        self.dataset = dataset
+
+    def __getattr__(self, name):
+        if name == "dataset":
+            raise AttributeError(name)
+        return getattr(self.dataset, name)
+
+    def __getitem__(self, key):
+        return self.dataset[key]
+
+    def __repr__(self):
+        return f"<SensorSignals {self.dataset.sizes.get('time', 0)} samples at {self.dataset.attrs.get('fs_hz', 0):g} Hz>"
+
+    def plot(self, revolutions=2.0, ax=None):
+        """Channels over ``revolutions`` carrier revolutions with the planet passes marked; returns the
+        figure (:func:`epicycle.plotting.plot_sensor`)."""
+        from .plotting import plot_sensor
+        return plot_sensor(self, revolutions=revolutions, ax=ax)

@@ -22,7 +22,8 @@ import scipy.signal
 
 from .errors import SignalError
 
-__all__ = ["check_signal", "amplitude_spectrum", "order_amplitudes", "order_spectrum", "characteristic_lines", "Spectrum"]
+__all__ = ["check_signal", "amplitude_spectrum", "order_amplitudes", "order_spectrum", "characteristic_lines", "Spectrum",
+           "sensor_spectrum"]
 
 
 def check_signal(x, fs, source="signal", channel=None):
@@ -36,7 +37,7 @@ def check_signal(x, fs, source="signal", channel=None):
         what = f"channel {channel!r}" if channel else "the signal"
         raise SignalError(f"{source}: {what} contains NaN or infinite values")
     if fs is None:
-        raise SignalError(f"{source}: no sampling rate (give --fs HZ or a time column)")
+        raise SignalError(f"{source}: no sampling rate (give fs [Hz] or a time column)")
     if not (fs > 0 and math.isfinite(fs)):
         raise SignalError(f"{source}: sampling rate {fs!r} Hz (accepted: > 0)")
     return x
@@ -136,10 +137,12 @@ def order_spectrum(x, fs, f_c, max_order=None, resolution=1, t0=0.0):
     return orders, 2 * np.abs(X * phase) / M, K
 
 
-def characteristic_lines(frequencies: dict, f_max: float, n_sidebands: int | None = None, n_planets: int = 5):
+def characteristic_lines(frequencies, f_max: float, n_sidebands: int | None = None, n_planets: int = 5):
     """(frequency [Hz], label) of f_c multiples up to N f_c, planet-pass harmonics, mesh
-    harmonics m f_m and their sidebands m f_m +/- k f_c (k = 1..n_sidebands, default N)."""
-    f_c, f_m, f_pp = frequencies["f_c"], frequencies["f_m"], frequencies["f_pp"]
+    harmonics m f_m and their sidebands m f_m +/- k f_c (k = 1..n_sidebands, default N).
+
+    ``frequencies``: a :class:`~epicycle.train.Frequencies` (Table 1, Eq. 3)."""
+    f_c, f_m, f_pp = frequencies.f_c, frequencies.f_m, frequencies.f_pp
     k_sb = n_planets if n_sidebands is None else n_sidebands
     lines = [(k * f_c, "f_c" if k == 1 else f"{k}f_c") for k in range(1, n_planets)]
     lines += [(j * f_pp, "f_pp=Nf_c" if j == 1 else f"{j}f_pp") for j in range(1, int(f_max / f_pp) + 1)
@@ -150,3 +153,16 @@ def characteristic_lines(frequencies: dict, f_max: float, n_sidebands: int | Non
             for sgn in (-1, 1):
                 lines.append((m * f_m + sgn * k * f_c, f"{'' if m == 1 else m}f_m{'+' if sgn > 0 else '-'}{k}f_c"))
     return tuple(sorted((f, lab) for f, lab in lines if 0 < f <= f_max))
+
+
+def sensor_spectrum(sim, sensor=None, channel="total", f_max=None) -> Spectrum:
+    """Amplitude spectrum (flat-top) of a sensor channel of a :class:`~epicycle.result.Simulation`,
+    with the characteristic lines of :func:`characteristic_lines` up to ``f_max`` [Hz] (default
+    2.2 f_m): the Fig. 12 view."""
+    sig = sim.sensor(sensor)
+    fr = sim.frequencies
+    f_max = 2.2 * fr.f_m if f_max is None else f_max
+    f, A = amplitude_spectrum(sig[channel].values, float(sig.attrs["fs_hz"]))
+    label = "sun + ring" if channel == "total" else f"{channel} side"
+    return Spectrum(f, A, lines=characteristic_lines(fr, f_max, n_planets=sim.config.train.n_planets),
+                    meta={"title": f"sensor channel ({label}), flat-top window", "f_max": f_max})

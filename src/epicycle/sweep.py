@@ -25,9 +25,9 @@ Instead of ``[axes]``, an explicit list of cases (a "case" dimension)::
     [[cases]]
     "crack.length_mm" = 80
 
-Every case runs :func:`epicycle.features._run_case` (simulate, sensor, N f_c feature) as one Dask
-task, on a LocalCluster with one process per core by default or on an existing scheduler.  The
-client is the only writer: each finished case is written into its own chunk of the Zarr store
+Every case is a :class:`epicycle.features.FeatureCase` (simulate, sensor, N f_c feature) run by the
+case runner (:func:`epicycle.runner.run_cases`): a Dask LocalCluster with one process per core by
+default, an existing scheduler, or this process for one worker.  The client is the only writer: each finished case is written into its own chunk of the Zarr store
 (chunks of one case along every sweep dimension), values first and its ``done`` flag last, so a
 kill at any moment leaves either a finished case or a missing one.  ``resume`` runs only the cases
 whose flag is not set; a failed case is stored with its message (flag 2) and not retried unless
@@ -49,9 +49,8 @@ from .errors import ConfigError
 
 __all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", "OUTPUTS"]
 
-#: per-case scalar outputs (from epicycle.features._run_case)
-OUTPUTS = ("A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
-           "mean_F_sp_cracked", "mean_F_sp_others")
+#: per-case scalar outputs: those of a feature case (defined once, in epicycle.features)
+from .features import CASE_OUTPUTS as OUTPUTS  # noqa: E402
 #: condition indicators stored with ``[run] indicators = true`` (prefixed "ind_")
 INDICATORS = ("rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "m8a", "energy_ratio", "na4", "nb4",
               "energy_operator", "sideband_level_factor", "sideband_index", "sideband_ratio_h1",
@@ -180,31 +179,6 @@ def load_spec(path) -> SweepSpec:
     return SweepSpec(base, axes, random, seed, samples, int(rev), float(fs), tuple(cases), **flags)
 
 
-def _case(task):
-    """One case on a worker: returns (index, outputs dict, seconds)."""
-    from .features import _run_case
-    index, data, source, changes, sensor, revolutions, fs, indicators, signal_samples = task
-    t0 = time.perf_counter()
-    try:
-        out = _run_case((data, source, changes, sensor, revolutions, fs), indicators, signal_samples)
-    except Exception as exc:  # noqa: BLE001 - a failed case is recorded, not fatal
-        out = {"status": f"{type(exc).__name__}: {exc}", "periodicity": "unknown", "error": True}
-    return index, out, time.perf_counter() - t0
-
-
-def _warm_worker():
-    """Import epicycle and load the compiled kernels once on a worker (numba's cache)."""
-    import warnings
-
-    from .config import load_preset
-    from .options import SolverOptions
-    from .solve import simulate
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        simulate(load_preset("fan2016"), SolverOptions(duration=0.001))
-    return True
-
-
 def _template(spec: SweepSpec) -> xr.Dataset:
     shape, dims = spec.shape, spec.dims
     coords = {name: vals for name, vals in spec.axes.items()}
@@ -283,55 +257,38 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
     existing Dask scheduler (then ``workers`` is ignored); ``threads``: a LocalCluster of threads in
     this process (for tests and debugging).
     """
-    from dask.distributed import Client, LocalCluster, as_completed
-    from tqdm import tqdm
-    import os
+    from .runner import run_cases
 
     store = str(store)
     exists = Path(store).exists()
     if exists and not resume:
-        raise ConfigError(f"--out {store}: the store exists (use --resume to continue it, or another --out)")
+        raise ConfigError(f"sweep store {store!r}: exists (resume it, or write another store)")
     if not exists:
         _template(spec).to_zarr(store, mode="w", encoding=_encoding(_template(spec)), zarr_format=2)
     else:
         have = xr.open_zarr(store, consolidated=False)
         if any(d not in have.sizes for d in spec.dims) or tuple(have.sizes[d] for d in spec.dims) != spec.shape:
-            raise ConfigError(f"--resume {store}: the store was made by another sweep spec (dimensions differ)")
+            raise ConfigError(f"sweep store {store!r}: made by another sweep spec (dimensions differ), cannot resume it")
     flags = _done_flags(store, spec)
     todo = [idx for idx in itertools.product(*(range(n) for n in spec.shape))
             if flags[idx] == 0 or (retry_failed and flags[idx] == 2)]
-    bar = tqdm(total=int(np.prod(spec.shape)), initial=int(np.prod(spec.shape)) - len(todo), desc="sweep",
-               unit="case", disable=not progress)
-    if todo:
-        if scheduler:
-            client = Client(scheduler)
-            cluster = None
-        else:
-            n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=1 if threads else n, threads_per_worker=n if threads else 1,
-                                   processes=not threads, dashboard_address=None)
-            client = Client(cluster)
-        try:
-            client.run(_warm_worker)
-            t_start = time.perf_counter()
-            data, source, sensor = spec.base.data, spec.base.source, spec.base.sensor
-            n_sig = spec.signal_samples if spec.signals else None
-            futures = [client.submit(_case, (idx, data, source, spec.changes(idx), sensor, spec.revolutions, spec.fs,
-                                             spec.indicators, n_sig), pure=False, retries=2) for idx in todo]
-            for fut in as_completed(futures):
-                idx, out, sec = fut.result()
-                _write_case(store, spec, idx, out, sec)
-                bar.update()
-                fut.release()
-            run_seconds = time.perf_counter() - t_start
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    bar.close()
+    from .features import FeatureCase
+    base = spec.base
+    n_sig = spec.signal_samples if spec.signals else None
+    cases = [FeatureCase(base.data, base.source, spec.changes(idx), base.sensor, spec.revolutions, spec.fs,
+                         spec.indicators, n_sig) for idx in todo]
+
+    def commit(outcome):
+        out = outcome.value if outcome.ok else {"status": outcome.error, "periodicity": "unknown", "error": True}
+        _write_case(store, spec, todo[outcome.index], out, outcome.seconds)
+
+    t_start = time.perf_counter()
+    run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="sweep", on_result=commit,
+              threads=threads, initial=int(np.prod(spec.shape)) - len(todo), total=int(np.prod(spec.shape)))
+    run_seconds = time.perf_counter() - t_start
     ds = open_sweep(store)
     ds.attrs["last_run_cases"] = len(todo)
-    ds.attrs["last_run_seconds"] = run_seconds if todo else 0.0     # first submit to last write
+    ds.attrs["last_run_seconds"] = run_seconds if todo else 0.0     # cluster start to last write
     return ds
 
 

@@ -7,7 +7,7 @@ import pytest
 
 import epicycle
 from epicycle.crack import post_stiffness
-from epicycle.equations import build_system, static_equilibrium
+from epicycle.equations import System, static_equilibrium
 from epicycle.options import Dopri5, SolverOptions
 
 
@@ -16,7 +16,7 @@ def _compliant(fan, **changes):
 
 
 def _system(cfg):
-    return build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation, warn=False)
+    return System.from_config(cfg, warn=False)
 
 
 def test_post_stiffness_from_table3_table4(fan):
@@ -77,7 +77,7 @@ def test_cracked_planet_unloads_monotonically(fan):
 
 def test_compliant_post_needs_lagrange(fan):
     with pytest.raises(epicycle.ConfigError, match="compliant-post"):
-        build_system(*(lambda c: (c.train, c.mesh, c.operating, c.crack, "paper"))(_compliant(fan)))
+        System.from_config(_compliant(fan).replace({"model.formulation": "paper"}), warn=False)
 
 
 def test_compliant_rhs_twin(fan):

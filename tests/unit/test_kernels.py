@@ -6,11 +6,11 @@ import scipy.integrate._ivp.rk as scipy_rk
 
 from epicycle import _kernels as K
 from epicycle import stepping
-from epicycle.equations import build_system, mesh_response, rhs_python
+from epicycle.equations import System, mesh_response, rhs_python
 
 
 def _system(cfg):
-    return build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation, warn=False)
+    return System.from_config(cfg, warn=False)
 
 
 def _compiled_rhs(system):
@@ -85,7 +85,7 @@ def test_compiled_dopri5_equals_python_twin(fan):
     system = _system(_smooth(fan).replace({"crack.length_mm": 20.0}))
     y0 = np.zeros(2 * system.n_dof)
     t_out = np.linspace(0, 1e-3, 11)
-    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, 1e-3, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0, False, False, np.zeros(y0.size),
+    Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, 1e-3, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0, False, False,
                                                    *system.params)
     Yp, acc, rej = stepping.dopri5(lambda t, y: rhs_python(system, t, y), 0.0, 1e-3, y0, t_out)
     assert code == K.SUCCESS and stats[0] == acc and stats[1] == rej
@@ -105,7 +105,7 @@ def test_compiled_rk4_equals_python_twin(fan):
 
 def _reference_state(system, T):
     y0 = np.zeros(2 * system.n_dof)
-    Y, code, *_ = K.dopri5_solve(y0, 0.0, T, np.array([T]), 1e-12, 1e-18, 1e-7, 1e-5, 10 ** 7, 1.0, False, True, np.zeros(y0.size),
+    Y, code, *_ = K.dopri5_solve(y0, 0.0, T, np.array([T]), 1e-12, 1e-18, 1e-7, 1e-5, 10 ** 7, 1.0, False, True,
                                  *system.params)
     assert code == K.SUCCESS
     return Y[0]
@@ -132,7 +132,7 @@ def test_compiled_dopri5_convergence_order_5(fan):
     for n_steps in (50, 100, 200):
         h = T / n_steps
         Y, code, t_stop, where, stats = K.dopri5_solve(np.zeros(2 * system.n_dof), 0.0, T, np.array([T]), 1e-6, 1e-12,
-                                                       h, 1.0, 10 ** 6, 1.0, True, False, np.zeros(2 * system.n_dof), *system.params)
+                                                       h, 1.0, 10 ** 6, 1.0, True, False, *system.params)
         assert code == K.SUCCESS and stats[0] >= n_steps and stats[1] == 0
         errs.append(np.max(np.abs(Y[0] - ref)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -161,7 +161,7 @@ def test_compiled_event_located_dopri5_equals_python_twin(fan):
     T = 6e-4
     t_out = np.linspace(0, T, 13)
     Y, code, t_stop, where, stats = K.dopri5_solve(y0, 0.0, T, t_out, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 6, 1.0, False,
-                                                   True, np.zeros(y0.size), *system.params)
+                                                   True, *system.params)
     n = system.n_dof
 
     def deflections(t, y):
@@ -212,7 +212,7 @@ def test_event_location_converges_with_the_tolerance(fan):
 
     def run(rtol, events):
         Y, code, _, _, stats = K.dopri5_solve(np.zeros(2 * n), 0.0, T, t_out, rtol, rtol * 1e-6, 1e-6, 1e-3, 10 ** 7,
-                                              1.0, False, events, np.zeros(2 * n), *system.params)
+                                              1.0, False, events, *system.params)
         assert code == K.SUCCESS
         return mesh_response(system, t_out, Y[:, :n], Y[:, n:])["F"], stats
 

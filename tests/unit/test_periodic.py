@@ -9,14 +9,14 @@ import scipy.special
 
 import epicycle
 from epicycle import _kernels as K
-from epicycle.equations import build_system, mesh_response
+from epicycle.equations import System, mesh_response
 from epicycle.options import Dopri5, SolverOptions
 from epicycle.periodic import (find_periodic_orbit, floquet_multipliers, gear_period_map, monodromy_python, shoot,
                                simulate_periodic)
 
 
 def _system(cfg):
-    return build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation, warn=False)
+    return System.from_config(cfg, warn=False)
 
 
 def _mathieu_unstable(a, eps=0.2, steps=1500):
@@ -108,20 +108,20 @@ def test_compiled_monodromy_equals_python_twin(fan):
 def test_orbit_equals_long_time_march_and_floquet_agrees(fan):
     cfg = fan.replace({"operating.input_torque_percent": 200.0, "crack.length_mm": 60.0})
     s = _system(cfg)
-    orbit = find_periodic_orbit(s)
+    orbit = find_periodic_orbit(s, steps_per_period=1000)
     assert orbit.converged and orbit.stable
     T = orbit.period
     t_end = 300 * T
     Y, code, *_ = K.dopri5_solve(np.zeros(2 * s.n_dof), 0.0, t_end, np.array([t_end]), 1e-10, 1e-15, 1e-7, 1e-4,
-                                 10 ** 7, 1.0, False, True, np.zeros(2 * s.n_dof), *s.params)
+                                 10 ** 7, 1.0, False, True, *s.params)
     n = s.n_dof
     x_march = mesh_response(s, np.array([t_end]), Y[:, :n], Y[:, n:])["x"][0]
     x_orbit = mesh_response(s, np.array([0.0]), orbit.y0[None, :n], orbit.y0[None, n:])["x"][0]
-    # the orbit is as accurate as RK4 at 40 steps per period of the fastest mode: about 1e-6
+    # the orbit is as accurate as RK4 at 1000 steps per mesh period: better than 1e-5
     assert np.max(np.abs(x_march - x_orbit)) <= 1e-5 * np.max(np.abs(x_orbit))
     # the 50 % healthy train: unstable period-1 orbit, and the time-march does not settle
     s50 = _system(fan)
-    o50 = find_periodic_orbit(s50)
+    o50 = find_periodic_orbit(s50, steps_per_period=1000)
     assert o50.converged and not o50.stable
     assert epicycle.simulate(fan, SolverOptions(duration=0.3)).periodicity.verdict == "not periodic"
 
@@ -178,4 +178,4 @@ def test_periodic_rejects_bad_period(capsys):
     from epicycle.cli import main
     assert main(["periodic", "--period", "0"]) == 2
     err = [e for e in capsys.readouterr().err.splitlines() if e.startswith("epicycle: error:")]
-    assert len(err) == 1 and "--period = 0" in err[0] and "[1, 64]" in err[0]
+    assert len(err) == 1 and "periodic.n_periods = 0" in err[0] and "--period" in err[0] and "[1, 64]" in err[0]

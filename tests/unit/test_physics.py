@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import epicycle
-from epicycle.equations import build_system
+from epicycle.equations import System
 from epicycle.options import Dopri5, SolverOptions
 
 
@@ -45,7 +45,7 @@ def test_linear_steady_amplitude_matches_closed_form(fan):
                        "mesh.half_backlash_ring_planet_um": 0.0,
                        "mesh.error_phase_ring_planet_deg": 40.0})
     sim = epicycle.simulate(cfg, _whole_periods(cfg))
-    system = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack, cfg.formulation)
+    system = System.from_config(cfg)
     a = system.arrays
     w = system.omega_m
     E = a.eamp * (a.ecos + 1j * a.esin)
@@ -92,13 +92,13 @@ def test_unbalanced_torque_accelerates_the_rigid_mode(fan):
 
 def test_crack_warning_states_the_factor(fan):
     with pytest.warns(epicycle.EpicycleWarning, match=r"65x the half backlash"):
-        build_system(fan.train, fan.mesh, fan.operating, fan.replace({"crack.length_mm": 60.0}).crack)
+        System.from_config(fan.replace({"crack.length_mm": 60.0}))
 
 
 def test_crack_shift_enters_only_the_cracked_planet(fan):
     """Eq. (17): the imposed shift adds G[:, carrier] * Delta theta_f to the cracked planet's meshes."""
     cfg = fan.replace({"crack.length_mm": 60.0, "crack.post": 3})
-    s = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack)
+    s = System.from_config(cfg)
     a_f = math.radians(float(cfg.crack.law.amplitude_deg(60.0)))
     N = cfg.train.n_planets
     expect = np.zeros(2 * N)

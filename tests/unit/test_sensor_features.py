@@ -23,7 +23,9 @@ def _lines(cfg, revolutions=4):
     fr = epicycle.characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
     sim = epicycle.simulate(cfg, SolverOptions(Dopri5(rtol=1e-9, atol=1e-14), duration=revolutions / fr.f_c,
                                                lead_time=1 / fr.f_c, fs=40000.0))
-    assert max(sim.summary()["contact_loss_fraction_rp"]) == 0, "the test needs a case without tooth separation"
+    summ = sim.summary()
+    assert max(summ["separated_fraction_rp"]) == 0 and max(summ["back_flank_fraction_rp"]) == 0, \
+        "the test needs a case with drive-flank contact throughout"
     s = sim.sensor()
     orders = np.arange(400)
     a, _ = order_amplitudes(s.total.values, s.attrs["fs_hz"], fr.f_c, orders, t0=float(s.time[0]))
@@ -101,7 +103,7 @@ def test_hann_weight_and_sensor_passes(fan):
     sim = epicycle.simulate(fan, SolverOptions(duration=0.2))
     s = sim.sensor(Sensor(angle=math.radians(30)))
     t = s.time.values
-    f_c = sim.frequencies["f_c"]
+    f_c = sim.frequencies.f_c
     w = s.weight.values
     # planet 1 is at the sensor when 2 pi f_c t = 30 deg (mod 2 pi)
     k = np.argmax(w[:, 0])
@@ -128,7 +130,7 @@ def test_n_fc_feature_is_fixed_by_torque_balance(fan):
     for l in (0.0, 60.0):
         cfg = fan.replace({"crack.length_mm": l})
         sim = epicycle.simulate(cfg, feature_options(cfg, revolutions=4))
-        out[l] = crack_feature(sensor_signals(sim.dataset), sim.dataset)
+        out[l] = crack_feature(sensor_signals(sim), sim.dataset)
     assert out[60.0].A_channel == pytest.approx(out[0.0].A_channel, rel=0.01)
     assert out[60.0].A_fc > 1e4 * out[0.0].A_fc
     assert out[60.0].A_sun_planet > 10 * out[0.0].A_sun_planet

@@ -121,7 +121,7 @@ def indicator_table(sig, teeth_sun, teeth_planet, teeth_ring, n_planets, carrier
     from ..io import Signal
     records = int(records)
     if records < 1:
-        raise SignalError(f"--records {records}: out of range (accepted: >= 1)")
+        raise SignalError(f"indicators.records = {records}: out of range (accepted: >= 1)")
     n = sig.x.size // records
     segs = [Signal(sig.x[i * n:(i + 1) * n], sig.fs, sig.t0 + i * n / sig.fs, sig.tach_times) for i in range(records)]
 

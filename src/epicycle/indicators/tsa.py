@@ -44,6 +44,13 @@ class TSA:
     def n_points(self) -> int:
         return self.signal.size
 
+    def plot(self, ax=None, mesh_orders=(), unit="N"):
+        """The average and its residual (:func:`residual_signal` with ``mesh_orders``; without them
+        the average minus its mean); returns the figure (:func:`epicycle.plotting.plot_tsa`)."""
+        from ..plotting import plot_tsa
+        res = residual_signal(self.signal, list(mesh_orders)) if len(mesh_orders) else self.signal - self.signal.mean()
+        return plot_tsa(self.signal, res, ax=ax, unit=unit)
+
 
 def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0):
     """Time-synchronous average over whole revolutions.
@@ -71,7 +78,7 @@ def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0):
         starts, ends = p[:-1], p[1:]
     elif rpm is not None:
         if not rpm > 0:
-            raise SignalError(f"--rpm {rpm!r}: out of range (accepted: > 0 r/min)")
+            raise SignalError(f"tsa.rpm = {rpm!r}: out of range (accepted: > 0 r/min)")
         period = 60.0 / rpm
         M = int(np.floor((t[-1] - t[0] + 1 / fs) / period + 1e-9))
         if M < 1:

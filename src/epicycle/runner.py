@@ -1,0 +1,137 @@
+"""The case runner: every batch of cases in epicycle runs here, on Dask.
+
+A *case* is a small picklable object with a ``run()`` method that returns its outputs (a case
+specification such as :class:`epicycle.features.FeatureCase` or
+:class:`epicycle.frequency_response.SpeedSweepCase`; never a positional tuple).
+:func:`run_cases` runs a list of them
+
+* in this process when one worker is asked for (or only one case is given),
+* on a Dask ``LocalCluster`` of ``workers`` single-threaded processes (default: every core),
+* or on an existing Dask scheduler (``scheduler="tcp://host:8786"``),
+
+with a tqdm progress bar, and hands each finished case to ``on_result`` as it completes (the
+sweep store's writer commits each case there, so that a kill loses nothing finished).  A case that
+raises is recorded as a failure with its message, not fatal to the batch.  Results do not depend
+on where a case ran: the same compiled code runs on the same inputs.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+__all__ = ["CaseOutcome", "run_cases", "default_workers"]
+
+
+@dataclass(frozen=True)
+class CaseOutcome:
+    """One finished case: its ``index`` in the batch, ``value`` (what ``case.run()`` returned, None
+    on failure), ``error`` (the failure's one-line message, None on success), ``seconds``."""
+
+    index: int
+    value: Any
+    error: str | None
+    seconds: float
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def default_workers() -> int:
+    return os.cpu_count() or 1
+
+
+def _execute(index, case) -> CaseOutcome:
+    t0 = time.perf_counter()
+    try:
+        value, error = case.run(), None
+    except Exception as exc:  # noqa: BLE001 - a failed case is recorded, not fatal
+        value, error = None, f"{type(exc).__name__}: {exc}"
+    return CaseOutcome(index, value, error, time.perf_counter() - t0)
+
+
+def _warm_worker():
+    """Load the compiled kernels once on a worker (from numba's on-disk cache)."""
+    import warnings
+
+    from .config import load_preset
+    from .options import SolverOptions
+    from .solve import simulate
+    with warnings.catch_warnings():          # a worker's own, discarded filter state
+        warnings.simplefilter("ignore")
+        simulate(load_preset("fan2016"), SolverOptions(duration=0.001))
+    return True
+
+
+def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,
+              progress: bool = True, desc: str = "cases", on_result: Callable[[CaseOutcome], None] | None = None,
+              threads: bool = False, retries: int = 2, initial: int = 0, total: int | None = None) -> list:
+    """Run every case's ``run()``; returns the :class:`CaseOutcome` list in the order of ``cases``.
+
+    Parameters
+    ----------
+    cases : sequence of case specifications (objects with ``run()``)
+    workers : int, optional
+        Processes of the local cluster (default: every core); 1 runs in this process.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``workers`` is then ignored).
+    progress : bool
+        tqdm progress bar on stderr (``desc`` its label; ``initial`` of ``total`` already done).
+    on_result : callable, optional
+        Called with each :class:`CaseOutcome` as it completes, in this process.
+    threads : bool
+        A local cluster of threads in one process (debugging).
+    retries : int
+        Resubmissions of a case whose worker died (Dask ``retries``).
+    """
+    from tqdm import tqdm
+
+    from .errors import check_int
+    cases = list(cases)
+    workers = default_workers() if workers is None else check_int("workers", workers, 1, 4096)
+    outcomes: list = [None] * len(cases)
+    bar = tqdm(total=len(cases) + initial if total is None else total, initial=initial, desc=desc, unit="case",
+               disable=not progress)
+
+    def finish(out):
+        outcomes[out.index] = out
+        if on_result is not None:
+            on_result(out)
+        bar.update()
+
+    try:
+        if not cases:
+            return outcomes
+        if scheduler is None and (workers == 1 or len(cases) == 1):
+            for i, case in enumerate(cases):
+                finish(_execute(i, case))
+            return outcomes
+        _run_dask(cases, min(workers, len(cases)), scheduler, threads, retries, finish)
+        return outcomes
+    finally:
+        bar.close()
+
+
+def _run_dask(cases, workers, scheduler, threads, retries, finish):
+    from dask.distributed import Client, LocalCluster, as_completed
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=1 if threads else workers, threads_per_worker=workers if threads else 1,
+                               processes=not threads, dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        client.run(_warm_worker)
+        futures = [client.submit(_execute, i, case, pure=False, retries=retries) for i, case in enumerate(cases)]
+        for fut in as_completed(futures):
+            finish(fut.result())
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
