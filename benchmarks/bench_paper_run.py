@@ -26,8 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import epicycle
-from epicycle import _kernels as K
-from epicycle.equations import build_system, mesh_response
+from epicycle.equations import System, mesh_response
 from epicycle.options import Dopri5, SolverOptions
 
 
@@ -76,7 +75,7 @@ def main():
     warnings.simplefilter("ignore", epicycle.EpicycleWarning)
     cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0, "operating.input_torque_percent": 50.0})
     opts = SolverOptions(Dopri5(rtol=1e-6, atol=1e-12), duration=2.0, fs=20000.0)
-    system = build_system(cfg.train, cfg.mesh, cfg.operating, cfg.crack)
+    system = System.from_config(cfg, warn=False)
 
     epicycle.simulate(cfg, SolverOptions(duration=0.01))      # compile / load the cache
     rss0 = rss_mb()
@@ -178,26 +177,6 @@ def main():
     print(f"{'rtol':>8s} {'events':>7s} {'wall':>9s} {'rhs calls':>11s} {'error':>9s}")
     for rtol, ev, best, calls, err in wp:
         print(f"{rtol:8.0e} {str(ev):>7s} {best * 1e3:6.0f} ms {calls:11,d} {err:9.1e}")
-    # the norm behind model-notes section 5's counts: rtol on the absolute motion (emulated)
-    fr = epicycle.characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
-    W = np.array([fr.sun_speed_rpm, fr.carrier_speed_rpm] + [fr.planet_speed_rel_carrier_rpm] * cfg.train.n_planets)
-    W = np.abs(W) * 2 * math.pi / 60
-    floor = np.concatenate([W * 1.0, W])          # |angle| ~ Omega x 1 s (mid-run), |speed| ~ Omega
-    t_short = lead + np.arange(200) / 20000
-    t_long = lead + np.arange(40000) / 20000
-    p = system.params
-    Ya, _, _, _, st_short = K.dopri5_solve(np.zeros(2 * n), 0.0, lead + 0.01, t_short, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 8,
-                                           1.0, False, False, floor, *p)
-    t0 = time.perf_counter()
-    _, _, _, _, st_abs = K.dopri5_solve(np.zeros(2 * n), 0.0, lead + 2.0, t_long, 1e-6, 1e-12, 1e-6, 1e-3, 10 ** 8,
-                                        1.0, False, False, floor, *p)
-    t_abs = time.perf_counter() - t0
-    F_abs = mesh_response(system, t_short, Ya[:, :n], Ya[:, n:])["F"][:, :system.train.n_planets]
-    err_abs = np.max(np.abs(F_abs - F_ref)) / scale
-    print()
-    print("rtol 1e-6 measured against the absolute motion (emulated; what model-notes section 5's counts imply):")
-    print(f"  {st_abs[0]:,} accepted / {st_abs[1]:,} rejected steps, {st_abs[2]:,} RHS calls, {t_abs * 1e3:.0f} ms, "
-          f"error {err_abs:.1e} (notes: ~54,000 steps, ~387,000 calls)")
     print(json.dumps({"epicycle_s": kernel, "baseline_s": t_base, "baseline_duration_s": args.baseline_duration,
                       "ratio": t_base_2s / kernel, "first_call_s": first_call, "import_and_first_call_s": first_call_all, "diff_early": diff_early,
                       "diff_all": diff_all, "epicycle_rhs_calls": info["rhs_calls"], "baseline_rhs_calls": steps_base[1],

@@ -15,16 +15,16 @@ from dataclasses import replace
 import numpy as np
 
 import epicycle
-from epicycle import _kernels as K
-from epicycle.equations import _matrices, build_system
+from epicycle.methods import Dopri5
+from epicycle.equations import System, equation_matrices
 from epicycle.modal import system_modes
 
 warnings.simplefilter("ignore")
 cfg = epicycle.load_preset("fan2016")
 tr = cfg.train
-base = build_system(tr, cfg.mesh, cfg.operating, cfg.crack, "lagrange")
-M_l, G_l, H_l = _matrices(tr, "lagrange")
-M_p, G_p, H_p = _matrices(tr, "paper")
+base = System.from_config(cfg, warn=False)
+M_l, G_l, H_l = equation_matrices(tr, "lagrange")
+M_p, G_p, H_p = equation_matrices(tr, "paper")
 N = tr.n_planets
 ca = math.cos(tr.pressure_angle)
 
@@ -46,11 +46,9 @@ for name, (M, G, H) in variants.items():
     res = system_modes(s)
     unstable = sum("unstable" in m.kind for m in res.modes)
     nonzero = [abs(m.frequency) for m in res.modes if m.kind != "rigid-body"]
-    p = s.params
     t_out = np.linspace(0.0, 0.2, 5)
-    Y, code, t_stop, where, stats = K.dopri5_solve(np.zeros(2 * s.n_dof), 0.0, 0.2, t_out, 1e-6, 1e-12, 1e-6, 1e-3,
-                                                   10 ** 7, 1.0, False, True, np.zeros(2 * s.n_dof), *p)
-    verdict = "runs 0.2 s" if code == K.SUCCESS else f"stops at t = {t_stop * 1e3:.2f} ms (status {code})"
+    raw = Dopri5().integrate(s, np.zeros(2 * s.n_dof), 0.2, t_out, max_steps=10 ** 7)
+    verdict = "runs 0.2 s" if raw.ok else f"stops at t = {raw.t_stop * 1e3:.2f} ms (status {raw.code})"
     print(f"{name:70s} {min(nonzero):16.1f} {unstable:15d}  {verdict}")
     spectra[name] = ", ".join(f"{m.frequency:.0f}" for m in res.modes if m.kind != "rigid-body")
 print()

@@ -28,12 +28,12 @@ def main():
     plot_sensor(sig).savefig(OUT / "fig11_sensor_time.png", dpi=100)
     fr = sim.frequencies
     f, A = amplitude_spectrum(sig.total.values, sig.attrs["fs_hz"])
-    Spectrum(f, A, lines=characteristic_lines(fr, 2.2 * fr["f_m"]), meta={"title": "60 mm crack, 50 % torque"}).plot(
-        f_max=2.2 * fr["f_m"]).savefig(OUT / "fig12_sensor_spectrum.png", dpi=100)
+    Spectrum(f, A, lines=characteristic_lines(fr, 2.2 * fr.f_m), meta={"title": "60 mm crack, 50 % torque"}).plot(
+        f_max=2.2 * fr.f_m).savefig(OUT / "fig12_sensor_spectrum.png", dpi=100)
     for l in (0.0, 60.0):
         c = fan.replace({"crack.length_mm": l})
         s = epicycle.simulate(c, feature_options(c, revolutions=10)).sensor()
-        a, K = order_amplitudes(s.total.values, s.attrs["fs_hz"], fr["f_c"], [1, 2, 3, 4, 5], t0=float(s.time[0]))
+        a, K = order_amplitudes(s.total.values, s.attrs["fs_hz"], fr.f_c, [1, 2, 3, 4, 5], t0=float(s.time[0]))
         print(f"crack {l:g} mm: carrier orders 1-5 of the summed channel [N]:", np.round(a, 1).tolist())
     fc = feature_curves(fan, progress=False)
     for fig, name in zip(fc.plot(), ("fig13_amplitudes.png", "fig14_feature_curves.png", "fig15_total.png")):

@@ -24,7 +24,7 @@ module                   owns
 ``io``                   signal files in (netCDF, CSV, WAV), tach pulses
 ``periodic``             periodic orbits by shooting, Floquet multipliers, synthesised signals
 ``frequency_response``   sun-speed sweeps up and down by continuation (Fig. 10)
-``sweep``                Dask sweeps into a Zarr store, resume, status
+``sweep``                sweep specs into a Zarr store (cases on the case runner), resume, status
 ``indicators``           TSA, regular/residual/difference, condition indicators, planetary methods
 ``reproduce``            every table and figure of the paper with verdicts; ``report``: the HTML page
 ``spectrum``             amplitude and order spectra, characteristic lines
@@ -53,10 +53,15 @@ _LAZY = {
     "GearTrain": ("train", "GearTrain"),
     "characteristic_frequencies": ("train", "characteristic_frequencies"),
     "SolverOptions": ("options", "SolverOptions"),
-    "Dopri5": ("options", "Dopri5"),
-    "RK4": ("options", "RK4"),
+    "Dopri5": ("methods", "Dopri5"),
+    "RK4": ("methods", "RK4"),
     "modes": ("modal", "modes"),
-    "build_system": ("equations", "build_system"),
+    "System": ("equations", "System"),
+    "PeriodicOptions": ("options", "PeriodicOptions"),
+    "RK4Variational": ("methods", "RK4Variational"),
+    "run_cases": ("runner", "run_cases"),
+    "periodic_orbit": ("periodic", "periodic_orbit"),
+    "REFERENCES": ("references", "REGISTRY"),
     "simulate_periodic": ("periodic", "simulate_periodic"),
     "periodic_crack_feature": ("periodic", "periodic_crack_feature"),
     "feature_curves": ("features", "feature_curves"),
@@ -69,6 +74,10 @@ _LAZY = {
 }
 
 __all__ = sorted(_LAZY)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 def __getattr__(name):

@@ -1,6 +1,6 @@
 """Every numba-compiled function of epicycle, in one place.
 
-The model enters as flat arrays (built by :func:`epicycle.equations.build_system`):
+The model enters as flat arrays (built by :class:`epicycle.equations.System`, its ``params``):
 
 ========== ======= ==============================================================================
 name       shape   meaning

@@ -202,6 +202,10 @@ def _load(args):
     return cfg.replace(changes) if changes else cfg
 
 
+def _refs(refs):
+    return [r.to_dict() for r in refs]
+
+
 def _print(obj, as_json, text):
     print(json.dumps(obj, indent=2, default=float) if as_json else text)
 
@@ -281,7 +285,8 @@ def _cmd_features(args):
         fig.savefig(out / name, dpi=110)
         files.append(str(out / name))
     res = {"out_dir": str(out), "files": files, "models": models, "fits": {m: c.fits for m, c in zip(models, curves)},
-           "failed": int(sum((c.dataset.status != "success").sum() for c in curves))}
+           "failed": int(sum((c.dataset.status != "success").sum() for c in curves)),
+           "references": _refs(dict.fromkeys(r for c in curves for r in c.references))}
     text = [f"wrote {f}" for f in files]
     for m, c in zip(models, curves):
         text.append(f"{m}: A_total (= A_sun + A_ring at N f_c) against crack length, linear fit per torque:")
@@ -303,7 +308,9 @@ def _cmd_diagnose(args):
     angle = None if args.sensor_angle is None else __import__("math").radians(args.sensor_angle)
     d = diagnose(sig, cfg, feature=args.feature, sensor_angle=angle, workers=args.workers,
                  progress=not args.no_progress)
-    _print(d.to_dict(), args.json, d.text())
+    from .references import references_of_config
+    _print(dict(d.to_dict(), references=_refs(references_of_config(cfg.replace({"crack.length_mm": 60.0}), sensor=True))),
+           args.json, d.text())
     return 0
 
 
@@ -333,7 +340,7 @@ def _cmd_sweep_speed(args):
     res = {"files": [str(out / f) for f in ("sweep.nc", "sweep.csv", "sweep.png")], "hysteresis": hy,
            "not_converged": int(ds.attrs["n_not_converged"]), "unstable": int((ds.converged - ds.stable).sum()),
            "resonances_rpm": [{"speed_rpm": r[0], "harmonic": r[1], "natural_hz": r[2], "mode": r[3]}
-                              for r in sw.resonances if lo <= r[0] <= hi]}
+                              for r in sw.resonances if lo <= r[0] <= hi], "references": _refs(sw.references)}
     text = [f"wrote {f}" for f in res["files"]]
     if hy["softening"] is not None:
         text.append(f"up and down sweeps differ between {hy['from_rpm']:.0f} and {hy['to_rpm']:.0f} r/min (largest gap "
@@ -375,9 +382,8 @@ def _cmd_indicators(args):
     base = read_signal(args.baseline, fs=args.fs, channel=args.channel, tach_channel=args.tach) if args.baseline else None
     tr = cfg.train
     rpm_c = characteristic_frequencies(tr, cfg.operating.sun_speed_rpm).carrier_speed_rpm
-    phasing = cfg.data.get("mesh", {}).get("phasing", "in-phase")
     table = indicator_table(sig, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets, carrier_rpm=rpm_c,
-                            records=args.records, baseline=base, sensor_angle=cfg.sensor.angle, phasing=phasing)
+                            records=args.records, baseline=base, sensor_angle=cfg.sensor.angle, phasing=cfg.phasing)
     if args.plot:
         from .indicators import residual_signal, tsa
         from .plotting import plot_tsa
@@ -386,7 +392,8 @@ def _cmd_indicators(args):
         table["figure"] = args.plot
     width = max(len(k) for k in table)
     text = [f"{k:{width}s}  {v:.6g}" if isinstance(v, float) else f"{k:{width}s}  {v}" for k, v in table.items()]
-    _print(table, args.json, "\n".join(text))
+    from .references import cite
+    _print(dict(table, references=_refs(cite("condition-indicators", "mcfadden-smith1985"))), args.json, "\n".join(text))
     return 0
 
 
@@ -413,11 +420,14 @@ def _cmd_periodic(args):
     res = {"converged": o.converged, "stable": o.stable, "period_s": o.period, "mesh_periods": o.n,
            "iterations": o.iterations, "residual": o.residual, "message": o.message,
            "floquet_multipliers_abs": sorted((float(abs(m)) for m in o.multipliers), reverse=True)}
+    from .references import references_of_config
+    res["references"] = _refs(references_of_config(cfg, periodic=True))
     _print(res, args.json, o.message)
     return 0 if o.converged else 1
 
 
 def _cmd_frequencies(args):
+    from .references import cite
     from .train import characteristic_frequencies
     cfg = _load(args)
     fr = characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
@@ -425,7 +435,8 @@ def _cmd_frequencies(args):
     classes = {h: phasing_class(cfg.train.teeth_sun, cfg.train.n_planets, h) for h in range(1, 7)}
     out = dict(fr.to_dict(), ratio_sun_carrier=cfg.train.ratio_sun_carrier, ratio_sun_planet=cfg.train.ratio_sun_planet,
                n_planets=cfg.train.n_planets, teeth_ring=cfg.train.teeth_ring, train=cfg.train.summary(),
-               mesh_phasing_class={str(h): c for h, c in classes.items()})
+               mesh_phasing_class={str(h): c for h, c in classes.items()},
+               references=_refs(cite("fan2016-train", "parker-lin2004")))
     text = "\n".join([
         f"{cfg.name}: z_s/z_p/z_r = {cfg.train.teeth_sun}/{cfg.train.teeth_planet}/{cfg.train.teeth_ring}, N = {cfg.train.n_planets}",
         f"i_sc = (z_s + z_r)/z_s = {cfg.train.ratio_sun_carrier:.4f} (Eq. 1), i_sp = z_p/z_s = {cfg.train.ratio_sun_planet:.4f} (Eq. 2)",
@@ -450,15 +461,15 @@ def _cmd_modes(args):
     text = [f"{cfg.name}, {res.formulation} formulation: modes of the mean linear system (no backlash)"]
     text += [f"{m.frequency:10.2f} Hz  {m.kind:40s} " + " ".join(f"{v:+.3f}" for v in m.shape) for m in res.modes]
     text.append("shape order: " + ", ".join(res.dof_names))
-    _print(res.to_dict(), args.json, "\n".join(text))
+    from .references import references_of_config
+    _print(dict(res.to_dict(), references=_refs(references_of_config(cfg))), args.json, "\n".join(text))
     return 0
 
 
 def _cmd_preset(args):
     from .config import load_preset, preset_names, preset_text
     if args.action == "list":
-        items = [{"name": n, "description": load_preset(n).data.get("meta", {}).get("description", "")}
-                 for n in preset_names()]
+        items = [{"name": n, "description": load_preset(n).description} for n in preset_names()]
         _print(items, args.json, "\n".join(f"{i['name']:14s} {i['description']}" for i in items))
     else:
         print(preset_text(args.name), end="")

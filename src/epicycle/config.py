@@ -304,6 +304,16 @@ class Config:
     def name(self) -> str:
         return self.data.get("meta", {}).get("name", Path(self.source).stem)
 
+    @property
+    def description(self) -> str:
+        """``meta.description`` of the configuration ("" if none)."""
+        return str(self.data.get("meta", {}).get("description", ""))
+
+    @property
+    def phasing(self) -> str:
+        """``mesh.phasing``: "in-phase" (default) or "parker-lin"."""
+        return str(self.data.get("mesh", {}).get("phasing", "in-phase"))
+
     def replace(self, changes: dict) -> "Config":
         """A new Config with ``{"section.key": value}`` changes applied (``None`` deletes a key)."""
         data = copy.deepcopy(self.data)

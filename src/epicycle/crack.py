@@ -24,7 +24,7 @@ import numpy as np
 from .errors import ConfigError, check_int, check_range
 
 __all__ = [
-    "PUBLISHED_COEFFICIENTS_DEG", "ShiftLaw", "read_shift_table", "fit_shift_law", "breathing_shift",
+    "PUBLISHED_COEFFICIENTS_DEG", "ShiftLaw", "read_shift_table", "fit_shift_law", "breathing_shift", "breathing_shift_rate",
     "severity", "SEVERITY_CLASSES", "CarrierCrack", "table4", "post_stiffness", "CRACK_MODELS",
 ]
 
@@ -149,6 +149,11 @@ def breathing_shift(t, amplitude, omega_m):
     Fan et al. 2016, Eq. (16).
     """
     return amplitude * (1.0 - np.cos(omega_m * np.asarray(t)))
+
+
+def breathing_shift_rate(t, amplitude, omega_m):
+    """Time derivative of :func:`breathing_shift`: a_f omega_m sin(omega_m t) [rad/s] (Eq. (16))."""
+    return amplitude * omega_m * np.sin(omega_m * np.asarray(t))
 
 
 def severity(length_mm) -> str:

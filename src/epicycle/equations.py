@@ -25,14 +25,14 @@ import numpy as np
 
 from . import _kernels
 from . import mesh as mesh_models
-from .crack import CarrierCrack, breathing_shift
+from .crack import CarrierCrack, breathing_shift, breathing_shift_rate
 from .errors import ConfigError, EpicycleWarning
 from .mesh import MeshParameters
 from .operating import OperatingPoint
 from .train import GearTrain, characteristic_frequencies
 
 __all__ = ["FORMULATIONS", "KernelParams", "System", "as_system", "rhs_python", "mesh_response", "static_equilibrium",
-           "warnings_for"]
+           "warnings_for", "equation_matrices", "crack_mesh_displacement"]
 
 FORMULATIONS = ("lagrange", "paper")
 
@@ -175,8 +175,13 @@ class System:
         return self.H @ (self.arrays.damp[:, None] * self.G)
 
 
-def _matrices(train: GearTrain, formulation: str, compliant: bool = False):
-    """Return (M, G, H) for ``formulation``; see docs/model.md sections 3, 4 and 10.
+def equation_matrices(train: GearTrain, formulation: str, compliant: bool = False):
+    """Mass matrix M, deflection matrix G and force matrix H of the equations of motion.
+
+    ``formulation="lagrange"``: Eq. (5)-(7) made consistent (one kinetic and one potential energy,
+    one deflection convention: H = G^T, the planet-carrier inertia coupling kept, base radii
+    m z cos(alpha)/2 and no cos(alpha) in the carrier equation); ``"paper"``: Eq. (6), (7), (18) as
+    printed.  See docs/model.md sections 3, 4 and 10.
 
     With ``compliant`` the planet centres get a tangential DOF u_i each (q = (..., u_1..u_N)) and G
     gets N more rows, the post springs' deflections x_post,i = u_i.
@@ -234,6 +239,35 @@ def _caller_stacklevel() -> int:
     return level
 
 
+def crack_mesh_displacement(G, n_planets, post, amplitude):
+    """Amplitudes [m] of the imposed crack displacement of every mesh, Eq. (15)-(17).
+
+    The cracked post's planet sits at theta_c + Delta theta_f (Eq. 15), so its two meshes see the
+    post shift as an extra carrier rotation: d_j = G[j, carrier] a_f for the sun and ring meshes of
+    planet ``post``, zero elsewhere; the deflection is then x = G q + d (1 - cos omega_m t) - e(t)
+    (Eq. 16, :func:`epicycle.crack.breathing_shift`).
+
+    Parameters
+    ----------
+    G : ndarray, shape (2N, n)
+        Deflection matrix (:func:`equation_matrices`); column 1 is the carrier.
+    n_planets : int
+    post : int
+        Cracked post 1..N.
+    amplitude : float
+        a_f of Eq. (14) [rad].
+
+    References
+    ----------
+    Fan et al. 2016, Eq. (15)-(17).
+    """
+    d = np.zeros(2 * n_planets)
+    k = post - 1
+    for j in (k, n_planets + k):
+        d[j] = G[j, 1] * amplitude
+    return d
+
+
 def as_system(model, warn: bool = True) -> System:
     """``model`` itself if it is a :class:`System`, else ``System.from_config(model, warn)``."""
     return model if isinstance(model, System) else System.from_config(model, warn=warn)
@@ -245,7 +279,7 @@ def _assemble(cls, train, mesh, operating, crack, formulation, config):
     if mesh.n_planets != train.n_planets:
         raise ConfigError(f"mesh: built for {mesh.n_planets} planets, the train has {train.n_planets}")
     compliant = crack.model == "compliant-post"
-    M, G, H = _matrices(train, formulation, compliant)
+    M, G, H = equation_matrices(train, formulation, compliant)
     N = train.n_planets
     freqs = characteristic_frequencies(train, operating.sun_speed_rpm)
     omega = 2 * math.pi * freqs.f_m
@@ -257,12 +291,8 @@ def _assemble(cls, train, mesh, operating, crack, formulation, config):
     blash = np.concatenate([mesh.B_sp * ones, mesh.B_rp * ones])
     damp = np.concatenate([mesh.c_sp * ones, mesh.c_rp * ones])
     eamp = np.concatenate([mesh.E_sp * ones, mesh.E_rp * ones])
-    d = np.zeros(2 * N)
-    a_f = crack.amplitude
-    if crack.length_mm > 0 and not compliant:
-        k = crack.post - 1
-        for j in (k, N + k):
-            d[j] = G[j, 1] * a_f             # the post's shift acts as an extra carrier rotation, Eq. (17)
+    d = crack_mesh_displacement(G, N, crack.post, crack.amplitude) if crack.length_mm > 0 and not compliant \
+        else np.zeros(2 * N)
     if compliant:                              # N post springs: constant stiffness, no backlash, no error
         k_post = crack.post_stiffnesses(N, train.r_c)
         zeros = np.zeros(N)
@@ -338,17 +368,16 @@ def mesh_response(system: System, t, q, qdot, state=None):
     p = system.arrays
     omega = system.omega_m
     t = np.asarray(t)[:, None]
-    # the periodic functions once per distinct phase (all meshes share one for in-phase planets)
-    phase, kinv = np.unique(np.arctan2(p.ksin, p.kcos), return_inverse=True)
-    ephase, einv = np.unique(np.arctan2(p.esin, p.ecos), return_inverse=True)
-    series = mesh_models.square_wave_series(omega * t + phase, system.mesh.n_harmonics)[:, kinv]
-    e = p.eamp * mesh_models.transmission_error(t, 1.0, omega, ephase)[:, einv]
-    edot = p.eamp * mesh_models.transmission_error_rate(t, 1.0, omega, ephase)[:, einv]
-    crack = breathing_shift(t, 1.0, omega) * p.crack
-    crack_rate = omega * np.sin(omega * t) * p.crack
-    x = q @ system.G.T + crack - e
+    kphase = np.arctan2(p.ksin, p.kcos)
+    ephase = np.arctan2(p.esin, p.ecos)
+    ratio = np.divide(p.kvar * np.pi / 2, p.kmean, out=np.zeros_like(p.kmean), where=p.kmean != 0)
+    k = mesh_models.mesh_stiffness(t, p.kmean, omega, ratio, system.mesh.n_harmonics, kphase)     # Eq. (9), (11)
+    e = mesh_models.transmission_error(t, p.eamp, omega, ephase)                                 # Eq. (8)
+    edot = mesh_models.transmission_error_rate(t, p.eamp, omega, ephase)
+    crack = breathing_shift(t, p.crack, omega)                                                   # Eq. (16)
+    crack_rate = breathing_shift_rate(t, p.crack, omega)
+    x = q @ system.G.T + crack - e                                                               # Eq. (7), (17)
     xdot = qdot @ system.G.T + crack_rate - edot
-    k = p.kmean + p.kvar * series
     if state is None:
         f_el = k * mesh_models.backlash(x, p.blash)
     else:

@@ -118,10 +118,12 @@ class SpeedSweep:
 
     dataset: xr.Dataset
     resonances: list
+    references: tuple = ()
 
-    def plot(self):
+    def plot(self, ax=None):
+        """Fig. 10's view (:func:`epicycle.plotting.plot_speed_sweep`); ``ax``: two axes."""
         from .plotting import plot_speed_sweep
-        return plot_speed_sweep(self)
+        return plot_speed_sweep(self, ax=ax)
 
     def hysteresis(self, var="rms_sp"):
         """Where the up and down sweeps disagree: ``gap`` (largest |down - up|), the speed range
@@ -149,7 +151,7 @@ def sweep_speed(config, speeds_rpm, directions=("up", "down"), steps_factor=40, 
 
     speeds = np.asarray(speeds_rpm, dtype=float)
     if speeds.size < 2 or np.any(speeds <= 0) or np.any(np.diff(speeds) <= 0):
-        raise ConfigError("sweep-speed: need at least 2 increasing speeds > 0 r/min")
+        raise ConfigError("sweep_speed speeds_rpm: need at least 2 increasing speeds > 0 r/min")
     for d in directions:
         if d not in ("up", "down"):
             raise ConfigError(f"sweep_speed directions: {d!r} not known (accepted: 'up', 'down')")
@@ -177,4 +179,7 @@ def sweep_speed(config, speeds_rpm, directions=("up", "down"), steps_factor=40, 
     ds = xr.Dataset(data, coords={"direction": list(directions), "speed_rpm": speeds},
                     attrs={"config_toml": config.to_toml(), "force_scale": "sum_i F_i / (k b_0), b_0 = half backlash",
                            "n_not_converged": int(sum(not r["converged"] for rows in results for r in rows))})
-    return SpeedSweep(ds, resonance_speeds(config))
+    from .references import references_of_config
+    refs = references_of_config(config, periodic=True)
+    ds.attrs["references"] = "\n".join(r.line() for r in refs)
+    return SpeedSweep(ds, resonance_speeds(config), refs)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Reference", "REGISTRY", "references_for", "cite"]
+__all__ = ["Reference", "REGISTRY", "references_for", "references_of_config", "cite"]
 
 
 @dataclass(frozen=True)
@@ -89,3 +89,17 @@ def references_for(system) -> tuple:
     if config is not None and "alshyyab" in str(config.name).lower():
         keys.append("alshyyab-kahraman2007")
     return cite(*keys)
+
+
+def references_of_config(config, *, sensor=False, periodic=False, indicators=False) -> tuple:
+    """The references of a configuration's model (:func:`references_for`) and of the analyses used on
+    it: the virtual sensor, the periodic route, the condition indicators."""
+    from .equations import System
+    refs = list(references_for(System.from_config(config, warn=False)))
+    if sensor:
+        refs += cite("mcfadden-smith1985", "inalpolat-kahraman2009")
+    if periodic:
+        refs += cite("nayfeh-balachandran1995")
+    if indicators:
+        refs += cite("condition-indicators")
+    return tuple(dict.fromkeys(refs))

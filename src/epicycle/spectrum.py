@@ -102,7 +102,10 @@ def order_amplitudes(x, fs, f_c, orders, t0=0.0):
     """Amplitudes at carrier orders ``orders`` (any real numbers) over whole carrier revolutions.
 
     A(o) = 2 |sum_n x_n exp(-2 pi i o f_c (t0 + n/fs))| / M over the first M samples spanning the
-    largest whole number K of revolutions; the record's mean is removed first.
+    largest whole number K of revolutions; the record's mean is removed first.  The sums are numpy's
+    own (pairwise) reductions, not a BLAS dot product: a multi-threaded BLAS splits a long dot product
+    differently when it is called from several threads at once, so the last bits of the result would
+    depend on what else runs in the process (seen as 1e-15 differences between sweep runs).
 
     Returns
     -------
@@ -117,7 +120,8 @@ def order_amplitudes(x, fs, f_c, orders, t0=0.0):
     orders = np.atleast_1d(np.asarray(orders, dtype=float))
     out = np.empty(orders.size)
     for i, o in enumerate(orders):
-        out[i] = 2 * abs(np.dot(xr_, np.exp(-2j * np.pi * o * f_c * t))) / M
+        phase = 2 * np.pi * o * f_c * t
+        out[i] = 2 * math.hypot(float(np.sum(xr_ * np.cos(phase))), float(np.sum(xr_ * np.sin(phase)))) / M
     return out, K
 
 

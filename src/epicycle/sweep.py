@@ -205,8 +205,14 @@ def _template(spec: SweepSpec) -> xr.Dataset:
         data[name] = (dims, np.full(shape, np.nan))
     attrs = {"config_toml": spec.base.to_toml(), "done_meaning": "0 missing, 1 done, 2 failed",
              "periodicity_meaning": ", ".join(f"{i} {v}" for i, v in enumerate(PERIODICITY)),
-             "revolutions": spec.revolutions, "fs_hz": spec.fs, "seed": spec.seed}
+             "revolutions": spec.revolutions, "fs_hz": spec.fs, "seed": spec.seed,
+             "references": "\n".join(r.line() for r in _references(spec))}
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _references(spec):
+    from .references import references_of_config
+    return references_of_config(spec.base, sensor=True, indicators=spec.indicators)
 
 
 def _encoding(ds):

@@ -5,11 +5,11 @@ deliberate change of the model or the solver, and say so in the commit message.
 """
 
 from pathlib import Path
-import warnings
 
 import numpy as np
 
 import epicycle
+from epicycle.equations import System
 
 DATA = Path(__file__).parent / "data"
 
@@ -28,9 +28,7 @@ CASES = {
 
 def run(name):
     cfg = epicycle.load_preset("fan2016").replace(CASES[name])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", epicycle.EpicycleWarning)
-        sim = epicycle.simulate(cfg)
+    sim = epicycle.simulate(System.from_config(cfg, warn=False))
     ds = sim.dataset
     return {"time": ds.time.values, "F_sp": ds.F_sp.values, "F_rp": ds.F_rp.values}
 
