@@ -24,7 +24,7 @@ from .errors import ConfigError, check_int, check_range
 from .mesh import MeshParameters, mean_mesh_stiffness, mesh_damping, parker_lin_phases
 from .sensor import Sensor
 from .operating import OperatingPoint
-from .options import METHODS, SolverOptions
+from .options import METHODS, PeriodicOptions, SolverOptions
 from .train import GearTrain
 
 __all__ = ["Config", "load_config", "load_preset", "preset_names", "preset_text"]
@@ -85,6 +85,11 @@ SCHEMA = {
         "rk4_step_s": (_NUM, 1e-12, 1e-2, "s"), "events": (_BOOL,),
         "duration_s": (_NUM, 1e-6, 1e4, "s"), "lead_time_s": (_NUM, 0, 1e4, "s"), "fs_hz": (_NUM, 1, 1e8, "Hz"),
         "max_steps": (_INT, 1, 10 ** 12), "divergence_limit_rad": (_NUM, 1e-9, 1e6, "rad"),
+    },
+    "periodic": {
+        "newton_tol": (_NUM, 1e-15, 0.1), "max_newton": (_INT, 0, 1000), "march_periods": (_INT, 0, 10 ** 6),
+        "march_rtol": (_NUM, 1e-14, 0.1), "synthesis_rtol": (_NUM, 1e-14, 0.1),
+        "steps_per_fastest_period": (_INT, 4, 10 ** 5), "min_steps": (_INT, 4, 10 ** 7),
     },
 }
 
@@ -165,6 +170,7 @@ class Config:
     crack: CarrierCrack = field(init=False, repr=False)
     formulation: str = field(init=False)
     solver: SolverOptions = field(init=False, repr=False)
+    periodic: PeriodicOptions = field(init=False, repr=False)
     sensor: Sensor = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -193,6 +199,7 @@ class Config:
             raise ConfigError(f"model.formulation = {formulation!r}: not known (accepted: 'lagrange', 'paper')")
         object.__setattr__(self, "formulation", formulation)
         object.__setattr__(self, "solver", self._build_solver(d.get("solver", {})))
+        object.__setattr__(self, "periodic", self._build_periodic(d.get("periodic", {})))
         sn = d.get("sensor", {})
         object.__setattr__(self, "sensor", Sensor(
             angle=math.radians(sn.get("angle_deg", 0.0)),
@@ -283,6 +290,18 @@ class Config:
                              post_stiffness=c.get("post_stiffness_N_per_m"))
         crack.validate(train.n_planets)
         return crack
+
+    @staticmethod
+    def _build_periodic(p):
+        from dataclasses import replace
+        base = PeriodicOptions()
+        kw = {k: p[k] for k in ("newton_tol", "max_newton", "march_periods", "steps_per_fastest_period", "min_steps")
+              if k in p}
+        if "march_rtol" in p:
+            kw["march"] = replace(base.march, rtol=p["march_rtol"])
+        if "synthesis_rtol" in p:
+            kw["synthesis"] = replace(base.synthesis, rtol=p["synthesis_rtol"])
+        return replace(base, **kw)
 
     @staticmethod
     def _build_solver(s):

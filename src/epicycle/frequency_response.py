@@ -53,9 +53,9 @@ class SpeedSweepCase:
         and peak-to-peak dimensionless mesh forces, contact loss, stability and Newton iterations."""
         from .config import Config
         from .equations import System, mesh_response
-        from .options import PeriodicOptions
+        from dataclasses import replace
         cfg0 = Config(self.config_data, self.config_source)
-        opts = PeriodicOptions(steps_per_fastest_period=self.steps_factor)
+        opts = replace(cfg0.periodic, steps_per_fastest_period=self.steps_factor)
         out = []
         y = None
         for rpm in self.speeds:

@@ -166,7 +166,7 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=None, option
     ``options.march`` and Newton restarts from there.  The message says which route was taken.
     ``steps_per_period`` defaults to :func:`steps_for` with the options' step rule.
     """
-    options = options or PeriodicOptions()
+    options = options or _options_of(system)
     if steps_per_period is None:
         steps_per_period = steps_for(system, 1, options.steps_per_fastest_period, options.min_steps)
     period_map, T = gear_period_map(system, n, steps_per_period)
@@ -196,6 +196,12 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=None, option
         y0 = y
     return PeriodicOrbit(y0, T, n, np.array([]), False, 0, False, math.nan,
                          "; ".join(msgs) + f": no period-{n} orbit found; use simulate() (time-marching)")
+
+
+def _options_of(system) -> PeriodicOptions:
+    """The periodic-route options of the system's configuration (``[periodic]``), else the defaults."""
+    cfg = system.config
+    return cfg.periodic if cfg is not None else PeriodicOptions()
 
 
 def _march(system, y0, duration, options):
@@ -230,8 +236,8 @@ def simulate_periodic(model, n=1, duration=None, fs=None, lead_time=None, option
     from .solve import simulate
     from .train import characteristic_frequencies
 
-    options = options or PeriodicOptions()
     system = as_system(model)
+    options = options or _options_of(system)
     config = system.config
     opts = config.solver
     duration = opts.duration if duration is None else duration

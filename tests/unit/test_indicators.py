@@ -148,7 +148,9 @@ def test_indicators_cli_on_epicycle_csv_and_mat_files(cracked_signal, tmp_path, 
             assert got[k] == pytest.approx(ref[k], rel=5e-3), (path, k)
         assert max(range(1, 6), key=lambda k: got[f"planet{k}_rms"]) == 3
         tables.append(got)
-    for k in tables[0]:
+    assert tables[0]["references"] == tables[1]["references"] == tables[2]["references"]
+    assert {"condition-indicators", "mcfadden-smith1985"} <= {r["key"] for r in tables[0]["references"]}
+    for k in (k for k in tables[0] if k != "references"):
         assert tables[1][k] == pytest.approx(tables[0][k], rel=1e-9) and tables[2][k] == pytest.approx(tables[0][k], rel=1e-9), k
     # the full table is printed as text too
     assert main(["indicators", str(tmp_path / "s.mat")]) == 0
