@@ -25,7 +25,7 @@ def _source_args(p):
 
 def _operating_args(p):
     p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")
-    p.add_argument("--torque", metavar="T", help="input torque on the sun: N m, or a percentage of rated torque ('50%%')")
+    p.add_argument("--torque", metavar="T", help="input torque on the sun, with its unit: '50%%' (of rated torque) or '345.5Nm'")
 
 
 def _crack_args(p):
@@ -42,12 +42,21 @@ def _sensor_args(p):
     p.add_argument("--seed", type=int, help="noise seed (default 0)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2) that point at the command's --help."""
+
+    def error(self, message):
+        print(f"epicycle: error: {self.prog}: {message} (see '{self.prog} --help')", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def _parser():
-    ap = argparse.ArgumentParser(prog="epicycle", description=(
+    ap = _Parser(prog="epicycle", description=(
         "Nonlinear dynamics of planetary gear trains and carrier-plate crack diagnosis "
         "(Fan et al., Chin. J. Aeronaut. 2016)."))
     ap.add_argument("--version", action="version", version=f"epicycle {_version()}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    ap.commands = sub.choices
 
     p = sub.add_parser("simulate", help="simulate a train, save netCDF and a figure")
     _source_args(p)
@@ -104,7 +113,7 @@ def _parser():
     p.add_argument("--to", dest="speed_to", type=float, metavar="RPM", default=15000.0)
     p.add_argument("--points", type=int, default=300)
     p.add_argument("--direction", choices=["up", "down", "both"], default="both")
-    p.add_argument("--torque", metavar="T", help="input torque: N m or '50%%'")
+    p.add_argument("--torque", metavar="T", help="input torque, with its unit: '50%%' (of rated torque) or '345.5Nm'")
     p.add_argument("--out-dir", default="epicycle-sweep", metavar="DIR")
     p.add_argument("--json", action="store_true")
 
@@ -182,7 +191,7 @@ def _load(args):
         changes["operating.sun_speed_rpm"] = args.sun_speed
     if getattr(args, "torque", None) is not None:
         from .operating import parse_torque
-        changes["operating.input_torque_Nm"] = parse_torque(args.torque, cfg.operating.rated_torque, "--torque")
+        changes["operating.input_torque_Nm"] = parse_torque(args.torque, cfg.operating.rated_torque)
         changes["operating.input_torque_percent"] = None
     if getattr(args, "crack_length", None) is not None:
         changes["crack.length_mm"] = args.crack_length
@@ -206,13 +215,95 @@ def _refs(refs):
     return [r.to_dict() for r in refs]
 
 
+def _jsonable(obj, path, reasons):
+    """``obj`` as strict JSON data (RFC 8259): numpy scalars and arrays become numbers and lists; a
+    non-finite number becomes null and its path goes into ``reasons``, unless the object holding it
+    has a ``reason`` field of its own."""
+    import math
+    if isinstance(obj, dict):
+        out = {str(k): _jsonable(v, f"{path}.{k}" if path else str(k), reasons) for k, v in obj.items()}
+        if "reason" in out:
+            for k in out:
+                reasons.pop(f"{path}.{k}" if path else k, None)
+        return out
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v, f"{path}[{i}]", reasons) for i, v in enumerate(obj)]
+    if hasattr(obj, "tolist") and not isinstance(obj, (str, bytes)):
+        return _jsonable(obj.tolist(), path, reasons)
+    if isinstance(obj, bool) or obj is None or isinstance(obj, (str, int)):
+        return obj
+    try:
+        v = float(obj)
+    except (TypeError, ValueError):
+        return str(obj)
+    if not math.isfinite(v):
+        reasons[path] = f"not a finite number ({v})"
+        return None
+    return v
+
+
 def _print(obj, as_json, text):
-    print(json.dumps(obj, indent=2, default=float) if as_json else text)
+    if as_json:
+        reasons = {}
+        data = _jsonable(obj, "", reasons)
+        if reasons and isinstance(data, dict):
+            data["null_reasons"] = dict(data.get("null_reasons", {}), **reasons)
+        print(json.dumps(data, indent=2, allow_nan=False))
+    else:
+        print(text)
+
+
+_FIGURE_TYPES = None
+
+
+def _check_out(path, kind, flag):
+    """Refuse, before any computation, an output ``path`` that cannot be written or whose suffix is
+    not that of its format (``kind``: "netcdf", "figure", "dir", "zarr"); returns the Path."""
+    import os
+    global _FIGURE_TYPES
+    if path is None:
+        return None
+    p = Path(path)
+    if kind == "dir":
+        if p.exists() and not p.is_dir():
+            raise ConfigError(f"{flag} {path}: exists and is not a directory")
+        try:
+            p.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"{flag} {path}: cannot create the directory ({exc.strerror})") from None
+        if not os.access(p, os.W_OK):
+            raise ConfigError(f"{flag} {path}: the directory is not writable")
+        return p
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{flag} {path}: the directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ConfigError(f"{flag} {path}: the directory {str(parent)!r} is not writable")
+    suffix = p.suffix.lower().lstrip(".")
+    if kind == "netcdf" and suffix not in ("nc",):
+        raise ConfigError(f"{flag} {path}: the suffix decides the format (accepted: .nc for netCDF)")
+    if kind == "figure":
+        if _FIGURE_TYPES is None:
+            from matplotlib.backend_bases import FigureCanvasBase
+            _FIGURE_TYPES = sorted(FigureCanvasBase.get_supported_filetypes())
+        if suffix not in _FIGURE_TYPES:
+            raise ConfigError(f"{flag} {path}: the suffix decides the format (accepted: "
+                              f"{', '.join('.' + t for t in _FIGURE_TYPES)})")
+    return p
 
 
 def _cmd_simulate(args, cfg=None):
+    import math
+
     from .solve import simulate
     cfg = cfg or _load(args)
+    _check_out(args.out, "netcdf", "--out")
+    _check_out(args.plot, "figure", "--plot")
+    if getattr(args, "sensor_plot", None):
+        _check_out(f"{args.sensor_plot}-time.png", "figure", "--sensor-plot")
+    if args.out and cfg.sensor.fs is not None and not math.isclose(cfg.sensor.fs, cfg.solver.fs, rel_tol=1e-9):
+        raise ConfigError(f"sensor.fs_hz = {cfg.sensor.fs:g} Hz differs from solver.fs_hz = {cfg.solver.fs:g} Hz: "
+                          "a netCDF result holds one time axis (set them equal, or leave sensor.fs_hz unset)")
     sim = simulate(cfg)
     summ = sim.summary()
     if args.out:
@@ -249,7 +340,7 @@ def _cmd_simulate(args, cfg=None):
             f"{a:.0%}/{b:.0%}" for a, b in zip(summ["back_flank_fraction_sp"], summ["back_flank_fraction_rp"])))
     for key in ("netcdf", "figure", "sensor_figures"):
         if key in summ:
-            lines.append(f"wrote {summ[key]}")
+            lines += [f"wrote {f}" for f in ([summ[key]] if isinstance(summ[key], str) else summ[key])]
     _print(summ, args.json, "\n".join(lines))
     return 0 if sim.status.ok else 1
 
@@ -267,8 +358,7 @@ def _cmd_features(args):
     cfg = _load(args)
     lengths = _floats(args.lengths, "--lengths") if args.lengths else list(TABLE4_LENGTHS)
     torques = _floats(args.torques, "--torques")
-    out = Path(args.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _check_out(args.out_dir, "dir", "--out-dir")
     models = ["imposed-shift", "compliant-post"] if args.crack_model == "both" else [cfg.crack.model]
     curves, files = [], []
     for model in models:
@@ -329,9 +419,8 @@ def _cmd_sweep_speed(args):
         hi = check_range("--to", args.speed_to, lo, 1e6, lo_open=True, unit="r/min")
         n = check_int("--points", args.points, 2, 100000)
     dirs = ("up", "down") if args.direction == "both" else (args.direction,)
+    out = _check_out(args.out_dir, "dir", "--out-dir")
     sw = sweep_speed(cfg, np.linspace(lo, hi, n), dirs)
-    out = Path(args.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     sw.dataset.to_netcdf(out / "sweep.nc")
     sw.dataset.drop_attrs().to_dataframe().to_csv(out / "sweep.csv")
     sw.plot().savefig(out / "sweep.png", dpi=110)
@@ -347,7 +436,9 @@ def _cmd_sweep_speed(args):
                     f"{hy['gap']:.3g} in RMS F_sp_bar): {'softening' if hy['softening'] else 'hardening'} jump with hysteresis")
     else:
         text.append("the up and down sweeps agree: no hysteresis found")
-    text.append(f"{res['unstable']} unstable orbits, {res['not_converged']} speeds without a periodic orbit")
+    nc = res["not_converged"]
+    text.append(f"{res['unstable']} unstable orbit{'' if res['unstable'] == 1 else 's'}, "
+                f"{nc} speed{'' if nc == 1 else 's'} without a periodic orbit")
     _print(res, args.json, "\n".join(text))
     return 0
 
@@ -364,6 +455,9 @@ def _cmd_sweep(args):
         raise ConfigError("sweep: --out STORE is required")
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: out of range (accepted: >= 1)")
+    _check_out(args.out, "store", "--out")
+    if Path(args.out).exists() and not args.resume:
+        raise ConfigError(f"--out {args.out}: the store exists (use --resume to continue it, or another --out)")
     spec = load_spec(args.spec)
     run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
               retry_failed=args.retry_failed, progress=not args.no_progress, threads=args.threads)
@@ -378,6 +472,7 @@ def _cmd_indicators(args):
     from .io import read_signal
     from .train import characteristic_frequencies
     cfg = _load(args)
+    _check_out(args.plot, "figure", "--plot")
     sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach)
     base = read_signal(args.baseline, fs=args.fs, channel=args.channel, tach_channel=args.tach) if args.baseline else None
     tr = cfg.train
@@ -400,6 +495,7 @@ def _cmd_indicators(args):
 def _cmd_reproduce(args):
     from .report import write_report
     from .reproduce import reproduce
+    _check_out(args.out, "dir", "--out")
     rep = reproduce(quick=args.quick, workers=args.workers, progress=not args.no_progress)
     path = write_report(rep, args.out)
     counts = {}
@@ -478,8 +574,7 @@ def _cmd_preset(args):
 
 def _cmd_demo(args):
     from .config import load_preset
-    out = Path(args.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _check_out(args.out_dir, "dir", "--out-dir")
     cfg = load_preset("fan2016").replace({"crack.length_mm": 60.0, "crack.post": 1,
                                            "operating.input_torque_percent": 50.0,
                                            "solver.duration_s": args.duration})
@@ -512,7 +607,9 @@ _FLAGS = {"operating.sun_speed_rpm": "--sun-speed", "operating.input_torque_Nm":
           "crack.post": "--crack-post", "solver.duration_s": "--duration", "solver.lead_time_s": "--lead-time",
           "solver.fs_hz": "--fs", "solver.rtol": "--rtol", "sensor.angle_deg": "--sensor-angle",
           "sensor.noise_snr_db": "--noise-snr", "periodic.n_periods": "--period", "diagnose.feature": "--feature",
-          "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers"}
+          "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers",
+          "operating.input_torque": "--torque", "crack.model": "--crack-model", "model.formulation": "--formulation",
+          "solver.method": "--method", "sensor.seed": "--seed"}
 
 
 def _with_flag(message: str) -> str:
@@ -522,8 +619,29 @@ def _with_flag(message: str) -> str:
     return f"{message} (command line: {flag})" if flag else message
 
 
+def _unknown_argument(ap, args, extra):
+    """One line for arguments the command does not take, with the closest flag it does take."""
+    import difflib
+    sub = ap.commands[args.command]
+    if getattr(args, "action", None) and hasattr(sub, "_subparsers") and sub._subparsers is not None:
+        for a in sub._subparsers._group_actions:
+            sub = a.choices.get(args.action, sub)
+    flags = sorted({o for a in sub._actions for o in a.option_strings})
+    bad = extra[0]
+    hint = ""
+    if bad.startswith("-"):
+        close = difflib.get_close_matches(bad.split("=", 1)[0], flags, n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]}?" if close else ""
+    print(f"epicycle: error: {sub.prog}: unrecognized argument {bad!r}{hint} (see '{sub.prog} --help')",
+          file=sys.stderr)
+    return 2
+
+
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    ap = _parser()
+    args, extra = ap.parse_known_args(argv)
+    if extra:
+        return _unknown_argument(ap, args, extra)
     handler = {"simulate": _cmd_simulate, "frequencies": _cmd_frequencies, "modes": _cmd_modes,
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
                "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,

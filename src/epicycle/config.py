@@ -127,7 +127,8 @@ def _check_value(path, spec, value):
 def validate_dict(data: dict) -> dict:
     """Check every section and key against :data:`SCHEMA`; return a deep copy."""
     data = copy.deepcopy(data)
-    for section, table in data.items():
+    n_planets = None
+    for section, table in sorted(data.items(), key=lambda kv: kv[0] != "gears"):     # gears first
         if section not in SCHEMA:
             raise ConfigError(f"[{section}]: unknown section (accepted: {', '.join(SCHEMA)})")
         if not isinstance(table, dict):
@@ -135,7 +136,12 @@ def validate_dict(data: dict) -> dict:
         for key, value in table.items():
             if key not in SCHEMA[section]:
                 raise ConfigError(f"{section}.{key}: unknown key (accepted: {', '.join(SCHEMA[section])})")
-            table[key] = _check_value(f"{section}.{key}", SCHEMA[section][key], value)
+            spec = SCHEMA[section][key]
+            if section == "crack" and key in ("post", "shift_table_post") and n_planets is not None:
+                spec = (_INT, 1, n_planets)                   # a post of this train
+            table[key] = _check_value(f"{section}.{key}", spec, value)
+        if section == "gears" and "n_planets" in table:
+            n_planets = table["n_planets"]
     for section, keys in (("gears", ("teeth_sun", "teeth_planet", "teeth_ring", "n_planets", "module_mm",
                                      "pressure_angle_deg", "face_width_sun_mm", "face_width_ring_mm")),
                           ("masses", ("sun_kg", "planet_kg", "carrier_kg")),

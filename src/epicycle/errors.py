@@ -25,25 +25,39 @@ def check_range(field, value, lo=None, hi=None, *, lo_open=False, hi_open=False,
     """
     try:
         v = float(value)
+    except OverflowError:
+        raise ConfigError(f"{field} = {_short(value)}: out of range{_range_text(lo, hi, lo_open, hi_open, unit)}") from None
     except (TypeError, ValueError):
-        raise ConfigError(f"{field} = {value!r}: expected a number{_range_text(lo, hi, lo_open, hi_open, unit)}") from None
+        raise ConfigError(f"{field} = {_short(value)}: expected a number{_range_text(lo, hi, lo_open, hi_open, unit)}") from None
     bad = v != v or v in (float("inf"), float("-inf"))
     if lo is not None:
         bad = bad or (v <= lo if lo_open else v < lo)
     if hi is not None:
         bad = bad or (v >= hi if hi_open else v > hi)
     if bad:
-        raise ConfigError(f"{field} = {value!r}: out of range{_range_text(lo, hi, lo_open, hi_open, unit)}")
+        raise ConfigError(f"{field} = {_short(value)}: out of range{_range_text(lo, hi, lo_open, hi_open, unit)}")
     return v
+
+
+def _short(value) -> str:
+    """repr of a value, shortened for a one-line message (huge integers included)."""
+    try:
+        text = repr(value)
+    except ValueError:                    # an int too long to print
+        return "<a number too large to print>"
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def check_int(field, value, lo=None, hi=None):
     """Return ``int(value)`` or raise :class:`ConfigError`; booleans and fractions are refused."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
-        raise ConfigError(f"{field} = {value!r}: expected a whole number{_range_text(lo, hi, False, False, '')}")
+    rng = _range_text(lo, hi, False, False, "")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{field} = {_short(value)}: expected a whole number{rng}")
+    if isinstance(value, float) and (value != value or value in (float("inf"), float("-inf")) or not value.is_integer()):
+        raise ConfigError(f"{field} = {_short(value)}: expected a whole number{rng}")
     v = int(value)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise ConfigError(f"{field} = {value!r}: out of range{_range_text(lo, hi, False, False, '')}")
+        raise ConfigError(f"{field} = {_short(value)}: out of range{rng}")
     return v
 
 

@@ -55,11 +55,22 @@ class OperatingPoint:
 
 
 def parse_torque(text, rated_torque, field="operating.input_torque"):
-    """Parse ``"345.5"`` [N m] or ``"50%"`` (of ``rated_torque``) into N m."""
+    """Parse a torque with its unit: ``"50%"`` (of ``rated_torque``) or ``"345.5Nm"`` (also
+    ``"345.5 N m"``, ``"345.5N·m"``) into N m.  A bare number is refused: its unit would be a guess.
+    """
     s = str(text).strip()
+    forms = "'50%' (of the rated torque) or '345.5Nm'"
     if s.endswith("%"):
-        pct = check_range(f"{field}_percent", s[:-1], 0, 1000, unit="%")
+        pct = check_range(f"{field}_percent", s[:-1].strip(), 0, 1000, unit="%")
         if not rated_torque:
-            raise ConfigError(f"{field} = {s!r}: a percentage needs operating.rated_torque_Nm in the configuration")
+            raise ConfigError(f"{field}_percent = {s!r}: a percentage needs operating.rated_torque_Nm in the configuration")
         return pct / 100 * rated_torque
-    return check_range(f"{field}_Nm", s, 0, 1e8, unit="N m")
+    compact = s.replace(" ", "").replace("\u00b7", "").replace("*", "")
+    for unit in ("nm", "n.m"):
+        if compact.lower().endswith(unit) and compact[:-len(unit)]:
+            return check_range(f"{field}_Nm", compact[:-len(unit)], 0, 1e8, unit="N m")
+    try:
+        float(s)
+    except ValueError:
+        raise ConfigError(f"{field} = {s!r}: not a torque (accepted: {forms})") from None
+    raise ConfigError(f"{field} = {s!r}: give the unit (accepted: {forms})")
