@@ -393,8 +393,23 @@ def _cmd_features(args):
 def _cmd_diagnose(args):
     from .diagnose import diagnose
     from .io import read_signal
+    import math
     cfg = _load(args)
     sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach)
+    rec = sig.recorded
+    for key, flag, field, unit, now in (("input_torque_Nm", "--torque", "operating.input_torque_Nm", "N m",
+                                         cfg.operating.input_torque),
+                                        ("sun_speed_rpm", "--sun-speed", "operating.sun_speed_rpm", "r/min",
+                                         cfg.operating.sun_speed_rpm)):
+        if key not in rec:
+            continue
+        if getattr(args, flag[2:].replace("-", "_"), None) is None:
+            if not math.isclose(rec[key], now, rel_tol=1e-9):            # the file says what it was run at
+                cfg = cfg.replace({field: rec[key]} if key != "input_torque_Nm" else
+                                  {field: rec[key], "operating.input_torque_percent": None})
+        elif not math.isclose(rec[key], now, rel_tol=5e-3):
+            raise ConfigError(f"{flag} {getattr(args, flag[2:].replace('-', '_'))}: {now:.4g} {unit} differs from the "
+                              f"{rec[key]:.4g} {unit} recorded in {args.signal} (omit {flag} to use the recorded value)")
     angle = None if args.sensor_angle is None else __import__("math").radians(args.sensor_angle)
     d = diagnose(sig, cfg, feature=args.feature, sensor_angle=angle, workers=args.workers,
                  progress=not args.no_progress)
@@ -428,12 +443,14 @@ def _cmd_sweep_speed(args):
     hy = sw.hysteresis()
     res = {"files": [str(out / f) for f in ("sweep.nc", "sweep.csv", "sweep.png")], "hysteresis": hy,
            "not_converged": int(ds.attrs["n_not_converged"]), "unstable": int((ds.converged - ds.stable).sum()),
-           "resonances_rpm": [{"speed_rpm": r[0], "harmonic": r[1], "natural_hz": r[2], "mode": r[3]}
+           "resonances_rpm": [{"speed_rpm": r[0], "harmonic": r[1], "natural_hz": r[2], "mode": r[3], "multiplicity": r[4]}
                               for r in sw.resonances if lo <= r[0] <= hi], "references": _refs(sw.references)}
     text = [f"wrote {f}" for f in res["files"]]
     if hy["softening"] is not None:
         text.append(f"up and down sweeps differ between {hy['from_rpm']:.0f} and {hy['to_rpm']:.0f} r/min (largest gap "
                     f"{hy['gap']:.3g} in RMS F_sp_bar): {'softening' if hy['softening'] else 'hardening'} jump with hysteresis")
+    elif hy.get("reason"):
+        text.append(f"no hysteresis reported: {hy['reason']}")
     else:
         text.append("the up and down sweeps agree: no hysteresis found")
     nc = res["not_converged"]
@@ -483,7 +500,8 @@ def _cmd_indicators(args):
         from .indicators import residual_signal, tsa
         from .plotting import plot_tsa
         A = tsa(sig.x, sig.fs, pulse_times=sig.tach_times, rpm=None if sig.tach_times is not None else rpm_c, t0=sig.t0)
-        plot_tsa(A.signal, residual_signal(A.signal, [tr.teeth_ring])).savefig(args.plot, dpi=110)
+        unit = "N" if Path(args.signal).suffix.lower() in (".nc", ".nc4", ".netcdf") else "unit of the file"
+        plot_tsa(A.signal, residual_signal(A.signal, [tr.teeth_ring]), unit=unit).savefig(args.plot, dpi=110)
         table["figure"] = args.plot
     width = max(len(k) for k in table)
     text = [f"{k:{width}s}  {v:.6g}" if isinstance(v, float) else f"{k:{width}s}  {v}" for k, v in table.items()]

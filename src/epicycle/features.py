@@ -148,7 +148,8 @@ class FeatureCase:
 def _linear_fit(x, y):
     ok = np.isfinite(y)
     if ok.sum() < 2:
-        return {"slope": math.nan, "intercept": math.nan, "r2": math.nan}
+        return {"slope": math.nan, "intercept": math.nan, "r2": math.nan,
+                "reason": f"a line needs at least 2 points with a finite feature, there are {int(ok.sum())}"}
     slope, intercept = np.polyfit(x[ok], y[ok], 1)
     resid = y[ok] - (slope * x[ok] + intercept)
     ss = np.sum((y[ok] - y[ok].mean()) ** 2)

@@ -25,15 +25,23 @@ FIG10_SPEEDS = (100.0, 15000.0)
 
 
 def resonance_speeds(config, harmonics=(1, 2, 3)):
-    """Sun speeds [r/min] at which h f_m meets a natural frequency of the mean linear system."""
+    """Sun speeds [r/min] at which h f_m meets a natural frequency of the mean linear system:
+    (speed, h, natural frequency [Hz], mode kind, multiplicity), a repeated natural frequency (the
+    N - 1 degenerate planet modes of equally spaced planets) listed once with its multiplicity."""
     from .modal import modes
-    res = []
     i = config.train.ratio_sun_carrier
+    groups = []                                          # [frequency, kind, multiplicity]
     for m in modes(config).modes:
         if m.kind == "rigid-body" or m.frequency <= 0:
             continue
-        for h in harmonics:
-            res.append((60 * i * m.frequency / (h * config.train.teeth_ring), h, m.frequency, m.kind))
+        for g in groups:
+            if abs(g[0] - m.frequency) <= 1e-6 * m.frequency and g[1] == m.kind:
+                g[2] += 1
+                break
+        else:
+            groups.append([m.frequency, m.kind, 1])
+    res = [(60 * i * f / (h * config.train.teeth_ring), h, f, kind, mult)
+           for f, kind, mult in groups for h in harmonics]
     return sorted(res)
 
 
@@ -131,13 +139,15 @@ class SpeedSweep:
         the upper branch there, i.e. the resonance leans towards lower speeds)."""
         ds = self.dataset
         if set(ds.direction.values) != {"up", "down"}:
-            return {"gap": math.nan, "from_rpm": math.nan, "to_rpm": math.nan, "softening": None}
+            return {"gap": math.nan, "from_rpm": math.nan, "to_rpm": math.nan, "softening": None,
+                    "reason": "hysteresis needs both sweep directions (up and down)"}
         sep = ds[var].sel(direction="down").values - ds[var].sel(direction="up").values
         gap = float(np.nanmax(np.abs(sep))) if np.isfinite(sep).any() else math.nan
         region = np.flatnonzero(np.abs(np.nan_to_num(sep)) > 0.2 * gap) if np.isfinite(gap) else np.array([], int)
         sp = ds.speed_rpm.values
         if not region.size:
-            return {"gap": gap, "from_rpm": math.nan, "to_rpm": math.nan, "softening": None}
+            return {"gap": gap, "from_rpm": math.nan, "to_rpm": math.nan, "softening": None,
+                    "reason": "no speed range: the sweeps do not separate (or no orbit was found in both)"}
         return {"gap": gap, "from_rpm": float(sp[region[0]]), "to_rpm": float(sp[region[-1]]),
                 "softening": bool(np.nanmean(sep[region]) > 0)}
 

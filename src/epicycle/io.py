@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import csv
 import io as _io
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +29,7 @@ class Signal:
     tach_times: np.ndarray | None = None
     source: str = ""
     channel: str = ""
+    recorded: dict = field(default_factory=dict, compare=False)   # the operating point a file records
 
     @property
     def duration(self) -> float:
@@ -127,8 +128,11 @@ def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
         fs_file = 1.0 / (t[1] - t[0]) if t is not None and t.size > 1 else fs
         tach = ds.attrs.get("sensor_tach_times_s")
         tach = np.atleast_1d(np.asarray(tach, dtype=float)) if tach is not None else None
-        return _finish(ds[name].values, fs or fs_file, src, name, float(t[0]) if t is not None else 0.0,
-                       tach_times=tach)
+        sig = _finish(ds[name].values, fs or fs_file, src, name, float(t[0]) if t is not None else 0.0,
+                      tach_times=tach)
+        rec = {k: float(ds.attrs[k]) for k in ("input_torque_Nm", "sun_speed_rpm", "crack_length_mm", "crack_post")
+               if k in ds.attrs and isinstance(ds.attrs[k], (int, float, np.number))}
+        return replace(sig, recorded=rec)
     if suffix == ".wav":
         import scipy.io.wavfile
         try:

@@ -76,9 +76,10 @@ def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None, ax=None):
 
 
 def plot_sensor(signals, revolutions=2.0, ax=None):
-    """Sensor channels over ``revolutions`` carrier revolutions with planet passes marked (Fig. 11);
-    ``ax``: two axes (sun side, ring side)."""
+    """Sensor channels over ``revolutions`` carrier revolutions with planet passes marked (Fig. 11),
+    the cracked post's planet in red; ``ax``: two axes (sun side, ring side)."""
     f_c = float(signals.attrs["f_c_hz"])
+    cracked = int(signals.attrs.get("crack_post", 0))
     N = int(signals.attrs["n_planets"])
     t = signals.time.values
     keep = t <= t[0] + revolutions / f_c
@@ -93,8 +94,9 @@ def plot_sensor(signals, revolutions=2.0, ax=None):
             tp = (k / N + psi / (2 * np.pi)) / f_c
             if t[0] <= tp <= t[keep][-1]:
                 planet = int(k % N) + 1
-                ax.axvline(tp, color="C3" if planet == 1 else "0.6", lw=0.8 if planet == 1 else 0.5, ls="--")
-                ax.text(tp, ax.get_ylim()[1], f"P{planet}", fontsize=7, ha="center", va="bottom")
+                ax.axvline(tp, color="C3" if planet == cracked else "0.6", lw=0.8 if planet == cracked else 0.5, ls="--")
+                ax.text(tp, 0.97, f"P{planet}", fontsize=7, ha="center", va="top", transform=ax.get_xaxis_transform(),
+                        bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.7})
     axes[1].set_xlabel("time [s]")
     return fig
 
@@ -105,14 +107,23 @@ def plot_spectrum(spec, ax=None, f_max=None, label_lines=True, log=True):
     ax = axs[0, 0]
     sel = np.ones_like(spec.x, dtype=bool) if f_max is None else spec.x <= f_max
     (ax.semilogy if log else ax.plot)(spec.x[sel], np.maximum(spec.amplitude[sel], 1e-12), lw=0.6)
-    if label_lines:
-        top = float(np.max(spec.amplitude[sel])) if sel.any() else 1.0
+    if label_lines and spec.lines:
+        span = float(spec.x[sel][-1] - spec.x[sel][0]) if sel.sum() > 1 else 1.0
+        last = -np.inf
+        seen = set()
         for pos, lab in spec.lines:
             if f_max is None or pos <= f_max:
                 major = "+" not in lab and "-" not in lab
-                ax.axvline(pos, color="C3" if major else "C2", lw=0.5, ls="--" if major else ":")
-                if major:
-                    ax.text(pos, top, lab, fontsize=7, rotation=90, va="top", ha="right")
+                kind = "major" if major else "sideband"
+                ax.axvline(pos, color="C3" if major else "C2", lw=0.5, ls="--" if major else ":",
+                           label=None if kind in seen else ("characteristic frequency (f_c multiples, f_pp, m f_m)"
+                                                            if major else "sideband m f_m +/- k f_c"))
+                seen.add(kind)
+                if major and pos - last >= 0.02 * span:           # labels that would overlap are left out
+                    ax.text(pos, 0.98, lab, fontsize=7, rotation=90, va="top", ha="right",
+                            transform=ax.get_xaxis_transform())
+                    last = pos
+        ax.legend(fontsize=7, loc="lower right")
     ax.set(xlabel="carrier order" if spec.kind == "order" else "frequency [Hz]", ylabel=f"amplitude [{spec.unit}]",
            title=spec.meta.get("title", ""))
     return fig
@@ -137,7 +148,7 @@ def _fit_panel(ax, x, series, style, mfc, tag, title, xlabel):
         ax.plot(x, f["slope"] * np.asarray(x) + f["intercept"], style, color=p.get_color(), lw=0.8,
                 label=f"{label}{tag}: R^2 = {f['r2']:.3f}")
     ax.set(title=title, xlabel=xlabel, ylabel="amplitude at N f_c [N]")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2)
 
 
 def _feature_figures(curves, figs=None, style="-", mfc=None):
@@ -165,14 +176,14 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
                     label=f"planet {post} alone{tag}")
             ax.set(title=f"{label} side, {tq:g} % torque", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
             ax.set_yscale("log")
-    axes13[0, 0].legend(fontsize=6)
+    axes13[0, 0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.25), ncol=2)
     fig13.suptitle("Fig. 13 analogue: amplitude at N f_c against crack length", fontsize=10)
     for ax, var, title in zip(axes14, ("A_sun", "A_ring", "A_fc"),
                               ("sun side at N f_c", "ring side at N f_c", "summed channel at 1 x f_c")):
         for k, tq in enumerate(torques):
             ax.plot(L, ds[var].sel(torque_percent=tq), "o" + style, ms=3, mfc=mfc, color=f"C{k}", label=f"{tq:g} %{tag}")
         ax.set(title=title, xlabel="crack length [mm]", ylabel="amplitude [N]", yscale="log" if var == "A_fc" else "linear")
-    axes14[0].legend(fontsize=6)
+    axes14[0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2)
     fig14.suptitle("Fig. 14 analogue: feature curves for all torques", fontsize=10)
     fits = curves.fits
     by_torque = [(ds.A_total.sel(torque_percent=tq), fits["against_length"][f"{tq:g}"], f"{tq:g} %") for tq in torques]
@@ -199,15 +210,19 @@ def plot_speed_sweep(sweep, ax=None):
             ls = "-" if d == "up" else "--"
             ax.plot(sp, y, ls, color=f"C{k}", lw=0.8, label=f"sweep {d}")
             ax.plot(sp[~st], y[~st], "o", mfc="none", ms=3, color=f"C{k}")
-        top = np.nanmax(ds[var].values) if np.isfinite(ds[var].values).any() else 1.0
-        for speed, h, f, kind in sweep.resonances:
+        first = True
+        for speed, h, f, kind, mult in sweep.resonances:
             if ds.speed_rpm.values[0] <= speed <= ds.speed_rpm.values[-1]:
-                ax.axvline(speed, color="0.7", lw=0.6, ls=":")
-                ax.text(speed, top, f"{h}f_m={f:.0f}Hz", rotation=90, fontsize=6, va="top", ha="right", color="0.4")
+                ax.axvline(speed, color="0.7", lw=0.6, ls=":", label="h f_m = f_n (resonance)" if first else None)
+                ax.text(speed, 0.98, f"{h} f_m = {f:.0f} Hz" + (f" (x{mult})" if mult > 1 else ""), rotation=90,
+                        fontsize=6, va="top", ha="right", color="0.4", transform=ax.get_xaxis_transform())
+                first = False
         ax.set(title=title, ylabel="RMS [-]")
         ax.legend(fontsize=7)
     axes[1].set_xlabel("sun speed [r/min]")
-    fig.suptitle("Fig. 10 analogue: hollow markers = unstable orbits (Floquet)", fontsize=9)
+    fig.suptitle("Fig. 10 analogue: hollow markers = unstable orbits (Floquet); dotted lines: sun speeds at which the "
+                 "h-th mesh harmonic h f_m meets a natural frequency f_n of the mean linear system (x m: m equal modes)",
+                 fontsize=8)
     return fig
 
 

@@ -155,6 +155,7 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
         "tach_times_s": tach_pulse_times(t[0], t[-1] + 1 / fs, fr["f_c"]),
         **{f"{k}_hz" if k.startswith("f_") else k: float(v) for k, v in fr.items()},
         "n_planets": N,
+        "crack_post": int(sim.config.crack.post) if sim.config.crack.length_mm > 0 else 0,
     }
     data = {k: ("time", v, {"units": "N", "long_name": f"{k}-side sensor channel" if k != "total" else "sun + ring"})
             for k, v in channels.items()}

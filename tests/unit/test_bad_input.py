@@ -29,8 +29,17 @@ def _config_file(tmp_path, old, new):
 @pytest.mark.parametrize("argv,field", [
     (["simulate", "--crack-length", "-5"], "crack.length_mm"),
     (["simulate", "--crack-post", "7"], "crack.post"),
-    (["simulate", "--torque", "-3"], "--torque_Nm"),
-    (["simulate", "--torque", "abc%"], "--torque_percent"),
+    (["simulate", "--torque=-3Nm"], "operating.input_torque_Nm = '-3': out of range"),
+    (["simulate", "--torque", "abc%"], "operating.input_torque_percent = 'abc'"),
+    (["simulate", "--torque", "50"], "give the unit (accepted: '50%' (of the rated torque) or '345.5Nm')"),
+    (["simulate", "--torque", "50pc"], "operating.input_torque = '50pc': not a torque"),
+    (["simulate", "--crack-post", "0"], "crack.post = 0: out of range (accepted: [1, 5])"),
+    (["simulate", "--crack-post", "7"], "crack.post = 7: out of range (accepted: [1, 5])"),
+    (["simulate", "--plot", "x.jpgg"], "--plot x.jpgg: the suffix decides the format"),
+    (["simulate", "--out", "/missing/dir/x.nc"], "the directory '/missing/dir' does not exist"),
+    (["simulate", "--plot", "/missing/x.png"], "the directory '/missing' does not exist"),
+    (["simulate", "--out", "x.csv"], "--out x.csv: the suffix decides the format (accepted: .nc for netCDF)"),
+    (["periodic", "--period", "0"], "periodic.n_periods = 0: out of range (accepted: [1, 64]) (command line: --period)"),
     (["simulate", "--sun-speed", "0"], "operating.sun_speed_rpm"),
     (["simulate", "--duration", "-1"], "solver.duration_s"),
     (["simulate", "--fs", "0"], "solver.fs_hz"),
@@ -97,3 +106,31 @@ def test_installed_entry_point_exit_code():
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1].startswith("epicycle: error: crack.post = 9")
     assert "Traceback" not in r.stderr
+
+
+def test_output_problems_are_found_before_any_work(capsys, monkeypatch):
+    """An unwritable or mis-suffixed output is refused before the simulation runs."""
+    import epicycle.solve
+    monkeypatch.setattr(epicycle.solve, "simulate", lambda *a, **k: pytest.fail("simulated before checking outputs"))
+    for argv in (["simulate", "--plot", "x.jpgg"], ["simulate", "--out", "/missing/x.nc"], ["simulate", "--out", "x.csv"]):
+        code, errors, err = _cli(capsys, *argv)
+        assert code == 2 and len(errors) == 1, err
+
+
+def test_a_mistyped_flag_gets_one_line_and_the_closest_flag(capsys):
+    code, errors, err = _cli(capsys, "simulate", "--crack-lenght", "5")
+    assert code == 2 and len(err) == 1
+    assert "unrecognized argument '--crack-lenght'; did you mean --crack-length?" in err[0]
+    with pytest.raises(SystemExit) as exc:
+        main(["preset", "lst"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "invalid choice: 'lst'" in err[0]
+
+
+@pytest.mark.parametrize("field,value", [("gears.n_planets", float("nan")), ("gears.teeth_sun", float("inf")),
+                                         ("operating.sun_speed_rpm", 10 ** 400), ("gears.teeth_ring", 10 ** 400),
+                                         ("crack.length_mm", float("nan")), ("solver.max_steps", float("inf"))])
+def test_non_finite_and_huge_numbers_are_one_line_errors(fan, field, value):
+    with pytest.raises(ConfigError, match=rf"^{field} = .*(out of range|expected a)") as exc:
+        fan.replace({field: value})
+    assert "\n" not in str(exc.value)
