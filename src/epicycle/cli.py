@@ -114,7 +114,9 @@ def _parser():
     p.add_argument("--points", type=int, default=300)
     p.add_argument("--direction", choices=["up", "down", "both"], default="both")
     p.add_argument("--torque", metavar="T", help="input torque, with its unit: '50%%' (of rated torque) or '345.5Nm'")
+    p.add_argument("--workers", type=int, help="processes (default: one per sweep direction, at most every core)")
     p.add_argument("--out-dir", default="epicycle-sweep", metavar="DIR")
+    p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("sweep", help="parameter sweep on Dask into a Zarr store ('epicycle sweep status STORE': counts)")
@@ -295,7 +297,6 @@ def _check_out(path, kind, flag):
 def _cmd_simulate(args, cfg=None):
     import math
 
-    from .solve import simulate
     cfg = cfg or _load(args)
     _check_out(args.out, "netcdf", "--out")
     _check_out(args.plot, "figure", "--plot")
@@ -304,6 +305,7 @@ def _cmd_simulate(args, cfg=None):
     if args.out and cfg.sensor.fs is not None and not math.isclose(cfg.sensor.fs, cfg.solver.fs, rel_tol=1e-9):
         raise ConfigError(f"sensor.fs_hz = {cfg.sensor.fs:g} Hz differs from solver.fs_hz = {cfg.solver.fs:g} Hz: "
                           "a netCDF result holds one time axis (set them equal, or leave sensor.fs_hz unset)")
+    from .solve import simulate
     sim = simulate(cfg)
     summ = sim.summary()
     if args.out:
@@ -435,7 +437,7 @@ def _cmd_sweep_speed(args):
         n = check_int("--points", args.points, 2, 100000)
     dirs = ("up", "down") if args.direction == "both" else (args.direction,)
     out = _check_out(args.out_dir, "dir", "--out-dir")
-    sw = sweep_speed(cfg, np.linspace(lo, hi, n), dirs)
+    sw = sweep_speed(cfg, np.linspace(lo, hi, n), dirs, workers=args.workers, progress=not args.no_progress)
     sw.dataset.to_netcdf(out / "sweep.nc")
     sw.dataset.drop_attrs().to_dataframe().to_csv(out / "sweep.csv")
     sw.plot().savefig(out / "sweep.png", dpi=110)

@@ -52,7 +52,7 @@ def write_report(rep, out_dir) -> Path:
              f"<p>epicycle {html.escape(__version__)}; Lagrangian formulation unless a claim says otherwise. "
              "Verdicts are computed from this run's numbers. Model, derivation and discussion: docs/model.md and "
              "docs/results.md.</p>", "<h2>Claims</h2><table><tr><th>item</th><th>the paper</th><th>epicycle</th>"
-             "<th>verdict</th><th>why</th></tr>"]
+             "<th>verdict</th><th>criterion and why</th></tr>"]
     for c in rep.claims:
         cls = "cannot" if c.verdict.startswith("cannot") else c.verdict
         parts.append(f"<tr><td>{html.escape(c.item)}</td><td>{html.escape(c.paper)}</td><td>{html.escape(c.epicycle)}</td>"

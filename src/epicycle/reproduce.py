@@ -46,6 +46,53 @@ def _pct(a, b):
     return 100 * (a / b - 1)
 
 
+FEATURE_NAMES = {"nfc": "N x f_c (the paper's)", "fc": "1 x f_c"}
+
+
+def diagnosis_round_trip(fan, quick=False, workers=None, truth_mm=60.0, torque_percent=43.0, snr_db=20.0,
+                         max_width_mm=40.0):
+    """Simulate noisy signals of a known crack on each post, diagnose them with the N f_c and 1 f_c
+    features, and say whether each feature recovers the length (inside the interval, the interval at
+    most ``max_width_mm`` wide) and the post, every time.  ``quick``: one post, coarse calibration."""
+    from .diagnose import Calibration, diagnose
+    from .equations import System
+    from .features import feature_curves, feature_options
+    from .io import Signal
+    from .solve import simulate
+
+    revolutions = 4 if quick else 10
+    posts = (3,) if quick else tuple(range(1, fan.train.n_planets + 1))
+    cal_cfg = fan.replace({"operating.input_torque_percent": torque_percent, "crack.post": 1})
+    lengths = np.linspace(0.0, 145.0, 12 if quick else 30)
+    from dataclasses import replace as _replace
+    fc = feature_curves(cal_cfg, lengths=lengths, torques_percent=None,
+                        sensor=_replace(cal_cfg.sensor, noise_snr_db=None), revolutions=revolutions, workers=workers,
+                        progress=False)
+    cals = {f: Calibration(tuple(map(float, lengths)), tuple(map(float, fc.dataset[var].values[0])), f, "reproduce",
+                           cal_cfg.to_toml()) for f, var in (("nfc", "A_channel"), ("fc", "A_fc"))}
+    rows = []
+    for post in posts:
+        cfg = cal_cfg.replace({"crack.length_mm": truth_mm, "crack.post": post, "sensor.noise_snr_db": snr_db,
+                               "sensor.seed": post})
+        sim = simulate(System.from_config(cfg, warn=False), feature_options(cfg, revolutions))
+        s = sim.sensor()
+        sig = Signal(s.total.values, float(s.attrs["fs_hz"]), float(s.time.values[0]), np.asarray(s.attrs["tach_times_s"]))
+        for f, cal in cals.items():
+            d = diagnose(sig, cal_cfg, feature=f, calib=cal, progress=False)
+            rows.append({"feature": f, "post": post, "truth_mm": truth_mm, "length_mm": d.length_mm,
+                         "interval_mm": d.interval_mm, "found_post": d.post})
+    verdicts = {}
+    for f in cals:
+        mine = [r for r in rows if r["feature"] == f]
+        verdicts[f] = {"length": all(r["interval_mm"][0] <= truth_mm <= r["interval_mm"][1] and
+                                     r["interval_mm"][1] - r["interval_mm"][0] <= max_width_mm for r in mine),
+                       "post": all(r["found_post"] == r["post"] for r in mine)}
+    setting = (f"{truth_mm:g} mm crack at {torque_percent:g} % torque, {snr_db:g} dB noise, "
+               f"post{'s' if len(posts) > 1 else ''} {', '.join(map(str, posts))}, {revolutions} revolutions, "
+               f"calibration on {lengths.size} lengths")
+    return {"rows": rows, "verdicts": verdicts, "setting": setting, "max_width_mm": max_width_mm}
+
+
 def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
     """Run everything the paper shows.  ``quick`` uses coarser grids (for tests), not for results.
 
@@ -69,6 +116,7 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     from .features import TABLE4_LENGTHS, feature_curves, feature_options
     from .frequency_response import FIG10_SPEEDS, sweep_speed
     from .modal import modes
+    from .equations import System
     from .solve import simulate
     from .spectrum import Spectrum, amplitude_spectrum, characteristic_lines, order_amplitudes
 
@@ -174,19 +222,43 @@ def _reproduce(quick, workers, progress) -> Reproduction:
                                             Spectrum(f, A, lines=characteristic_lines(frq, 2.2 * frq.f_m),
                                                      meta={"title": "60 mm crack, 50 % torque"}).plot(f_max=2.2 * frq.f_m))
     t = sig.time.values
-    per_rev = []
-    for k in range(5):
-        seg = sig.weight.values[:, k] > 0.5
-        per_rev.append(float(np.mean(sig.sun.values[seg])))
-    a_orders, _ = order_amplitudes(sig.total.values, sig.attrs["fs_hz"], frq.f_c, [1, 5, 132], t0=float(t[0]))
+    N = fan.train.n_planets
+    pass_mean = {}
+    for side in ("sun", "ring"):
+        pass_mean[side] = [float(np.mean(sig[side].values[sig.weight.values[:, k] > 0.5])) for k in range(N)]
+    others = {side: float(np.mean(v[1:])) for side, v in pass_mean.items()}
+    dec = pass_mean["sun"][0] < others["sun"] and np.sign(pass_mean["sun"][0]) == np.sign(others["sun"])
+    inc = pass_mean["ring"][0] > others["ring"] and np.sign(pass_mean["ring"][0]) == np.sign(others["ring"])
+    s60 = System.from_config(c60, warn=False)
+    past = 2 * float(np.max(np.abs(s60.arrays.crack))) / c60.mesh.B_sp
     rep.claims.append(Claim("Fig. 11: five peaks per revolution, a sharp change when planet 1 passes",
                             "an apparent decrease (sun side) and an increase (ring side) at planet 1's pass",
-                            f"mean sun-side signal during each planet's pass [kN]: {', '.join(f'{v / 1e3:.1f}' for v in per_rev)}",
-                            "differs", "the passes and planet 1's anomaly are there, but planet 1's pass swings to "
-                            f"{per_rev[0] / per_rev[1]:.1f}x the others (sign reversed): the imposed shift drives its meshes "
-                            "65x past the backlash"))
+                            "mean signal during each planet's pass [kN], sun side: "
+                            f"{', '.join(f'{v / 1e3:.1f}' for v in pass_mean['sun'])}; ring side: "
+                            f"{', '.join(f'{v / 1e3:.1f}' for v in pass_mean['ring'])}",
+                            "agrees" if dec and inc else "differs",
+                            "criterion: agrees if planet 1's pass mean is below the other planets' on the sun side and "
+                            "above theirs on the ring side, with the same sign (a decrease and an increase, not a "
+                            f"reversal). Here the sun side {'decreases' if dec else 'does not decrease'} and the ring "
+                            f"side {'increases' if inc else 'does not increase'}: planet 1's pass swings to "
+                            f"{pass_mean['sun'][0] / others['sun']:.2g}x the others' mean (sun side); the imposed "
+                            f"shift drives its meshes {past:.0f}x past the half backlash"))
+    z_r = fan.train.teeth_ring
+    sb_orders = [z_r - k for k in range(1, N + 1)] + [z_r + k for k in range(1, N + 1)]
+    amps, _ = order_amplitudes(sig.total.values, sig.attrs["fs_hz"], frq.f_c, [1, N, z_r] + sb_orders, t0=float(t[0]))
+    a_fc, a_nfc, a_fm = amps[:3]
+    lo, hi = amps[3:3 + N], amps[3 + N:]
+    asym = float(np.max(np.abs(lo - hi) / np.maximum(lo + hi, 1e-300)))
+    floor = float(np.median(A[(f > 0) & (f <= 2.2 * frq.f_m)]))
+    prominent = min(a_fc, a_fm) >= 10 * floor
     rep.claims.append(Claim("Fig. 12: f_c and f_m prominent, asymmetric sidebands", "visible in both gear pairs",
-                            f"1 x f_c: {a_orders[0]:.3g} N, N f_c: {a_orders[1]:.3g} N, f_m: {a_orders[2]:.3g} N", "agrees"))
+                            f"1 x f_c: {a_fc:.3g} N, N f_c: {a_nfc:.3g} N, f_m: {a_fm:.3g} N (median spectrum level "
+                            f"{floor:.3g} N); sidebands f_m -/+ k f_c, k = 1..{N} [N]: "
+                            + ", ".join(f"{a:.3g}/{b:.3g}" for a, b in zip(lo, hi)),
+                            "agrees" if prominent and asym > 0.1 else "differs",
+                            "criterion: agrees if the f_c and f_m lines are at least 10x the median spectrum level and "
+                            "some pair of sidebands f_m -/+ k f_c differs by more than 10 % of its sum "
+                            f"(largest relative difference here {asym:.2f})"))
     done(steps[4], t0)
 
     # ---- Figs. 13-15 ----------------------------------------------------------------------
@@ -218,10 +290,19 @@ def _reproduce(quick, workers, progress) -> Reproduction:
                             "the paper's model (imposed shift) does not give it; the compliant-post model does, for planet "
                             "1's own contribution" if spc[-1] < spc[0] else ""))
     ri = ci.A_ring.sel(torque_percent=tq_mid).values
+    rise = _pct(ri[-1], ri[0])
+    fit_ring = np.polyfit(np.asarray(lengths), ri, 1)
+    res_ring = ri - np.polyval(fit_ring, np.asarray(lengths))
+    ss_ring = float(np.sum((ri - ri.mean()) ** 2))
+    r2_ring = 1 - float(np.sum(res_ring ** 2)) / ss_ring if ss_ring > 0 else 1.0
     rep.claims.append(Claim("Fig. 13-14: ring-side amplitude rises about linearly", "increase, linear",
-                            f"imposed shift: sensor channel {ri[0]:.1f} -> {ri[-1]:.1f} N ({_pct(ri[-1], ri[0]):+.1f} %)",
-                            "differs", "nearly flat: at N f_c the planets add in phase and the torque balance fixes the sum "
-                            "of their mean forces (docs/results.md)"))
+                            f"imposed shift: sensor channel {ri[0]:.1f} -> {ri[-1]:.1f} N ({rise:+.1f} %), linear fit "
+                            f"R^2 = {r2_ring:.3f} ({tq_mid} % torque)",
+                            "agrees" if rise > 10 and r2_ring >= 0.9 else "differs",
+                            "criterion: agrees if the ring-side amplitude at N f_c rises by more than 10 % from 0 mm to "
+                            "the longest crack and a line fits it with R^2 >= 0.9" +
+                            ("; at N f_c the planets add in phase and the torque balance fixes the sum of their mean "
+                             "forces (docs/results.md)" if rise <= 10 else "")))
     fits = curves["imposed"].fits
     r2_len = [v["r2"] for v in fits["against_length"].values()]
     r2_tq = [v["r2"] for v in fits["against_torque"].values()]
@@ -239,12 +320,21 @@ def _reproduce(quick, workers, progress) -> Reproduction:
                             "hollow markers) is the closest independent check epicycle offers"))
     # ---- diagnosis ------------------------------------------------------------------------
     t0 = time.perf_counter()
-    afc = ci.A_fc.sel(torque_percent=tq_mid).values
+    trip = diagnosis_round_trip(fan, quick=quick, workers=workers)
+    rep.tables["Diagnosis round trip (simulated signals, 20 dB noise)"] = (
+        ["feature", "true post", "true length [mm]", "estimate [mm]", "interval [mm]", "post found"],
+        [[r["feature"], r["post"], f"{r['truth_mm']:g}", f"{r['length_mm']:.1f}",
+          f"{r['interval_mm'][0]:.1f} - {r['interval_mm'][1]:.1f}", str(r["found_post"])] for r in trip["rows"]])
+    ok = trip["verdicts"]
     rep.claims.append(Claim("Conclusions: the features indicate crack length and location", "the N f_c total response",
-                            f"N f_c: see Fig. 15. The 1 x f_c line rises {afc[1]:.3g} -> {afc[-1]:.3g} N (imposed shift, "
-                            f"{lengths[1]:g}-{lengths[-1]:g} mm) and, with a tach, locates the post",
-                            "differs", "the diagnosis works, with another feature: epicycle diagnose calibrates on 1 x f_c "
-                            "(tested round trip: 60 mm at 43 % torque, 20 dB noise, every post found)"))
+                            "; ".join(f"{FEATURE_NAMES[f]}: length {'in' if v['length'] else 'not in'} the interval "
+                                      f"every time, post {'found' if v['post'] else 'not found'} every time"
+                                      for f, v in ok.items()),
+                            "agrees" if ok["nfc"]["length"] and ok["nfc"]["post"] else "differs",
+                            f"criterion: the round trip of the table above ({trip['setting']}) - a feature indicates the "
+                            "length if the true length lies in the reported interval and the interval is at most "
+                            f"{trip['max_width_mm']:g} mm wide, for every post tried; it locates the crack if the "
+                            "cracked post is found every time"))
     done(steps[7], t0)
     bar.close()
     from .references import cite

@@ -1,0 +1,123 @@
+"""Regenerate the command outputs quoted in docs/tutorial.md (and the fit numbers in docs/results.md).
+
+    python docs/scripts/make_tutorial.py            # rewrite the docs from fresh runs
+    python docs/scripts/make_tutorial.py --check    # exit 1 if the docs differ from fresh runs
+
+Every fenced block of docs/tutorial.md whose first line is ``$ epicycle ...`` is run (in one
+temporary directory, in order, so later commands see the files earlier ones wrote) and the rest of
+the block is replaced by what the command printed (stderr and stdout, in order; ``(exit code N)``
+when it is not 0).  A comment ``<!-- output: head H, tail T -->`` before a block keeps only the
+first H and last T lines (with ``...`` between).  Timings (``123.4 ms``, ``1.2 s``) are masked when
+comparing, nothing else: every other number must be printed exactly as the docs show it.
+``tests/unit/test_docs.py`` re-runs the quick blocks in the default tier and all blocks in the slow tier.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shlex
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parents[1]
+TUTORIAL = DOCS / "tutorial.md"
+RESULTS = DOCS / "results.md"
+BLOCK = re.compile(r"(?P<pre>(?:<!-- output: head (?P<h>\d+), tail (?P<t>\d+) -->\n)?```\n)(?P<cmd>\$ epicycle [^\n]*)\n"
+                   r"(?P<out>.*?)```", re.S)
+TIMING = re.compile(r"\d[\d,]*(\.\d+)?\s?(ms|s)\b")
+#: commands that take more than a few seconds: re-run only by the slow test tier
+SLOW = ("features", "diagnose", "sweep-speed", "reproduce")
+
+
+def mask(text: str) -> str:
+    return TIMING.sub("<time>", text)
+
+
+def blocks(text: str):
+    return list(BLOCK.finditer(text))
+
+
+def is_slow(cmd: str) -> bool:
+    return shlex.split(cmd[2:])[1] in SLOW
+
+
+def run(cmd: str, cwd: Path) -> str:
+    argv = [sys.executable, "-m", "epicycle.cli"] + shlex.split(cmd[2:])[1:]
+    env = dict(os.environ, COLUMNS="100", EPICYCLE_CACHE=str(cwd / "cache"))
+    p = subprocess.run(argv, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+                       timeout=1800)
+    out = p.stdout.rstrip("\n")
+    return out + (f"\n(exit code {p.returncode})" if p.returncode else "")
+
+
+def shorten(out: str, head, tail) -> str:
+    if head is None:
+        return out
+    lines = out.splitlines()
+    h, t = int(head), int(tail)
+    return out if len(lines) <= h + t else "\n".join(lines[:h] + ["..."] + lines[-t:])
+
+
+def regenerate(text: str, cwd: Path, quick_only: bool = False):
+    """(new text, {command: (doc output, fresh output)}) for every (or every quick) block."""
+    out, pos, fresh = [], 0, {}
+    for m in blocks(text):
+        cmd = m.group("cmd")
+        new = m.group("out")
+        if not (quick_only and is_slow(cmd)):
+            got = shorten(run(cmd, cwd), m.group("h"), m.group("t")) + "\n"
+            fresh[cmd] = (m.group("out"), got)
+            new = got
+        out.append(text[pos:m.start("out")] + new)
+        pos = m.end("out")
+    out.append(text[pos:])
+    return "".join(out), fresh
+
+
+FITS = re.compile(r"<!-- fits:begin -->.*?<!-- fits:end -->", re.S)
+
+
+def fits_text(cwd: Path) -> str | None:
+    """The R^2 range of the N f_c total against crack length, from the tutorial's features run."""
+    path = cwd / "feat" / "features.nc"
+    if not path.is_file():
+        return None
+    import xarray as xr
+    fits = json.loads(xr.open_dataset(path).attrs["fits_json"])
+    r2 = [v["r2"] for v in fits["against_length"].values()]
+    slope = [v["slope"] for v in fits["against_length"].values()]
+    return (f"<!-- fits:begin -->R² = {min(r2):.3f} to {max(r2):.3f} per torque, slope {min(slope):.3f} to "
+            f"{max(slope):.3f} N/mm<!-- fits:end -->")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--check", action="store_true", help="compare instead of writing; exit 1 on a difference")
+    ap.add_argument("--quick", action="store_true", help="only the quick blocks")
+    args = ap.parse_args()
+    text = TUTORIAL.read_text()
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = Path(tmp)
+        new, fresh = regenerate(text, cwd, quick_only=args.quick)
+        fits = None if args.quick else fits_text(cwd)
+    results = RESULTS.read_text()
+    new_results = FITS.sub(fits, results) if fits else results
+    if args.check:
+        bad = [c for c, (doc, got) in fresh.items() if mask(doc) != mask(got)]
+        if fits and mask(new_results) != mask(results):
+            bad.append("docs/results.md fits")
+        for c in bad:
+            print(f"differs: {c}")
+        sys.exit(1 if bad else 0)
+    TUTORIAL.write_text(new)
+    RESULTS.write_text(new_results)
+    print(f"rewrote {TUTORIAL} ({len(fresh)} blocks) and {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
