@@ -151,6 +151,15 @@ def _fit_panel(ax, x, series, style, mfc, tag, title, xlabel):
     ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2)
 
 
+def _figure_legend(fig, ax):
+    """One legend for the figure, below the panels (replacing an earlier one: a second crack model
+    adds its lines to the same figures)."""
+    for old in list(fig.legends):
+        old.remove()
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=7)
+
+
 def _feature_figures(curves, figs=None, style="-", mfc=None):
     ds = curves.dataset
     model = ds.attrs.get("crack_model", "")
@@ -176,14 +185,14 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
                     label=f"planet {post} alone{tag}")
             ax.set(title=f"{label} side, {tq:g} % torque", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
             ax.set_yscale("log")
-    axes13[0, 0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.25), ncol=2)
+    _figure_legend(fig13, axes13[0, 0])
     fig13.suptitle("Fig. 13 analogue: amplitude at N f_c against crack length", fontsize=10)
     for ax, var, title in zip(axes14, ("A_sun", "A_ring", "A_fc"),
                               ("sun side at N f_c", "ring side at N f_c", "summed channel at 1 x f_c")):
         for k, tq in enumerate(torques):
             ax.plot(L, ds[var].sel(torque_percent=tq), "o" + style, ms=3, mfc=mfc, color=f"C{k}", label=f"{tq:g} %{tag}")
         ax.set(title=title, xlabel="crack length [mm]", ylabel="amplitude [N]", yscale="log" if var == "A_fc" else "linear")
-    axes14[0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2)
+    _figure_legend(fig14, axes14[0])
     fig14.suptitle("Fig. 14 analogue: feature curves for all torques", fontsize=10)
     fits = curves.fits
     by_torque = [(ds.A_total.sel(torque_percent=tq), fits["against_length"][f"{tq:g}"], f"{tq:g} %") for tq in torques]

@@ -193,7 +193,7 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     t0 = time.perf_counter()
     al = load_preset("alshyyab2007")
     speeds = np.linspace(FIG10_SPEEDS[0], FIG10_SPEEDS[1], 60 if quick else 300)
-    sw = sweep_speed(al, speeds, workers=workers)
+    sw = sweep_speed(al, speeds, workers=workers, progress=False)
     rep.figures["fig10_speed_sweep"] = ("Fig. 10 analogue: RMS dimensionless mesh forces, swept up and down "
                                         "(alshyyab2007 preset; its parameters are assumptions).", sw.plot())
     rep.data["fig10_speed_sweep.nc"] = sw.dataset
