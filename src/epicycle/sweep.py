@@ -46,6 +46,7 @@ import numpy as np
 import xarray as xr
 
 from .errors import ConfigError
+from .sweep_store import StoreLock, case_checksum, checksum_width, create_store, spec_digest, verify
 
 __all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", "OUTPUTS"]
 
@@ -203,11 +204,27 @@ def _template(spec: SweepSpec) -> xr.Dataset:
     data["seconds"] = (dims, np.full(shape, np.nan))
     for name in spec.random:
         data[name] = (dims, np.full(shape, np.nan))
+    width = checksum_width(len(case_variables(spec)))
+    data["checksum"] = (dims, np.full(shape, b"", dtype=f"S{width}"))
+    from . import __version__
     attrs = {"config_toml": spec.base.to_toml(), "done_meaning": "0 missing, 1 done, 2 failed",
+             "spec_sha256": spec_digest(spec), "epicycle_version": __version__,
+             "checksum_variables": ",".join(case_variables(spec)),
+             "checksum_meaning": "per case: BLAKE2b of its stored values, then 2 bytes per variable (epicycle.sweep_store)",
              "periodicity_meaning": ", ".join(f"{i} {v}" for i, v in enumerate(PERIODICITY)),
              "revolutions": spec.revolutions, "fs_hz": spec.fs, "seed": spec.seed,
              "references": "\n".join(r.line() for r in _references(spec))}
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def case_variables(spec) -> list:
+    """The variables each finished case writes (and its checksum covers)."""
+    names = list(OUTPUTS) + ["periodicity", "message", "seconds"] + list(spec.random)
+    if spec.indicators:
+        names += [f"ind_{n}" for n in INDICATORS]
+    if spec.signals:
+        names.append("signal")
+    return sorted(names)
 
 
 def _references(spec):
@@ -241,18 +258,14 @@ def _write_case(store, spec, index, out, seconds):
         n = spec.signal_samples
         vals["signal"] = (dims + ["time"], (np.full(n, np.nan) if sig is None else np.asarray(sig)).reshape(shape + (n,)))
         region = dict(region, time=slice(0, n))
+    stored = {name: np.asarray(v[1]).reshape(-1) if name == "signal" else np.asarray(v[1]).reshape(()) for name, v in vals.items()}
+    width = checksum_width(len(stored))
+    vals["checksum"] = (dims, np.full(shape, case_checksum(stored).encode(), dtype=f"S{width}"))
     xr.Dataset(vals).to_zarr(store, region=region, mode="r+", zarr_format=2)
     ok = out.get("status") == "success" and not out.get("error")
     region.pop("time", None)
     xr.Dataset({"done": (dims, np.full(shape, 1 if ok else 2, dtype=np.int8))}).to_zarr(
         store, region=region, mode="r+", zarr_format=2)
-
-
-def _done_flags(store, spec):
-    try:
-        return xr.open_zarr(store, consolidated=False)["done"].values
-    except Exception:  # noqa: BLE001 - an unreadable flag counts as missing
-        return np.zeros(spec.shape, dtype=np.int8)
 
 
 def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False, retry_failed=False,
@@ -266,16 +279,41 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
     from .runner import run_cases
 
     store = str(store)
+    lock = StoreLock(store).acquire()          # one writer, from before the store exists
+    try:
+        return _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress, threads, run_cases)
+    finally:
+        lock.release()
+
+
+def _check_resumable(spec, store):
+    try:
+        have = xr.open_zarr(store, consolidated=False)
+    except Exception as exc:  # noqa: BLE001
+        raise ConfigError(f"sweep store {store!r}: not a readable Zarr store ({type(exc).__name__}); "
+                          "remove it to start again") from None
+    digest, version = have.attrs.get("spec_sha256"), have.attrs.get("epicycle_version")
+    from . import __version__
+    if digest != spec_digest(spec):
+        raise ConfigError(f"sweep store {store!r}: made by another sweep spec (its content digest differs), "
+                          "cannot resume it with this one")
+    if version != __version__:
+        raise ConfigError(f"sweep store {store!r}: written by epicycle {version}, this is {__version__}; "
+                          "results would not be bit-identical, so it is not resumed")
+    if any(d not in have.sizes for d in spec.dims) or tuple(have.sizes[d] for d in spec.dims) != spec.shape:
+        raise ConfigError(f"sweep store {store!r}: made by another sweep spec (dimensions differ), cannot resume it")
+
+
+def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress, threads, run_cases):
     exists = Path(store).exists()
     if exists and not resume:
         raise ConfigError(f"sweep store {store!r}: exists (resume it, or write another store)")
     if not exists:
-        _template(spec).to_zarr(store, mode="w", encoding=_encoding(_template(spec)), zarr_format=2)
+        template = _template(spec)
+        create_store(store, template, _encoding(template))
     else:
-        have = xr.open_zarr(store, consolidated=False)
-        if any(d not in have.sizes for d in spec.dims) or tuple(have.sizes[d] for d in spec.dims) != spec.shape:
-            raise ConfigError(f"sweep store {store!r}: made by another sweep spec (dimensions differ), cannot resume it")
-    flags = _done_flags(store, spec)
+        _check_resumable(spec, store)
+    flags, damaged = verify(store, spec.shape, case_variables(spec))
     todo = [idx for idx in itertools.product(*(range(n) for n in spec.shape))
             if flags[idx] == 0 or (retry_failed and flags[idx] == 2)]
     from .features import FeatureCase
@@ -294,19 +332,52 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
     run_seconds = time.perf_counter() - t_start
     ds = open_sweep(store)
     ds.attrs["last_run_cases"] = len(todo)
+    ds.attrs["last_run_repaired"] = len(damaged)
     ds.attrs["last_run_seconds"] = run_seconds if todo else 0.0     # cluster start to last write
     return ds
 
 
+def _stored_layout(store):
+    """(dims, shape, checksummed variable names) of a store, from its own metadata."""
+    import zarr
+    g = zarr.open_group(str(store), mode="r", zarr_format=2)
+    done = g["done"]
+    return (list(done.attrs.get("_ARRAY_DIMENSIONS", [])), tuple(done.shape),
+            [n for n in str(g.attrs.get("checksum_variables", "")).split(",") if n])
+
+
+def _damage(store):
+    """(flags, damaged) of a store (:func:`epicycle.sweep_store.verify`), or a one-line error."""
+    try:
+        dims, shape, names = _stored_layout(store)
+    except Exception as exc:  # noqa: BLE001
+        raise ConfigError(f"sweep store {str(store)!r}: not an epicycle sweep store ({type(exc).__name__})") from None
+    return dims, verify(store, shape, names)
+
+
+def _describe(dims, item):
+    idx, var, why = item
+    where = ", ".join(f"{d} {i}" for d, i in zip(dims, idx))
+    return f"case ({where}), {var}: {why}"
+
+
 def open_sweep(store) -> xr.Dataset:
-    """The sweep as an xarray Dataset (messages decoded)."""
+    """The sweep as an xarray Dataset (messages decoded).  A damaged store is refused with the first
+    damaged case named (``sweep_status`` lists them; a resume recomputes them)."""
     p = Path(store)
     if not p.exists():
         raise ConfigError(f"sweep store {str(store)!r}: no such store")
     try:
         ds = xr.open_zarr(str(store), consolidated=False).load()
     except Exception as exc:  # noqa: BLE001
-        raise ConfigError(f"sweep store {str(store)!r}: not a readable Zarr store ({type(exc).__name__})") from None
+        try:
+            dims, (_, damaged) = _damage(store)
+        except ConfigError:
+            damaged = []
+        more = f"; and {len(damaged) - 3} more" if len(damaged) > 3 else ""
+        where = (": " + "; ".join(_describe(dims, d) for d in damaged[:3]) + more +
+                 f" (resume the sweep to recompute {'it' if len(damaged) == 1 else 'them'})") if damaged else ""
+        raise ConfigError(f"sweep store {str(store)!r}: not readable ({type(exc).__name__}){where}") from None
     if "done" not in ds:
         raise ConfigError(f"sweep store {str(store)!r}: not an epicycle sweep (no 'done' flags)")
     ds["message"] = ds["message"].astype(str)
@@ -314,11 +385,17 @@ def open_sweep(store) -> xr.Dataset:
 
 
 def sweep_status(store) -> dict:
-    """Counts of done, failed and missing cases, and the first failure's message."""
-    ds = open_sweep(store)
-    done = ds["done"].values
-    out = {"total": int(done.size), "done": int((done == 1).sum()), "failed": int((done == 2).sum()),
-           "missing": int((done == 0).sum())}
+    """Counts of done, failed, missing and damaged cases (every finished case's values checked
+    against its checksum), the first failure's message and the first damaged case."""
+    if not Path(store).exists():
+        raise ConfigError(f"sweep store {str(store)!r}: no such store")
+    dims, (flags, damaged) = _damage(store)
+    out = {"total": int(flags.size), "done": int((flags == 1).sum()), "failed": int((flags == 2).sum()),
+           "missing": int((flags == 0).sum()), "damaged": len(damaged)}
+    if damaged:
+        out["first_damaged"] = _describe(dims, damaged[0]) + " (resume the sweep to recompute it)"
     if out["failed"]:
-        out["first_failure"] = str(ds["message"].values[done == 2][0])
+        import zarr
+        msgs = zarr.open_group(str(store), mode="r", zarr_format=2)["message"][...]
+        out["first_failure"] = bytes(msgs[flags == 2][0]).decode(errors="replace").rstrip("\x00")
     return out

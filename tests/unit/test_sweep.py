@@ -88,7 +88,7 @@ def test_sigkill_and_resume_is_bit_identical(tmp_path, reference_kill):
     assert proc.returncode == 0, err[-2000:]
     assert kills == 3
     st = sweep_status(store)
-    assert st == {"total": 12, "done": 12, "failed": 0, "missing": 0}
+    assert st == {"total": 12, "done": 12, "failed": 0, "missing": 0, "damaged": 0}
     ds = open_sweep(store)
     for v in OUTPUTS:
         np.testing.assert_array_equal(ds[v].values, reference_kill[v].values, err_msg=v)
