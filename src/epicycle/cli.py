@@ -100,6 +100,7 @@ def _parser():
     p.add_argument("--channel", help="signal column / variable / WAV channel")
     p.add_argument("--tach", metavar="COLUMN", help="tach column (CSV name or index, WAV index)")
     p.add_argument("--feature", choices=["fc", "nfc"], default="fc", help="calibrated feature (default fc; nfc = the paper's)")
+    p.add_argument("--scale", type=float, metavar="N_PER_UNIT", help="newtons per unit of the file (required for WAV)")
     p.add_argument("--sensor-angle", type=float, metavar="DEG", help="sensor position [deg] (default: the configuration's)")
     p.add_argument("--workers", type=int, help="processes for the calibration runs")
     p.add_argument("--no-progress", action="store_true")
@@ -139,6 +140,7 @@ def _parser():
     p.add_argument("--channel")
     p.add_argument("--tach", metavar="COLUMN")
     p.add_argument("--records", type=int, default=1, help="split into K consecutive records for NA4/NB4 (default 1)")
+    p.add_argument("--scale", type=float, metavar="K", help="multiply the samples by K (e.g. newtons per unit)")
     p.add_argument("--baseline", metavar="FILE", help="a healthy signal: adds NA4*")
     p.add_argument("--plot", metavar="FILE.png", help="figure of the TSA and its residual")
     p.add_argument("--json", action="store_true")
@@ -185,9 +187,12 @@ def _version():
     return __version__
 
 
-def _load(args):
+def _load(args, base=None):
     from .config import load_config, load_preset
-    cfg = load_config(args.config) if args.config else load_preset(args.preset or "fan2016")
+    if base is not None:
+        cfg = base
+    else:
+        cfg = load_config(args.config) if args.config else load_preset(args.preset or "fan2016")
     changes = {}
     if getattr(args, "sun_speed", None) is not None:
         changes["operating.sun_speed_rpm"] = args.sun_speed
@@ -396,9 +401,20 @@ def _cmd_diagnose(args):
     from .diagnose import diagnose
     from .io import read_signal
     import math
-    cfg = _load(args)
-    sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach)
+    sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach, scale=args.scale)
     rec = sig.recorded
+    cfg = _load(args)
+    if "config_toml" in rec:                                     # the file says which train made it
+        import tomllib
+
+        from .config import Config
+        own = Config(tomllib.loads(rec["config_toml"]), f"the configuration recorded in {args.signal}")
+        if args.config is None and args.preset is None:
+            cfg = _load(args, base=own)
+        elif (own.train, own.mesh) != (cfg.train, cfg.mesh):
+            given = f"--config {args.config}" if args.config else f"--preset {args.preset}"
+            raise ConfigError(f"{given}: its train or meshes differ from those recorded in {args.signal} "
+                              f"({own.name}); omit {given.split()[0]} to use the file's")
     for key, flag, field, unit, now in (("input_torque_Nm", "--torque", "operating.input_torque_Nm", "N m",
                                          cfg.operating.input_torque),
                                         ("sun_speed_rpm", "--sun-speed", "operating.sun_speed_rpm", "r/min",
@@ -492,8 +508,9 @@ def _cmd_indicators(args):
     from .train import characteristic_frequencies
     cfg = _load(args)
     _check_out(args.plot, "figure", "--plot")
-    sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach)
-    base = read_signal(args.baseline, fs=args.fs, channel=args.channel, tach_channel=args.tach) if args.baseline else None
+    sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach, scale=args.scale)
+    base = read_signal(args.baseline, fs=args.fs, channel=args.channel, tach_channel=args.tach,
+                       scale=args.scale) if args.baseline else None
     tr = cfg.train
     rpm_c = characteristic_frequencies(tr, cfg.operating.sun_speed_rpm).carrier_speed_rpm
     table = indicator_table(sig, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets, carrier_rpm=rpm_c,

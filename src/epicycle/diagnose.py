@@ -32,7 +32,7 @@ import numpy as np
 from .crack import severity
 from .errors import SignalError
 from .io import Signal
-from .spectrum import order_amplitudes
+from .spectrum import neighbour_amplitudes, order_amplitudes
 from .train import characteristic_frequencies
 
 __all__ = ["FEATURES", "Calibration", "calibration", "Diagnosis", "diagnose", "locate_post", "cache_dir"]
@@ -183,7 +183,14 @@ def locate_post(sig: Signal, n_planets, sensor_angle=0.0, points_per_rev=None):
 
 def diagnose(sig: Signal, config, feature="fc", calib: Calibration | None = None, sensor_angle=None,
              workers=None, progress=True) -> Diagnosis:
-    """Estimate the crack from a measured signal for the train and operating point of ``config``."""
+    """Estimate the crack from a measured signal for the train and operating point of ``config``.
+
+    The signal must be in newtons (the model's unit): a WAV file's samples need a ``scale``
+    (:func:`epicycle.io.read_signal`), else this refuses with one line.
+    """
+    if not str(sig.units).startswith("N"):
+        raise SignalError(f"signal {sig.source!r}: its samples are in {sig.units}, the model's features in N; "
+                          "give the scale (newtons per unit of the file: --scale on the command line)")
     fr = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     f_c = fr.f_c
     msgs = []
@@ -202,8 +209,7 @@ def diagnose(sig: Signal, config, feature="fc", calib: Calibration | None = None
         x, t0 = sig.x, sig.t0
     vals, K = order_amplitudes(x, sig.fs, f_c, [order], t0=t0)
     value = float(vals[0])
-    off = [order + j / K for j in range(-K + 1, K) if j != 0]
-    noise = order_amplitudes(x, sig.fs, f_c, off, t0=t0)[0] if K > 1 else np.array([0.0])
+    noise = neighbour_amplitudes(x, sig.fs, f_c, order)[0] if K > 1 else np.array([0.0])
     sigma = float(np.sqrt(np.mean(noise ** 2)))
     calib = calib or calibration(config, feature, workers=workers, progress=progress)
     L, V = calib.as_arrays()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io as _io
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -30,6 +31,7 @@ class Signal:
     source: str = ""
     channel: str = ""
     recorded: dict = field(default_factory=dict, compare=False)   # the operating point a file records
+    units: str = "N"                                               # "WAV sample units": no physical unit
 
     @property
     def duration(self) -> float:
@@ -51,7 +53,7 @@ class Signal:
             raise SignalError(f"resample: fs = {fs!r} Hz (accepted: > 0)")
         r = Fraction(fs / self.fs).limit_denominator(1000)
         y = scipy.signal.resample_poly(self.x, r.numerator, r.denominator)
-        return Signal(y, self.fs * r.numerator / r.denominator, self.t0, self.tach_times, self.source, self.channel)
+        return replace(self, x=y, fs=self.fs * r.numerator / r.denominator)
 
 
 def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
@@ -90,12 +92,46 @@ def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
 def _finish(x, fs, source, channel, t0=0.0, tach=None, tach_times=None):
     from .spectrum import check_signal
     x = check_signal(x, fs, source, channel)
+    fs = float(fs)
+    if not math.isfinite(float(t0)):
+        raise SignalError(f"{source}: the start time {t0!r} is not finite")
     if tach is not None:
-        tach_times = tach_pulses(tach, fs, t0)
-    return Signal(x, float(fs), float(t0), tach_times, source, channel)
+        t = np.asarray(tach)
+        if t.dtype.kind not in "biuf" or t.ndim != 1 or t.size != x.size:
+            raise SignalError(f"{source}: the tach channel must be one numeric channel of {x.size} samples "
+                              f"(got type {t.dtype}, shape {t.shape})")
+        try:
+            tach_times = tach_pulses(t.astype(float), fs, t0)
+        except SignalError as exc:
+            raise SignalError(f"{source}: {exc}") from None
+    elif tach_times is not None:
+        tach_times = check_tach_times(tach_times, source)
+    return Signal(x, fs, float(t0), tach_times, source, channel)
 
 
-def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
+def _index(value, what, n, src):
+    """A 0-based channel index below ``n`` from ``value`` (an int or a string of digits)."""
+    text = str(value).strip()
+    if not text.isdigit():
+        raise SignalError(f"signal {src!r}: {what} {value!r} is not a channel index (accepted: 0 to {n - 1})")
+    i = int(text)
+    if i >= n:
+        raise SignalError(f"signal {src!r}: {what} {i} requested, the file has {n} (accepted: 0 to {n - 1})")
+    return i
+
+
+def check_tach_times(times, source="signal"):
+    """Once-per-revolution pulse times [s]: numeric, finite, strictly increasing, at least 2."""
+    t = np.atleast_1d(np.asarray(times))
+    if t.dtype.kind not in "biuf" or t.ndim != 1:
+        raise SignalError(f"{source}: tach times must be a list of numbers (got type {t.dtype}, shape {t.shape})")
+    t = t.astype(float)
+    if t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise SignalError(f"{source}: tach times must be at least 2 finite, strictly increasing times")
+    return t
+
+
+def read_signal(path, fs=None, channel=None, tach_channel=None, scale=None) -> Signal:
     """Read a sensor signal.
 
     * ``.nc``: an epicycle simulation written with sensor channels (``sensor_total`` by default,
@@ -106,7 +142,33 @@ def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
     * ``.wav``: channel index ``channel`` (default 0), fs from the file, ``tach_channel`` an index;
     * ``.mat`` (MATLAB v5 through scipy, v7.3 through h5py) and ``.h5``: variables by name, ``fs``
       from a variable ``fs`` (or a ``t``/``time`` vector), a ``tach`` variable if present.
+
+    ``scale`` multiplies the samples (e.g. newtons per unit of the file).  An epicycle netCDF file is
+    in newtons; CSV, MAT and HDF5 samples are taken as newtons unless scaled; a WAV file's samples
+    have no physical unit (``Signal.units`` says so) and need ``scale`` wherever amplitudes are
+    compared with the model (:func:`epicycle.diagnose.diagnose`).  Every malformed input gives a
+    one-line :class:`~epicycle.errors.SignalError`.
     """
+    import warnings
+    with warnings.catch_warnings(record=True):        # the reader's own complaints become our one line
+        warnings.simplefilter("always")
+        try:
+            sig = _read(path, fs, channel, tach_channel)
+        except SignalError:
+            raise
+        except (MemoryError, KeyboardInterrupt):
+            raise
+        except Exception as exc:  # noqa: BLE001 - a malformed file the checks above did not foresee
+            msg = str(exc).splitlines()[0][:160] if str(exc) else ""
+            raise SignalError(f"signal {str(path)!r}: could not be read ({type(exc).__name__}: {msg})") from None
+    if scale is not None:
+        from .errors import check_range
+        k = check_range("signal scale", scale, 0, 1e30, lo_open=True)
+        sig = replace(sig, x=sig.x * k, units="N (scaled)")
+    return sig
+
+
+def _read(path, fs, channel, tach_channel) -> Signal:
     p = Path(path)
     src = str(path)
     if not p.is_file():
@@ -125,14 +187,23 @@ def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
             have = [v for v in ds.data_vars if str(v).startswith("sensor_")]
             raise SignalError(f"signal {src!r}: no variable {name!r} (sensor channels here: {have or 'none'})")
         t = ds[name].time.values if "time" in ds[name].coords else None
-        fs_file = 1.0 / (t[1] - t[0]) if t is not None and t.size > 1 else fs
+        if t is not None and (t.dtype.kind not in "biuf" or t.size < 2):
+            raise SignalError(f"signal {src!r}: the time axis of {name!r} has {t.size} numeric samples (need >= 2)")
+        fs_file = fs
+        if t is not None:
+            dt = np.diff(t.astype(float))
+            if not (np.all(np.isfinite(dt)) and np.all(dt > 0) and np.ptp(dt) <= 1e-6 * np.mean(dt)):
+                raise SignalError(f"signal {src!r}: the time axis of {name!r} is not uniformly increasing")
+            fs_file = 1.0 / float(np.mean(dt))
         tach = ds.attrs.get("sensor_tach_times_s")
-        tach = np.atleast_1d(np.asarray(tach, dtype=float)) if tach is not None else None
+        tach = check_tach_times(tach, f"signal {src!r}") if tach is not None else None
         sig = _finish(ds[name].values, fs or fs_file, src, name, float(t[0]) if t is not None else 0.0,
                       tach_times=tach)
         rec = {k: float(ds.attrs[k]) for k in ("input_torque_Nm", "sun_speed_rpm", "crack_length_mm", "crack_post")
                if k in ds.attrs and isinstance(ds.attrs[k], (int, float, np.number))}
-        return replace(sig, recorded=rec)
+        if isinstance(ds.attrs.get("config_toml"), str):
+            rec["config_toml"] = ds.attrs["config_toml"]
+        return replace(sig, recorded=rec, units="N")
     if suffix == ".wav":
         import scipy.io.wavfile
         try:
@@ -141,11 +212,9 @@ def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
             raise SignalError(f"signal {src!r}: not a readable WAV file ({exc})") from None
         data = np.asarray(data, dtype=float)
         data = data[:, None] if data.ndim == 1 else data
-        col = int(channel or 0)
-        if col >= data.shape[1]:
-            raise SignalError(f"signal {src!r}: channel {col} requested, the file has {data.shape[1]}")
-        tach = data[:, int(tach_channel)] if tach_channel is not None else None
-        return _finish(data[:, col], float(fs or rate), src, str(col), tach=tach)
+        col = _index(channel or 0, "channel", data.shape[1], src)
+        tach = data[:, _index(tach_channel, "tach channel", data.shape[1], src)] if tach_channel is not None else None
+        return replace(_finish(data[:, col], float(fs or rate), src, str(col), tach=tach), units="WAV sample units")
     if suffix in (".csv", ".txt", ".tsv"):
         return _read_csv(p, src, fs, channel, tach_channel)
     if suffix == ".mat":
@@ -155,36 +224,66 @@ def read_signal(path, fs=None, channel=None, tach_channel=None) -> Signal:
     raise SignalError(f"signal {src!r}: unknown format {suffix!r} (accepted: .nc, .csv, .wav, .mat, .h5)")
 
 
+def _numeric(v, src, name):
+    """A variable as a real numeric ndarray, or a one-line error (cells, strings, structs, complex)."""
+    try:
+        a = np.asarray(v)
+    except Exception:  # noqa: BLE001 - an object the array constructor cannot take
+        raise SignalError(f"signal {src!r}: variable {name!r} is not numeric") from None
+    if a.dtype.kind == "c":
+        if np.any(a.imag != 0):
+            raise SignalError(f"signal {src!r}: variable {name!r} is complex (give a real variable)")
+        a = a.real
+    if a.dtype.kind not in "biuf":
+        raise SignalError(f"signal {src!r}: variable {name!r} is not numeric (type {a.dtype}; cell arrays, "
+                          "strings and structs are not signals)")
+    return a.astype(float)
+
+
 def _pick(variables, src, channel, tach_channel, fs):
     """Choose the signal, tach and sampling rate from a name -> array mapping."""
-    names = [k for k, v in variables.items() if np.asarray(v).size > 1]
+    def size(v):
+        try:
+            return np.asarray(v).size
+        except Exception:  # noqa: BLE001
+            return 0
+    names = [k for k, v in variables.items() if size(v) > 1]
     if channel is None:
-        cands = [k for k in names if k.lower() not in ("t", "time", "tach", "fs")]
+        cands = [k for k in names if k.lower() not in ("t", "time", "tach", "fs")
+                 and np.asarray(variables[k]).dtype.kind in "biufc"]
         if not cands:
-            raise SignalError(f"signal {src!r}: no signal variable (variables: {', '.join(variables) or 'none'})")
+            raise SignalError(f"signal {src!r}: no numeric signal variable (variables: {', '.join(variables) or 'none'})")
         channel = cands[0]
     if channel not in variables:
         raise SignalError(f"signal {src!r}: no variable {channel!r} (variables: {', '.join(variables)})")
-    x = np.asarray(variables[channel], dtype=float).squeeze()
+    x = _numeric(variables[channel], src, channel).squeeze()
     if fs is None:
         for key in ("fs", "Fs", "FS", "sample_rate"):
             if key in variables:
-                fs = float(np.asarray(variables[key]).squeeze())
+                f = _numeric(variables[key], src, key)
+                if f.size != 1:
+                    raise SignalError(f"signal {src!r}: {key} must be one number, it has {f.size} values")
+                fs = float(f.reshape(()))
                 break
     t0 = 0.0
     for key in ("t", "time"):
         if key in variables:
-            t = np.asarray(variables[key], dtype=float).squeeze()
-            if fs is None and t.size > 1:
-                fs = 1.0 / float(np.mean(np.diff(t)))
-            t0 = float(t.flat[0])
+            t = _numeric(variables[key], src, key).squeeze()
+            if t.ndim != 1 or t.size != x.size:
+                raise SignalError(f"signal {src!r}: {key} has {t.size} values, the signal {x.size}")
+            dt = np.diff(t)
+            if not (np.all(np.isfinite(dt)) and np.all(dt > 0) and np.ptp(dt) <= 1e-6 * np.mean(dt)):
+                raise SignalError(f"signal {src!r}: {key} is not uniformly increasing")
+            if fs is None:
+                fs = 1.0 / float(np.mean(dt))
+            t0 = float(t[0])
     if tach_channel is None and "tach" in variables:
         tach_channel = "tach"
     tach = None
     if tach_channel is not None:
         if tach_channel not in variables:
             raise SignalError(f"signal {src!r}: no tach variable {tach_channel!r}")
-        tach = np.asarray(variables[tach_channel], dtype=float).squeeze()
+        tach = _numeric(variables[tach_channel], src, tach_channel).squeeze()
     return _finish(x, fs, src, channel, t0, tach=tach)
 
 
@@ -219,7 +318,20 @@ def _read_h5(p, src, fs, channel, tach_channel):
 
 
 def _read_csv(p, src, fs, channel, tach_channel):
-    text = p.read_text()
+    raw = p.read_bytes()
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        encoding = "utf-16"
+    elif raw.startswith(b"\xef\xbb\xbf"):
+        encoding = "utf-8-sig"
+    else:
+        encoding = "utf-8"
+    try:
+        text = raw.decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise SignalError(f"signal {src!r}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                          "a CSV file must be UTF-8, ASCII or UTF-16 with a byte-order mark") from None
+    if "\x00" in text:
+        raise SignalError(f"signal {src!r}: binary data, not a text (CSV) file")
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise SignalError(f"signal {src!r}: no data rows")

@@ -23,22 +23,43 @@ import scipy.signal
 from .errors import SignalError
 
 __all__ = ["check_signal", "amplitude_spectrum", "order_amplitudes", "order_spectrum", "characteristic_lines", "Spectrum",
-           "sensor_spectrum"]
+           "sensor_spectrum", "neighbour_amplitudes"]
+
+
+#: largest accepted |sample|: squares and fourth powers (kurtosis, FM4, NA4) must stay finite
+MAX_ABS_SAMPLE = 1e75
 
 
 def check_signal(x, fs, source="signal", channel=None):
-    """``x`` as a 1-D float array, or a one-line :class:`SignalError` (shape, length, NaN, fs)."""
-    x = np.asarray(x, dtype=float)
+    """``x`` as a 1-D float array, or a one-line :class:`SignalError`: shape, length, numeric real
+    values, NaN/inf, magnitude (<= 1e75, so that fourth powers stay finite), a constant signal, fs."""
+    what = f"channel {channel!r}" if channel else "the signal"
+    a = np.asarray(x)
+    if a.dtype.kind == "c":
+        if np.any(a.imag != 0):
+            raise SignalError(f"{source}: {what} is complex (give a real channel)")
+        a = a.real
+    if a.dtype.kind not in "biuf":
+        raise SignalError(f"{source}: {what} is not numeric (type {a.dtype})")
+    x = a.astype(float)
     if x.ndim != 1:
         raise SignalError(f"{source}: expected one channel (1-D), got shape {x.shape}")
     if x.size < 2:
         raise SignalError(f"{source}: {x.size} samples, at least 2 needed")
     if not np.all(np.isfinite(x)):
-        what = f"channel {channel!r}" if channel else "the signal"
         raise SignalError(f"{source}: {what} contains NaN or infinite values")
+    peak = float(np.max(np.abs(x)))
+    if peak > MAX_ABS_SAMPLE:
+        raise SignalError(f"{source}: {what} reaches {peak:.3g} (accepted: |x| <= {MAX_ABS_SAMPLE:g}; rescale it)")
+    if float(np.ptp(x)) == 0.0:
+        raise SignalError(f"{source}: {what} is constant ({x[0]:g}): there is nothing to analyse")
     if fs is None:
         raise SignalError(f"{source}: no sampling rate (give fs [Hz] or a time column)")
-    if not (fs > 0 and math.isfinite(fs)):
+    try:
+        fs_v = float(fs)
+    except (TypeError, ValueError):
+        raise SignalError(f"{source}: sampling rate {fs!r} is not a number") from None
+    if not (fs_v > 0 and math.isfinite(fs_v)):
         raise SignalError(f"{source}: sampling rate {fs!r} Hz (accepted: > 0)")
     return x
 
@@ -98,6 +119,9 @@ def _whole_revolutions(x, fs, f_c, t0):
     return x[:M], K, M
 
 
+_CHUNK = 1 << 20        # samples per chunk of the order sums (bounded memory for long records)
+
+
 def order_amplitudes(x, fs, f_c, orders, t0=0.0):
     """Amplitudes at carrier orders ``orders`` (any real numbers) over whole carrier revolutions.
 
@@ -116,13 +140,48 @@ def order_amplitudes(x, fs, f_c, orders, t0=0.0):
     x = check_signal(x, fs)
     xr_, K, M = _whole_revolutions(x, fs, f_c, t0)
     xr_ = xr_ - xr_.mean()
-    t = t0 + np.arange(M) / fs
     orders = np.atleast_1d(np.asarray(orders, dtype=float))
     out = np.empty(orders.size)
+    step = np.diff(orders)
+    if orders.size > 3 and np.allclose(step, step[0], rtol=0, atol=1e-12):
+        # evenly spaced orders: exp(-i w_(o+d) t) = exp(-i w_o t) exp(-i w_d t), a product per order
+        # instead of a sine and a cosine; in chunks of samples, so that memory stays bounded
+        acc = np.zeros(orders.size, dtype=complex)
+        for a in range(0, M, _CHUNK):
+            t = t0 + np.arange(a, min(a + _CHUNK, M)) / fs
+            e = np.exp(-2j * np.pi * orders[0] * f_c * t)
+            rot = np.exp(-2j * np.pi * step[0] * f_c * t)
+            seg = xr_[a:a + t.size]
+            for i in range(orders.size):
+                acc[i] += np.sum(seg * e.real) + 1j * np.sum(seg * e.imag)
+                e *= rot
+        return 2 * np.abs(acc) / M, K
     for i, o in enumerate(orders):
-        phase = 2 * np.pi * o * f_c * t
-        out[i] = 2 * math.hypot(float(np.sum(xr_ * np.cos(phase))), float(np.sum(xr_ * np.sin(phase)))) / M
+        re = im = 0.0
+        for a in range(0, M, _CHUNK):
+            t = t0 + np.arange(a, min(a + _CHUNK, M)) / fs
+            phase = 2 * np.pi * o * f_c * t
+            seg = xr_[a:a + t.size]
+            re += float(np.sum(seg * np.cos(phase)))
+            im += float(np.sum(seg * np.sin(phase)))
+        out[i] = 2 * math.hypot(re, im) / M
     return out, K
+
+
+def neighbour_amplitudes(x, fs, f_c, order):
+    """Amplitudes at the 2K - 2 neighbours o + j/K (0 < |j| < K) of carrier order ``o`` over the K
+    whole revolutions of ``x`` (the noise around the line), by one FFT: order o + j/K is DFT bin
+    o K + j of the whole-revolution record (exact when the record holds exactly K revolutions; else
+    the nearest bin, within half a bin).  Cost O(M log M) instead of O(K M).  Returns (amplitudes, K)."""
+    x = check_signal(x, fs)
+    xr_, K, M = _whole_revolutions(x, fs, f_c, 0.0)
+    if K < 2:
+        return np.zeros(0), K
+    import scipy.fft
+    X = scipy.fft.rfft(xr_ - xr_.mean())
+    bins = np.array([int(round((order * K + j) * M * f_c / (K * fs))) for j in range(-K + 1, K) if j != 0])
+    bins = bins[(bins >= 0) & (bins < X.size)]
+    return 2 * np.abs(X[bins]) / M, K
 
 
 def order_spectrum(x, fs, f_c, max_order=None, resolution=1, t0=0.0):

@@ -200,7 +200,8 @@ def test_cli_diagnose_on_simulated_file(capsys, tmp_path, calib_cache):
 @pytest.mark.parametrize("content,fs,field", [
     ("time,x\n0,1\n0.001,2,3\n", None, "unequal length"),
     ("time,x\n0,1\n0.001,nan\n", None, "NaN"),
-    ("x\n" + "\n".join("1.0" for _ in range(100)), 20000.0, "shorter than one carrier revolution"),
+    ("x\n" + "\n".join(str(math.sin(i)) for i in range(100)), 20000.0, "shorter than one carrier revolution"),
+    ("x\n" + "\n".join("1.0" for _ in range(100)), 20000.0, "is constant (1): there is nothing to analyse"),
     ("x\n" + "\n".join(str(math.sin(i)) for i in range(5000)), 1000.0, "below 2.5 f_m"),
     ("x,tach\n" + "\n".join(f"{math.sin(i)},0" for i in range(5000)), 20000.0, "tach"),
     ("x\n1\n2\n", None, "no sampling rate"),

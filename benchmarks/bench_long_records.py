@@ -1,0 +1,73 @@
+"""Cost of `diagnose` and `indicators` on long recordings (issue 17): 10^6 and 10^7 samples.
+
+    python benchmarks/bench_long_records.py [--sizes 1e6,1e7]
+
+A synthetic sensor channel at 20 kHz (the fan2016 train's carrier and mesh orders, a 1 x f_c line,
+white noise) with exact tach pulses; `diagnose` is given a calibration curve (its model runs are
+not what is measured here).  Prints wall time and peak traced memory (tracemalloc) per size, and the
+growth from the smaller size to the larger (1.0 per decade = linear).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import tracemalloc
+
+import numpy as np
+
+import epicycle
+from epicycle.diagnose import Calibration, diagnose
+from epicycle.indicators import indicator_table
+from epicycle.io import Signal
+
+
+def signal(n, cfg, fs=20000.0, seed=0):
+    fr = epicycle.characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(seed)
+    x = (1e3 * np.sin(2 * np.pi * fr.f_c * t) + 5e4 * np.sin(2 * np.pi * fr.f_m * t)
+         + 3e3 * np.sin(2 * np.pi * (fr.f_m - fr.f_c) * t) + rng.normal(0, 500, n))
+    tach = np.arange(0, n / fs, 1 / fr.f_c)
+    return Signal(x, fs, 0.0, tach, "synthetic", "total")
+
+
+def measure(fn):
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    fn()
+    wall = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return wall, peak / 2 ** 20
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", default="1e6,1e7")
+    args = ap.parse_args()
+    cfg = epicycle.load_preset("fan2016")
+    cal = Calibration(tuple(np.linspace(0, 145, 30)), tuple(np.linspace(10.0, 8e5, 30)), "fc", "bench", "")
+    tr = cfg.train
+    rows = {}
+    for n in (int(float(v)) for v in args.sizes.split(",")):
+        sig = signal(n, cfg)
+        d_wall, d_mem = measure(lambda: diagnose(sig, cfg, "fc", calib=cal, progress=False))
+        i_wall, i_mem = measure(lambda: indicator_table(sig, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring,
+                                                        tr.n_planets, records=2))
+        rows[n] = (d_wall, d_mem, i_wall, i_mem)
+        print(f"{n:>10,d} samples: diagnose {d_wall:7.2f} s, peak {d_mem:7.1f} MiB; "
+              f"indicators {i_wall:7.2f} s, peak {i_mem:7.1f} MiB")
+    sizes = sorted(rows)
+    if len(sizes) > 1:
+        a, b = sizes[0], sizes[-1]
+        dec = np.log10(b / a)
+        print(f"growth per decade of samples: diagnose time x{(rows[b][0] / rows[a][0]) ** (1 / dec):.1f}, "
+              f"indicators time x{(rows[b][2] / rows[a][2]) ** (1 / dec):.1f} (10 = linear)")
+    print(json.dumps({str(k): dict(zip(("diagnose_s", "diagnose_MiB", "indicators_s", "indicators_MiB"), v))
+                      for k, v in rows.items()}))
+
+
+if __name__ == "__main__":
+    main()
