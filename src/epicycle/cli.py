@@ -208,10 +208,12 @@ def _load(args, base=None):
         changes["crack.model"] = args.crack_model
     if getattr(args, "formulation", None):
         changes["model.formulation"] = args.formulation
-    for attr, key in (("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"), ("fs", "solver.fs_hz"),
+    signal_fs = getattr(args, "command", "") in ("diagnose", "indicators")   # there --fs is the file's rate
+    for attr, key in (("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"),
+                      ("fs", "signal fs" if signal_fs else "solver.fs_hz"),
                       ("method", "solver.method"), ("rtol", "solver.rtol"), ("sensor_angle", "sensor.angle_deg"),
                       ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed")):
-        if getattr(args, attr, None) is not None:
+        if getattr(args, attr, None) is not None and key != "signal fs":
             changes[key] = getattr(args, attr)
     if getattr(args, "events", None) is False:
         changes["solver.events"] = False

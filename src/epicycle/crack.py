@@ -217,6 +217,11 @@ class CarrierCrack:
 
     def validate(self, n_planets: int) -> None:
         check_range("crack.length_mm", self.length_mm, 0, 1000, unit="mm")
+        L = max(self.length_mm, self.law.max_length_mm)
+        peak = float(np.max(np.abs(self.law.amplitude_deg(np.linspace(0.0, L, 64)))))
+        if not (np.isfinite(peak) and peak <= 45.0):
+            raise ConfigError(f"crack.coefficients_deg = {list(self.law.coefficients_deg)}: the post shift reaches "
+                              f"{peak:.3g} deg within 0-{L:g} mm (accepted: at most 45 deg)")
         check_int("crack.post", self.post, 1, n_planets)
         if self.model not in CRACK_MODELS:
             raise ConfigError(f"crack.model = {self.model!r}: not known (accepted: {', '.join(map(repr, CRACK_MODELS))})")

@@ -151,7 +151,7 @@ class Diagnosis:
 
 def _check_signal(sig: Signal, f_c, f_m):
     if sig.duration < 1 / f_c:
-        raise SignalError(f"signal: {sig.duration:.4g} s is shorter than one carrier revolution ({1 / f_c:.4g} s)")
+        raise SignalError(f"signal: {sig.duration:.9g} s is shorter than one carrier revolution ({1 / f_c:.9g} s)")
     if sig.fs < 2.5 * f_m:
         raise SignalError(f"signal: sampled at {sig.fs:g} Hz, below 2.5 f_m = {2.5 * f_m:.1f} Hz (accepted: >= 2.5 f_m)")
 

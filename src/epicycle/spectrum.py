@@ -112,8 +112,8 @@ def _whole_revolutions(x, fs, f_c, t0):
     n_per_rev = fs / f_c
     K = int(math.floor(x.size / n_per_rev + 1e-9))
     if K < 1:
-        raise SignalError(f"signal: {x.size / fs:.4g} s is shorter than one carrier revolution "
-                          f"({1 / f_c:.4g} s)")
+        raise SignalError(f"signal: {x.size / fs:.9g} s is shorter than one carrier revolution "
+                          f"({1 / f_c:.9g} s)")
     M = int(round(K * n_per_rev))
     M = min(M, x.size)
     return x[:M], K, M

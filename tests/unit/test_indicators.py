@@ -220,3 +220,16 @@ def test_hdf5_round_trip_speed_profile_and_resampling(tmp_path):
     assert r.fs == 2000.0 and r.x.size == 4000
     mid = slice(500, 3500)
     np.testing.assert_allclose(r.x[mid], np.sin(2 * np.pi * 50 * np.arange(4000) / 2000.0)[mid], atol=1e-3)
+
+
+def test_na4_does_not_depend_on_the_lengths_of_the_averages():
+    """Issue 17: a baseline (or a record) averaged on half as many points per revolution gives the
+    same NA4* / NA4, not 4x (the per-sample moments, not sums of squares)."""
+    from epicycle.indicators.metrics import na4, na4_star
+    rng = np.random.default_rng(3)
+    theta = np.arange(4096) / 4096 * 2 * np.pi
+    r = np.sin(7 * theta) + 0.3 * rng.normal(size=theta.size)
+    half = r[::2]
+    assert na4_star(r, half) == pytest.approx(na4_star(r, r), rel=0.05)
+    assert na4([half, r]) == pytest.approx(na4([r, r]), rel=0.05)
+    assert na4([r]) == pytest.approx(np.mean((r - r.mean()) ** 4) / np.mean((r - r.mean()) ** 2) ** 2, rel=1e-12)

@@ -96,20 +96,29 @@ def na4(residuals):
 
         NA4 = N sum_i (r_Mi - r_M_bar)^4 / [ (1/M) sum_j sum_i (r_ji - r_j_bar)^2 ]^2
 
-    ``residuals``: sequence of residual signals, oldest first.  Zakrajsek et al. 1993."""
+    evaluated per sample, m_4(r_M) / [mean_j m_2(r_j)]^2 (m_k the k-th central moment), which is the
+    same number when every record has the same length N and stays right when the averages differ
+    in length (another sampling rate or speed).  ``residuals``: residual signals, oldest first.
+    Zakrajsek et al. 1993."""
     rs = [_arr(r) for r in residuals]
     if not rs:
         raise SignalError("NA4: no records")
     last = rs[-1]
-    var_sum = np.mean([np.sum((r - r.mean()) ** 2) for r in rs])
-    return float(last.size * np.sum((last - last.mean()) ** 4) / var_sum ** 2)
+    m2 = float(np.mean([np.mean((r - r.mean()) ** 2) for r in rs]))
+    if not m2 > 0:
+        raise SignalError("NA4: the residuals have no variance (constant records)")
+    return float(np.mean((last - last.mean()) ** 4) / m2 ** 2)
 
 
 def na4_star(residual, baseline_residual):
-    """NA4* = N m_4(r) / (m_2 of the healthy baseline residual)^2: NA4 normalised by a fixed
-    baseline instead of the running mean.  Decker et al. 1994."""
+    """NA4* = m_4(r) / m_2(b)^2, m_k the k-th central moment per sample: NA4 normalised by a fixed
+    healthy baseline residual b instead of the running mean (the per-sample form does not depend on
+    the two averages having the same length).  Decker et al. 1994."""
     r, b = _arr(residual), _arr(baseline_residual)
-    return float(r.size * np.sum((r - r.mean()) ** 4) / np.sum((b - b.mean()) ** 2) ** 2)
+    m2b = float(np.mean((b - b.mean()) ** 2))
+    if not m2b > 0:
+        raise SignalError("NA4*: the baseline residual has no variance (a constant baseline)")
+    return float(np.mean((r - r.mean()) ** 4) / m2b ** 2)
 
 
 def _envelope(x, n_points, band_orders):

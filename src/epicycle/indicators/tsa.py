@@ -82,7 +82,7 @@ def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0):
         period = 60.0 / rpm
         M = int(np.floor((t[-1] - t[0] + 1 / fs) / period + 1e-9))
         if M < 1:
-            raise SignalError(f"signal: {x.size / fs:.4g} s is shorter than one revolution ({period:.4g} s)")
+            raise SignalError(f"signal: {x.size / fs:.9g} s is shorter than one revolution ({period:.9g} s)")
         starts = t[0] + period * np.arange(M)
         ends = starts + period
     else:
