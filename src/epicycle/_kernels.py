@@ -126,7 +126,8 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt=None, s
     ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
     group (meshes with the same phases, e.g. all meshes of in-phase planets) are computed once.
     With an (n x n) array ``Kt`` the tangent stiffness Kt = H diag(k(t) [|x| > B]) G is also
-    assembled (the damping part H diag(c) G is constant).  ``state`` (int array, one entry per
+    assembled from the meshes in contact, whatever their deflection (a mesh without backlash is always
+    in contact; the damping part H diag(c) G is constant).  ``state`` (int array, one entry per
     element) imposes each element's contact branch (1, 0, -1; FREE: decided by x); ``xv`` (2m
     floats) receives the deflections x and rates v.  Omitted (None) arguments are compiled out
     (numba prunes the dead branches).
@@ -150,10 +151,13 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt=None, s
             xv[j] = x
             xv[m + j] = v
         if state is not None and state[j] != FREE:
-            fe = _elastic(x, b, state[j])
+            st = state[j]
+        elif b != 0.0:
+            st = _contact(x, b)
         else:
-            fe = _elastic(x, b, _contact(x, b))
-        if Kt is not None and fe != 0.0:
+            st = 1                  # B = 0: the drive-flank branch x - 0 is Eq. (12) for every x, always in contact
+        fe = _elastic(x, b, st)
+        if Kt is not None and st != 0:  # tangent stiffness by contact state, not by the size of the force
             for a in range(width):
                 for c_ in range(width):
                     Kt[gidx[j, a], gidx[j, c_]] += P[j, HVAL + a] * kt * P[j, GVAL + c_]

@@ -32,7 +32,7 @@ from .operating import OperatingPoint
 from .train import GearTrain, characteristic_frequencies
 
 __all__ = ["FORMULATIONS", "KernelParams", "System", "as_system", "rhs_python", "mesh_response", "static_equilibrium",
-           "warnings_for", "equation_matrices", "crack_mesh_displacement"]
+           "warnings_for", "equation_matrices", "crack_mesh_displacement", "jacobian_python"]
 
 FORMULATIONS = ("lagrange", "paper")
 
@@ -402,6 +402,18 @@ def static_equilibrium(system: System):
     if np.any(x[:m] < a.blash[:m]):
         raise ValueError("static_equilibrium: some meshes are not in contact at this load")
     return q, a.kmean * (x - a.blash)
+
+
+def jacobian_python(system: System, t: float, y: np.ndarray) -> np.ndarray:
+    """Readable twin of the compiled variational right-hand side: J = [[0, I], [-M^-1 Kt, -M^-1 C]]
+    with the tangent stiffness Kt = H diag(k(t) [in contact]) G (:func:`epicycle.mesh.in_contact`:
+    by contact state, so a mesh without backlash always contributes k(t))."""
+    n = system.n_dof
+    r = mesh_response(system, np.array([t]), y[None, :n], y[None, n:])
+    keff = r["k"][0] * mesh_models.in_contact(r["x"][0], system.arrays.blash)
+    Kt = system.H @ (keff[:, None] * system.G)
+    Minv = np.linalg.inv(system.M)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Kt, -Minv @ system.damping_matrix]])
 
 
 def rhs_python(system: System, t: float, y: np.ndarray, state=None) -> np.ndarray:

@@ -19,7 +19,7 @@ from .errors import ConfigError, check_int, check_range
 
 __all__ = [
     "mean_mesh_stiffness", "mesh_stiffness", "backlash", "contact_state", "backlash_branch", "mesh_damping", "transmission_error",
-    "transmission_error_rate", "MeshParameters", "square_wave_series", "parker_lin_phases", "phasing_class",
+    "transmission_error_rate", "in_contact", "MeshParameters", "square_wave_series", "parker_lin_phases", "phasing_class",
 ]
 
 
@@ -141,6 +141,15 @@ def contact_state(x, half_backlash):
     x = np.asarray(x, dtype=float)
     b = np.asarray(half_backlash, dtype=float)
     return np.where(x > b, 1, np.where(x < -b, -1, 0))
+
+
+def in_contact(x, half_backlash):
+    """True where a mesh is in contact (either flank): |x| > B, and always for B = 0 (no backlash:
+    the spring of Eq. (12) acts for every x, so its stiffness enters the tangent stiffness even at
+    x = 0).  The tangent stiffness of Eq. (12) is k(t) there and 0 elsewhere."""
+    x = np.asarray(x, dtype=float)
+    b = np.asarray(half_backlash, dtype=float)
+    return (np.abs(x) > b) | (b == 0)
 
 
 def backlash_branch(x, half_backlash, state):

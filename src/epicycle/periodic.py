@@ -25,7 +25,7 @@ from .options import PeriodicOptions
 
 __all__ = ["PeriodicOrbit", "shoot", "floquet_multipliers", "monodromy_python", "gear_period_map",
            "find_periodic_orbit", "periodic_orbit", "rigid_mode", "simulate_periodic", "periodic_crack_feature",
-           "orbit_order_amplitudes", "steps_for"]
+           "orbit_order_amplitudes", "steps_for", "linear_periodic_guess"]
 
 
 @dataclass(frozen=True)
@@ -178,12 +178,17 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=None, option
         tries.append(("continuation from the previous orbit", y0))
     tries.append((f"after time-marching {options.march_periods} mesh periods", None))
     msgs = []
-    for label, start in tries:
+    linear_tried = False
+    while tries:
+        label, start = tries.pop(0)
         if start is None:
             start = _march(system, y0, options.march_periods * 2 * math.pi / system.omega_m, options)
             if start is None:
-                msgs.append("time-marching failed")
-                break
+                msgs.append(f"time-marching {options.march_periods} mesh periods failed (the response grows)")
+                if not linear_tried:
+                    tries.append(("from the linear periodic response", linear_periodic_guess(system)))
+                    linear_tried = True
+                continue
         y, ok, it, res, Phi, traj = shoot(period_map, start, _scale(system, start), options.newton_tol,
                                           options.max_newton)
         if ok:
@@ -191,11 +196,39 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=None, option
             stable = bool(np.max(np.abs(mult)) < 1 + 1e-6)
             msg = (f"period-{n} orbit found by shooting ({label}): {it} Newton iterations, residual {res:.1e}; "
                    f"{'stable' if stable else 'unstable'} (largest Floquet multiplier {np.max(np.abs(mult)):.4f})")
+            if msgs:
+                msg += " (first: " + "; ".join(msgs) + ")"
             return PeriodicOrbit(y, T, n, mult, stable, it, True, res, msg, traj)
         msgs.append(f"Newton {label} did not converge ({it} iterations, residual {res:.1e})")
         y0 = y
+        if not tries and not linear_tried:
+            tries.append(("from the linear periodic response", linear_periodic_guess(system)))
+            linear_tried = True
     return PeriodicOrbit(y0, T, n, np.array([]), False, 0, False, math.nan,
                          "; ".join(msgs) + f": no period-{n} orbit found; use simulate() (time-marching)")
+
+
+def linear_periodic_guess(system):
+    """Initial state (t = 0) of the periodic response of the mean linear system (mean stiffness, no
+    backlash) to the mesh excitation: the static deflection under the torques and the mean crack
+    shift, plus the first-harmonic response to the transmission errors (Eq. 8) and the breathing
+    crack shift (Eq. 16), from (K - w^2 M + i w C) Q = H (k + i w c) X_h.  A start for Newton where
+    time-marching grows (inside an instability tongue); for a backlash-free train the period map is
+    affine, so Newton converges from it (or from any start) in one step."""
+    a = system.arrays
+    w = system.omega_m
+    K = system.mean_stiffness_matrix
+    C = system.damping_matrix
+    M = system.M
+    # static part: x = G q + d (1 - cos w t) - e(t); the mean of d (1 - cos) is d
+    q0, *_ = np.linalg.lstsq(K, system.torque - system.H @ (a.kmean * a.crack), rcond=None)
+    # first harmonic: e = E sin(w t + phi) = Im(E e^{i phi} e^{i w t}); crack part -d cos(w t)
+    exc = a.eamp * (a.ecos + 1j * a.esin) / 1j + a.crack     # complex amplitude of (e - d cos w t) ~ e^{i w t}
+    rhs = system.H @ ((a.kmean + 1j * w * a.damp) * exc)
+    Q, *_ = np.linalg.lstsq(K - w ** 2 * M + 1j * w * C, rhs, rcond=None)
+    q = q0 + Q.real
+    qdot = (1j * w * Q).real
+    return np.concatenate([q, qdot])
 
 
 def _options_of(system) -> PeriodicOptions:

@@ -49,10 +49,12 @@ def test_one_model_builder_one_solver_caller_one_executor():
     assert _calls(r"ProcessPoolExecutor|LocalCluster\(") == ["runner.py"]
     # no module silences the model's warnings around building it, or changes global state on import
     # catch_warnings only where the state is restored on exit: the CLI's one-line warning printer, the
-    # report's record of the warnings met, a worker's warm-up; never around building a model
-    assert _calls(r"catch_warnings") == ["cli.py", "reproduce.py", "runner.py"]
-    assert _calls(r"simplefilter") == ["cli.py", "reproduce.py", "runner.py"]
-    for name in ("cli.py", "reproduce.py", "runner.py"):
+    # signal readers (a reader's own complaints become the one error line), the report's record of the
+    # warnings met, a worker's warm-up; never around building a model
+    allowed = ["cli.py", "io.py", "reproduce.py", "runner.py"]
+    assert _calls(r"catch_warnings") == allowed
+    assert _calls(r"simplefilter") == allowed
+    for name in allowed:
         text = _sources()[name]
         assert text.index("catch_warnings(") < text.index("simplefilter(")
     assert _calls(r"matplotlib\.use\(|import matplotlib\.pyplot|from matplotlib import pyplot") == []
