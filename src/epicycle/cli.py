@@ -159,6 +159,19 @@ def _parser():
     p.add_argument("--period", type=int, default=1, help="look for a period-n orbit (n mesh periods; default 1)")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("stability-map", help="largest Floquet multiplier over sun speed x a parameter (instability tongues)")
+    _source_args(p)
+    p.add_argument("--speeds", default="500:20000:80", metavar="FROM:TO:N", help="sun speeds [r/min] (default 500:20000:80)")
+    p.add_argument("--parameter", default="mesh.stiffness_amplitude_ratio", metavar="SECTION.KEY",
+                   help="the configuration field on the other axis (default mesh.stiffness_amplitude_ratio)")
+    p.add_argument("--values", default="0:0.6:13", metavar="FROM:TO:N", help="its values (default 0:0.6:13)")
+    p.add_argument("--kind", choices=["linear", "orbit"], default="linear",
+                   help="linear: the LTP system (no backlash, no forcing); orbit: the nonlinear period-1 orbit")
+    p.add_argument("--workers", type=int)
+    p.add_argument("--out-dir", default="epicycle-stability", metavar="DIR")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("frequencies", help="ratios and characteristic frequencies (Table 1, Eq. 1-3)")
     _source_args(p)
     p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")
@@ -561,6 +574,45 @@ def _cmd_periodic(args):
     return 0 if o.converged else 1
 
 
+def _grid(text, flag):
+    """'FROM:TO:N' -> N evenly spaced numbers (or a comma-separated list)."""
+    import numpy as np
+    parts = str(text).split(":")
+    if len(parts) == 3:
+        from .errors import check_int, check_range
+        lo, hi = check_range(flag, parts[0]), check_range(flag, parts[1])
+        n = check_int(flag, int(parts[2]) if parts[2].strip().isdigit() else parts[2], 1, 100000)
+        return np.linspace(lo, hi, n)
+    return np.asarray(_floats(text, flag))
+
+
+def _cmd_stability_map(args):
+    cfg = _load(args)
+    speeds = _grid(args.speeds, "--speeds")
+    values = _grid(args.values, "--values")
+    out = _check_out(args.out_dir, "dir", "--out-dir")
+    from .stability import stability_map
+    sm = stability_map(cfg, speeds, args.parameter, values, kind=args.kind, workers=args.workers,
+                       progress=not args.no_progress)
+    sm.dataset.to_netcdf(out / "stability.nc")
+    sm.plot().savefig(out / "stability.png", dpi=110)
+    mu = sm.dataset.max_multiplier
+    worst = mu.where(mu == mu.max(), drop=True)
+    res = {"files": [str(out / "stability.nc"), str(out / "stability.png")], "kind": args.kind,
+           "parameter": args.parameter, "unstable_cells": int(sm.unstable.sum()), "cells": int(mu.size),
+           "largest_multiplier": float(mu.max()),
+           "at": {"speed_rpm": float(worst.speed_rpm.values[0]), "value": float(worst.value.values[0])}
+           if worst.size else None,
+           "combinations": [{"speed_rpm": c[0], "harmonic": c[1], "f_i_hz": c[2], "f_j_hz": c[3]}
+                            for c in sm.combinations]}
+    text = [f"wrote {f}" for f in res["files"]]
+    text.append(f"{res['unstable_cells']} of {res['cells']} cells unstable (|mu| > 1); largest |mu| = "
+                f"{res['largest_multiplier']:.4f}" + (f" at {res['at']['speed_rpm']:.0f} r/min, {args.parameter} = "
+                                                      f"{res['at']['value']:g}" if res["at"] else ""))
+    _print(res, args.json, "\n".join(text))
+    return 0
+
+
 def _cmd_frequencies(args):
     from .references import cite
     from .train import characteristic_frequencies
@@ -685,7 +737,7 @@ def main(argv=None) -> int:
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
                "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,
                "reproduce": _cmd_reproduce, "indicators": _cmd_indicators,
-               "sweep": _cmd_sweep}[args.command]
+               "sweep": _cmd_sweep, "stability-map": _cmd_stability_map}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

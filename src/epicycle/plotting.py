@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from .spectrum import amplitude_spectrum
 
 __all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves", "plot_speed_sweep",
-           "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_diagnosis"]
+           "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_diagnosis", "plot_stability_map"]
 
 
 def _axes(ax, shape, figsize, **kw):
@@ -315,4 +315,33 @@ def plot_diagnosis(diagnosis, ax=None):
     ax.set(xlabel="crack length [mm]", ylabel="feature amplitude [N]",
            title=f"diagnosis: {diagnosis.severity}, feature {diagnosis.feature}")
     ax.legend(fontsize=7)
+    return fig
+
+
+def plot_stability_map(smap, ax=None):
+    """|mu|max over sun speed x parameter (colour, log scale), the tongue boundaries |mu| = 1 (black),
+    and the speeds of the combination resonances h f_m = f_i + f_j (dotted)."""
+    from matplotlib.colors import LogNorm
+    fig, axs = _axes(ax, (1, 1), (10, 5))
+    ax = axs[0, 0]
+    ds = smap.dataset
+    mu = ds.max_multiplier.values.T
+    sp, v = ds.speed_rpm.values, ds.value.values
+    finite = mu[np.isfinite(mu)]
+    if finite.size and sp.size > 1 and v.size > 1:
+        lo, hi = max(float(finite.min()), 1e-3), max(float(finite.max()), 1.0 + 1e-6)
+        m = ax.pcolormesh(sp, v, np.clip(mu, lo, None), shading="nearest", cmap="viridis",
+                          norm=LogNorm(vmin=lo, vmax=hi))
+        fig.colorbar(m, ax=ax, label="largest |Floquet multiplier|")
+        if np.nanmax(mu) > 1 + 1e-6:
+            ax.contour(sp, v, mu, levels=[1 + 1e-6], colors="k", linewidths=0.8)
+    first = True
+    for speed, h, fi, fj in smap.combinations:
+        if sp.min() <= speed <= sp.max():
+            ax.axvline(speed, color="w", lw=0.6, ls=":", label="h f_m = f_i + f_j" if first else None)
+            ax.text(speed, 0.98, f"{h}f_m={fi:.0f}+{fj:.0f}", rotation=90, fontsize=6, va="top", ha="right",
+                    color="w", transform=ax.get_xaxis_transform())
+            first = False
+    ax.set(xlabel="sun speed [r/min]", ylabel=smap.parameter,
+           title=f"stability map ({smap.kind}): black = tongue boundary |mu| = 1; dotted: h f_m = f_i + f_j [Hz]")
     return fig

@@ -102,3 +102,66 @@ def test_cli_reports_the_unloaded_train_unstable(fan, tmp_path, capsys):
     assert main(["periodic", "--config", str(path), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["stable"] is False and out["floquet_multipliers_abs"][0] == pytest.approx(1.1699, abs=1e-3)
+
+
+class _OneMesh(System):
+    """A System of one DOF and one element (no sun and carrier, so no torque vector of the train)."""
+
+    @property
+    def torque(self):
+        return np.zeros(self.n_dof)
+
+
+def _single_mesh(fan, a, eps=0.2):
+    """x'' + (1 + eps sin(W t)) x = 0 through the gear kernel: one DOF, one element (M = G = H = 1,
+    k_mean = 1, the first harmonic of Eq. (9) only, amplitude eps), W = 2 / sqrt(a) (Mathieu a = 4/W^2,
+    q = eps a / 2)."""
+    from dataclasses import fields, replace
+    from epicycle.equations import MeshArrays
+    s = System.from_config(fan, warn=False)
+    s = _OneMesh(*(getattr(s, f.name) for f in fields(s)))
+    one, zero = np.ones(1), np.zeros(1)
+    arrays = MeshArrays(kmean=one, kvar=eps * one, kcos=one, ksin=zero, blash=zero, damp=zero, eamp=zero,
+                        ecos=one, esin=zero, crack=zero)
+    return replace(s, M=np.eye(1), G=np.eye(1), H=np.eye(1), arrays=arrays, omega_m=2 / math.sqrt(a),
+                   mesh=replace(s.mesh, n_harmonics=1))
+
+
+def test_mathieu_tongue_through_the_gear_kernel(fan):
+    """The first tongue of the single-mesh Mathieu case, mapped with the compiled variational kernel
+    (stability.ltp_max_multiplier), has its edges within 1 % of scipy's characteristic values
+    b_1(q) and a_1(q) (eps = 0.2)."""
+    import scipy.optimize
+    import scipy.special
+    from epicycle.stability import ltp_max_multiplier
+    lo_ref = scipy.optimize.brentq(lambda a: a - scipy.special.mathieu_b(1, 0.1 * a), 0.5, 1.0)
+    hi_ref = scipy.optimize.brentq(lambda a: a - scipy.special.mathieu_a(1, 0.1 * a), 1.0, 1.5)
+
+    def unstable(a):
+        return ltp_max_multiplier(_single_mesh(fan, a), steps_per_period=1500) > 1 + 1e-7
+
+    grid = np.linspace(0.7, 1.4, 36)                       # the map, then its edges by bisection
+    flags = np.array([unstable(a) for a in grid])
+    assert flags[np.argmin(np.abs(grid - 1.0))] and not flags[0] and not flags[-1]
+
+    def edge(stable, inside):
+        for _ in range(30):
+            mid = (stable + inside) / 2
+            if unstable(mid):
+                inside = mid
+            else:
+                stable = mid
+        return (stable + inside) / 2
+    lo, hi = edge(0.7, 1.0), edge(1.4, 1.0)
+    assert lo == pytest.approx(lo_ref, rel=0.01) and hi == pytest.approx(hi_ref, rel=0.01)
+
+
+def test_fan2016_map_has_the_principal_tongue_at_twice_the_highest_mode(fan):
+    from epicycle.stability import stability_map
+    f3 = max(m.frequency for m in modes(fan).modes)
+    tr = fan.train
+    centre = 60 * tr.ratio_sun_carrier * 2 * f3 / tr.teeth_ring
+    sm = stability_map(fan, [0.8 * centre, centre], values=[0.0, 0.6], workers=1, progress=False)
+    mu = sm.dataset.max_multiplier.values
+    assert mu[1, 1] > 1.0 and mu[1, 0] < 1.0 and mu[0, 1] < 1.0        # unstable only inside the tongue
+    assert any(abs(c[0] - centre) < 1e-6 * centre and c[1] == 1 for c in sm.combinations)
