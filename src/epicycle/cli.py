@@ -67,6 +67,9 @@ def _parser():
     p.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate [Hz] (default 20000)")
     p.add_argument("--method", choices=["dopri5", "rk4"], help="time stepper (default dopri5)")
     p.add_argument("--rtol", type=float, help="relative tolerance of dopri5 (default 1e-6)")
+    p.add_argument("--initial-state", metavar="KIND|FILE.nc",
+                   help="zero (default), static, random (seeded by --seed), or a previous result's netCDF file "
+                        "(start from its last sample)")
     p.add_argument("--no-events", dest="events", action="store_const", const=False, default=None,
                    help="step across contact changes instead of locating them (as scipy's solve_ivp does)")
     _sensor_args(p)
@@ -230,6 +233,11 @@ def _load(args, base=None):
             changes[key] = getattr(args, attr)
     if getattr(args, "events", None) is False:
         changes["solver.events"] = False
+    kind = getattr(args, "initial_state", None)
+    if kind in ("zero", "static", "random"):
+        changes["solver.initial_state"] = kind
+        if kind == "random" and getattr(args, "seed", None) is not None:
+            changes["solver.initial_state_seed"] = args.seed
     return cfg.replace(changes) if changes else cfg
 
 
@@ -326,7 +334,17 @@ def _cmd_simulate(args, cfg=None):
         raise ConfigError(f"sensor.fs_hz = {cfg.sensor.fs:g} Hz differs from solver.fs_hz = {cfg.solver.fs:g} Hz: "
                           "a netCDF result holds one time axis (set them equal, or leave sensor.fs_hz unset)")
     from .solve import simulate
-    sim = simulate(cfg)
+    kind = getattr(args, "initial_state", None)
+    if kind is not None and kind not in ("zero", "static", "random"):
+        from .result import load_result
+        from .solve import state_of
+        try:
+            y0, t0, note = state_of(load_result(kind))
+        except ConfigError as exc:
+            raise ConfigError(f"--initial-state {kind}: {exc}") from None
+        sim = simulate(cfg, y0=y0, t0=t0, initial_note=f"{note} ({kind})")
+    else:
+        sim = simulate(cfg)
     summ = sim.summary()
     if args.out:
         summ["netcdf"] = str(sim.to_netcdf(args.out, sensor=cfg.sensor))
@@ -345,11 +363,13 @@ def _cmd_simulate(args, cfg=None):
                 crack_severity=cfg.crack.severity, input_torque_Nm=cfg.operating.input_torque,
                 sun_speed_rpm=cfg.operating.sun_speed_rpm, formulation=cfg.formulation,
                 f_c_hz=fr.f_c, f_m_hz=fr.f_m, periodicity_message=sim.periodicity.message,
+                initial_state=sim.dataset.attrs.get("initial_state", ""),
                 references=[r.to_dict() for r in sim.references])
     lines = [
         f"{cfg.name}: crack {cfg.crack.length_mm:g} mm on post {cfg.crack.post} ({cfg.crack.severity}), "
         f"T_D = {cfg.operating.input_torque:.1f} N m, sun {cfg.operating.sun_speed_rpm:g} r/min, {cfg.formulation}",
         f"solver: {sim.status.message}",
+        f"initial state: {sim.dataset.attrs.get('initial_state', '')}",
         f"periodicity: {sim.periodicity.message}",
         f"f_c = {fr.f_c:.3f} Hz, f_m = {fr.f_m:.2f} Hz",
     ]

@@ -85,6 +85,8 @@ SCHEMA = {
         "rk4_step_s": (_NUM, 1e-12, 1e-2, "s"), "events": (_BOOL,),
         "duration_s": (_NUM, 1e-6, 1e4, "s"), "lead_time_s": (_NUM, 0, 1e4, "s"), "fs_hz": (_NUM, 1, 1e8, "Hz"),
         "max_steps": (_INT, 1, 10 ** 12), "divergence_limit_rad": (_NUM, 1e-9, 1e6, "rad"),
+        "initial_state": (_STR,), "initial_state_seed": (_INT, 0, 2 ** 32 - 1),
+        "initial_state_scale_rad": (_NUM, 0, 1, "rad"),
     },
     "periodic": {
         "newton_tol": (_NUM, 1e-15, 0.1), "max_newton": (_INT, 0, 1000), "march_periods": (_INT, 0, 10 ** 6),
@@ -322,7 +324,9 @@ class Config:
         method = METHODS[name](**kw)
         return SolverOptions(method=method, duration=s.get("duration_s", 2.0), lead_time=s.get("lead_time_s"),
                              fs=s.get("fs_hz", 20000.0), max_steps=s.get("max_steps", 20_000_000),
-                             divergence_limit=s.get("divergence_limit_rad", 1.0))
+                             divergence_limit=s.get("divergence_limit_rad", 1.0),
+                             initial_state=s.get("initial_state", "zero"), initial_seed=s.get("initial_state_seed", 0),
+                             initial_scale=s.get("initial_state_scale_rad", 1e-6))
 
     # ------------------------------------------------------------------ API
     @property

@@ -12,7 +12,9 @@ from dataclasses import dataclass
 from .errors import ConfigError, check_int, check_range
 from .methods import METHODS, RK4, Dopri5, RK4Variational
 
-__all__ = ["Dopri5", "RK4", "RK4Variational", "SolverOptions", "PeriodicOptions", "METHODS"]
+__all__ = ["Dopri5", "RK4", "RK4Variational", "SolverOptions", "PeriodicOptions", "METHODS", "INITIAL_STATES"]
+
+INITIAL_STATES = ("zero", "static", "random")
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,12 @@ class SolverOptions:
         Give up after this many steps (status "too many steps").
     divergence_limit : float
         Stop when an angular deviation from the nominal rotation exceeds this [rad].
+    initial_state : str
+        "zero" (zero deviation from the nominal rotation, default), "static" (the static equilibrium
+        under the torques: mean stiffness, every mesh in contact, no error, no crack shift; at rest
+        relative to the nominal rotation) or
+        "random" (a seeded Gaussian perturbation: ``initial_scale`` [rad] on the angles and
+        ``initial_scale`` x omega_m [rad/s] on the rates, seed ``initial_seed``).
     """
 
     method: Dopri5 | RK4 = Dopri5()
@@ -40,6 +48,9 @@ class SolverOptions:
     fs: float = 20000.0
     max_steps: int = 20_000_000
     divergence_limit: float = 1.0
+    initial_state: str = "zero"
+    initial_seed: int = 0
+    initial_scale: float = 1e-6
 
     def __post_init__(self):
         if not isinstance(self.method, (Dopri5, RK4)):
@@ -50,6 +61,12 @@ class SolverOptions:
         check_range("solver.fs_hz", self.fs, 1, 1e8, unit="Hz")
         check_int("solver.max_steps", self.max_steps, 1, 10 ** 12)
         check_range("solver.divergence_limit_rad", self.divergence_limit, 0, 1e6, lo_open=True, unit="rad")
+        if self.initial_state not in INITIAL_STATES:
+            raise ConfigError(f"solver.initial_state = {self.initial_state!r}: not known "
+                              f"(accepted: {', '.join(map(repr, INITIAL_STATES))}, or a previous result's file "
+                              "on the command line)")
+        check_int("solver.initial_state_seed", self.initial_seed, 0, 2 ** 32 - 1)
+        check_range("solver.initial_state_scale_rad", self.initial_scale, 0, 1, unit="rad")
 
 
 @dataclass(frozen=True)

@@ -232,6 +232,7 @@ def load_result(path) -> Simulation:
         raise SignalError(f"result {str(path)!r}: its attributes are not those of an epicycle simulation "
                           f"({type(exc).__name__}: {exc})") from None
     warns = tuple(w for w in str(a.get("warnings", "")).split("\n") if w)
-    keep = {k: v for k, v in a.items() if k in ("title", "formulation", "lead_time_s") or k.startswith("sensor_")}
+    keep = {k: v for k, v in a.items() if k in ("title", "formulation", "lead_time_s", "initial_state")
+            or k.startswith("sensor_")}
     ds.attrs = keep
     return Simulation(ds, config, status, per, freqs, warns, refs)

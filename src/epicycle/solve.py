@@ -18,7 +18,7 @@ from .options import SolverOptions
 from .result import Periodicity, Simulation, build_dataset
 from .train import characteristic_frequencies
 
-__all__ = ["simulate", "periodicity", "sample_times"]
+__all__ = ["simulate", "periodicity", "sample_times", "initial_state", "state_of"]
 
 
 def sample_times(system: System, options: SolverOptions):
@@ -33,7 +33,44 @@ def sample_times(system: System, options: SolverOptions):
     return lead, t_samples, t_sec
 
 
-def simulate(model, options: SolverOptions | None = None, y0=None) -> Simulation:
+def initial_state(system: System, options: SolverOptions):
+    """(state y0, text) of ``options.initial_state`` for ``system`` (see :class:`SolverOptions`)."""
+    from .equations import static_equilibrium
+    from .errors import ConfigError
+    n = system.n_dof
+    kind = options.initial_state
+    if kind == "zero":
+        return np.zeros(2 * n), "zero deviation from the nominal rotation"
+    if kind == "static":
+        try:
+            q, _ = static_equilibrium(system)
+        except ValueError:
+            raise ConfigError("solver.initial_state = 'static': at this load some meshes are out of contact in the "
+                              "static equilibrium (use 'zero' or 'random')") from None
+        return np.concatenate([q, np.zeros(n)]), "static equilibrium (mean stiffness, every mesh in contact)"
+    rng = np.random.default_rng(options.initial_seed)
+    s = options.initial_scale
+    y0 = np.concatenate([rng.normal(0.0, s, n), rng.normal(0.0, s * system.omega_m, n)])
+    return y0, f"random (seed {options.initial_seed}, {s:g} rad on the angles, {s:g} x omega_m on the rates)"
+
+
+def state_of(sim):
+    """(state y0, time t0, text) at the last sample of a previous :class:`Simulation`, to start a new
+    run from (``simulate(..., y0=y0, t0=t0)``)."""
+    from .errors import ConfigError
+    ds = sim.dataset
+    if ds.sizes.get("time", 0) == 0:
+        raise ConfigError("initial state: the previous result has no samples")
+    if "u_post" in ds:
+        raise ConfigError("initial state: a compliant-post result does not store its post velocities; "
+                          "start it from 'zero', 'static' or 'random'")
+    y0 = np.concatenate([ds.theta.values[-1], ds.omega.values[-1]])
+    t0 = float(ds.time.values[-1])
+    return y0, t0, f"the last sample (t = {t0:.6g} s) of a previous result"
+
+
+def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0.0,
+             initial_note: str | None = None) -> Simulation:
     """Simulate the configured train.
 
     Parameters
@@ -45,7 +82,10 @@ def simulate(model, options: SolverOptions | None = None, y0=None) -> Simulation
     options : SolverOptions, optional
         Overrides ``config.solver``.
     y0 : ndarray, optional
-        Initial state (q, qdot) at t = 0, deviations from the nominal rotation; default zero.
+        Initial state (q, qdot) at ``t0``, deviations from the nominal rotation; default: the
+        options' ``initial_state`` ("zero", "static" or a seeded "random" perturbation).
+    t0 : float
+        Start time [s] (the forcing's phase is that of t0; :func:`state_of` continues a previous run).
 
     Returns
     -------
@@ -60,16 +100,20 @@ def simulate(model, options: SolverOptions | None = None, y0=None) -> Simulation
     options = options or config.solver
     freqs = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     lead, t_samples, t_sec = sample_times(system, options)
+    t_samples, t_sec = t_samples + t0, t_sec + t0
     n_samples = t_samples.size
     t_all = np.concatenate([t_samples, t_sec])
     order = np.argsort(t_all, kind="stable")
-    y0 = np.zeros(2 * system.n_dof) if y0 is None else np.asarray(y0, dtype=float)
+    if y0 is None:
+        y0, note = initial_state(system, options)
+    else:
+        y0, note = np.asarray(y0, dtype=float), initial_note or "given by the caller"
     if y0.shape != (2 * system.n_dof,):
         raise ValueError(f"simulate: y0 has shape {y0.shape}, the model has {2 * system.n_dof} states")
     method = options.method
     method.warm_up(system)            # compile (or load from numba's cache) outside the timing
-    raw = method.integrate(system, y0, lead + options.duration, t_all[order], max_steps=options.max_steps,
-                           divergence_limit=options.divergence_limit)
+    raw = method.integrate(system, y0, t0 + lead + options.duration, t_all[order], t0=t0,
+                           max_steps=options.max_steps, divergence_limit=options.divergence_limit)
     Y_all = np.empty_like(raw.y)
     Y_all[order] = raw.y
     Ys, Yp = Y_all[:n_samples], Y_all[n_samples:]
@@ -79,7 +123,9 @@ def simulate(model, options: SolverOptions | None = None, y0=None) -> Simulation
     ok_p = np.all(np.isfinite(Yp), axis=1)
     per = periodicity(system, t_sec[ok_p], Yp[ok_p, :n], Yp[ok_p, n:], tol=method.periodicity_tolerance) \
         if status.ok else Periodicity("unknown", 0, float("nan"), "not checked: the solver failed")
-    return build_dataset(system, t_samples[ok_s], Ys[ok_s], status, per, freqs, lead)
+    sim = build_dataset(system, t_samples[ok_s], Ys[ok_s], status, per, freqs, lead)
+    sim.dataset.attrs["initial_state"] = note
+    return sim
 
 
 def periodicity(system, t_sec, q_sec, qdot_sec, max_period=8, tol=None):
