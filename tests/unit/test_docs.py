@@ -46,3 +46,11 @@ def test_tutorial_and_results_fits_match_the_commands(tmp_path):
 def test_timing_mask_leaves_other_numbers():
     mt = _script()
     assert mt.mask("success: 1,234 steps, 235.3 ms; 0.45 s; R^2 = 0.729") == "success: 1,234 steps, <time>; <time>; R^2 = 0.729"
+
+
+@pytest.mark.slow
+def test_results_stability_numbers_match_the_script():
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "stability_figure.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0
