@@ -25,6 +25,8 @@ module                   owns
 ``periodic``             periodic orbits by shooting, Floquet multipliers, synthesised signals
 ``frequency_response``   sun-speed sweeps up and down by continuation (Fig. 10)
 ``sweep``                sweep specs into a Zarr store (cases on the case runner), resume, status
+``sweep_store``          the store's life: atomic creation, writer lock, spec digest, per-case checksums
+``stability``            parametric-instability maps (LTP and orbit Floquet multipliers over a grid)
 ``indicators``           TSA, regular/residual/difference, condition indicators, planetary methods
 ``reproduce``            every table and figure of the paper with verdicts; ``report``: the HTML page
 ``spectrum``             amplitude and order spectra, characteristic lines
@@ -61,6 +63,7 @@ _LAZY = {
     "RK4Variational": ("methods", "RK4Variational"),
     "run_cases": ("runner", "run_cases"),
     "periodic_orbit": ("periodic", "periodic_orbit"),
+    "stability_map": ("stability", "stability_map"),
     "REFERENCES": ("references", "REGISTRY"),
     "simulate_periodic": ("periodic", "simulate_periodic"),
     "periodic_crack_feature": ("periodic", "periodic_crack_feature"),
