@@ -12,6 +12,7 @@ P          (m, 14) per-mesh parameters, columns named by the constants below
 PG         (g, 4)  per phase group: cos, sin of the stiffness phase; cos, sin of the error phase
 Minv       (n, n)  inverse mass matrix
 torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carrier)
+fcos       (n,)    amplitudes of generalised forces ~ cos(omega t) (the post's inertial load, Eq. 16)
 nharm      int     number of odd harmonics of Eq. (9)
 omega      float   mesh angular frequency [rad/s]
 ========== ======= ==============================================================================
@@ -120,7 +121,7 @@ def _elastic(x, b, state):
 
 
 @njit(cache=True)
-def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt=None, state=None, xv=None):
+def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, dy, work, qdd, Kt=None, state=None, xv=None):
     """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
 
     ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
@@ -139,7 +140,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt=None, s
     c = np.cos(omega * t)
     _phase_groups(s, c, PG, nharm, work)
     for k in range(n):
-        qdd[k] = torque[k]
+        qdd[k] = torque[k] + fcos[k] * c
     if Kt is not None:
         for a in range(n):
             for b in range(n):
@@ -291,7 +292,7 @@ def _dense(out, y, ynew, k1, k7, r5, h, th):
 
 @njit(cache=True)
 def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events,
-                 gidx, P, PG, Minv, torque, nharm, omega):
+                 gidx, P, PG, Minv, torque, fcos, nharm, omega):
     """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
 
     Error norm: RMS of err_i / (atol + rtol max(|y_i|, |y_new_i|)).  With ``fixed_step``
@@ -332,7 +333,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     use_events = events and not fixed_step
     t = t0
     h = min(h0, t_end - t0)
-    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None, state, xv0)
+    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, k1, work, qdd, None, state, xv0)
     stats[2] += 1
     if use_events:
         for e in range(m):
@@ -360,22 +361,22 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         # one Dormand-Prince step from (t, y) with k1 = f(t, y) (inlined: a call costs ~25 %)
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
-        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, None, state)
+        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k2, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, None, state)
+        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k3, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, None, state)
+        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k4, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k5, work, qdd, None, state)
+        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k5, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-        rhs(t + h, tmp, gidx, P, PG, Minv, torque, nharm, omega, k6, work, qdd, None, state)
+        rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k6, work, qdd, None, state)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
-        rhs(t + h, ynew, gidx, P, PG, Minv, torque, nharm, omega, k7, work, qdd, None, state, xv1)
+        rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, k7, work, qdd, None, state, xv1)
         for i in range(nn):
             err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
@@ -421,7 +422,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                     if th_e[e] <= th_ev + 1e-6:
                         state[e] = ns_e[e]
                         stats[3] += 1
-                rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None, state, xv0)
+                rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, k1, work, qdd, None, state, xv0)
                 stats[2] += 1
             else:
                 t = t_new
@@ -439,7 +440,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                             state[e] = ce
                             changed = True
                     if changed:
-                        rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, k1, work, qdd, None, state, xv0)
+                        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, k1, work, qdd, None, state, xv0)
                         stats[2] += 1
             where, code = _check_state(y, n, max_dev)
             if where >= 0:
@@ -465,7 +466,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
 
 @njit(cache=True)
 def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
-              gidx, P, PG, Minv, torque, nharm, omega):
+              gidx, P, PG, Minv, torque, fcos, nharm, omega):
     """Classical fixed-step RK4 with cubic Hermite output at ``t_out``; same returns as dopri5_solve."""
     nn = y0.size
     n = nn // 2
@@ -482,7 +483,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
-    rhs(t, y, gidx, P, PG, Minv, torque, nharm, omega, f0, work, qdd)
+    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, f0, work, qdd)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -499,16 +500,16 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         hh = min(h, t_end - t)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k2, work, qdd, None)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k2, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k3, work, qdd, None)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k3, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
-        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, nharm, omega, k4, work, qdd, None)
+        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k4, work, qdd, None)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, nharm, omega, f1, work, qdd, None)
+        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, f1, work, qdd, None)
         stats[2] += 4
         stats[0] += 1
         t_new = t + hh
@@ -535,7 +536,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
 
 
 @njit(cache=True)
-def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, nharm, omega):
+def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm, omega):
     """State and monodromy matrix over [t0, t0 + T] by classical RK4 on the variational equations.
 
     Integrates y' = f(t, y) and Phi' = J(t, y) Phi, Phi(t0) = I, with J = [[0, I], [-Minv Kt, Cd]]
@@ -571,7 +572,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, nharm, omeg
                     ys[i] = y[i] + fac * h * ky[stage - 1, i]
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
-            rhs(tt, ys, gidx, P, PG, Minv, torque, nharm, omega, dy, work, qdd, Kt)
+            rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, dy, work, qdd, Kt)
             for i in range(nn):
                 ky[stage, i] = dy[i]
             for a in range(n):

@@ -77,6 +77,7 @@ SCHEMA = {
         "shift_table": (_STR,), "shift_table_post": (_INT, 1, 24), "model": (_STR,),
         "post_force_N": (_NUM, 1e-3, 1e8, "N"), "post_shift0_deg": (_NUM, 1e-6, 45, "deg"),
         "post_damping_ratio": (_NUM, 0, 1), "post_stiffness_N_per_m": (_NUM, 1.0, 1e14, "N/m"),
+        "post_inertia": (_BOOL,),
     },
     "model": {"formulation": (_STR,)},
     "solver": {
@@ -295,7 +296,7 @@ class Config:
                              model=c.get("model", "imposed-shift"), post_force=c.get("post_force_N", 5290.0),
                              post_shift0_deg=c.get("post_shift0_deg", 0.17),
                              post_damping_ratio=c.get("post_damping_ratio", 0.03),
-                             post_stiffness=c.get("post_stiffness_N_per_m"))
+                             post_stiffness=c.get("post_stiffness_N_per_m"), post_inertia=c.get("post_inertia", False))
         crack.validate(train.n_planets)
         return crack
 

@@ -204,6 +204,8 @@ class CarrierCrack:
     softens its post).  ``post_force``, ``post_shift0_deg``: the finite-element load case (Tables
     3-4); ``post_damping_ratio``: damping of the post springs, c = 2 zeta sqrt(k m_p) (assumed);
     ``post_stiffness``: an explicit sound-post stiffness [N/m] replacing the table's.
+    ``post_inertia``: with the imposed shift, also apply the inertial load of the planet carried by
+    the moving post (docs/model.md section 5; off by default, see there).
     """
 
     length_mm: float = 0.0
@@ -214,6 +216,7 @@ class CarrierCrack:
     post_shift0_deg: float = 0.17
     post_damping_ratio: float = 0.03
     post_stiffness: float | None = None
+    post_inertia: bool = False
 
     def validate(self, n_planets: int) -> None:
         check_range("crack.length_mm", self.length_mm, 0, 1000, unit="mm")

@@ -45,6 +45,7 @@ class KernelParams(NamedTuple):
     PG: np.ndarray
     Minv: np.ndarray
     torque: np.ndarray
+    fcos: np.ndarray
     nharm: int
     omega: float
 
@@ -137,7 +138,24 @@ class System:
                        (_kernels.DAMP, a.damp), (_kernels.EAMP, a.eamp), (_kernels.CRACK, a.crack)):
             P[:, col] = v
         return KernelParams(np.ascontiguousarray(gidx), P, np.ascontiguousarray(PG), np.linalg.inv(self.M),
-                            self.torque, int(self.mesh.n_harmonics), self.omega_m)
+                            self.torque, self.inertial_forcing, int(self.mesh.n_harmonics), self.omega_m)
+
+    @property
+    def inertial_forcing(self) -> np.ndarray:
+        """Amplitudes Q_c of the generalised forces Q_c cos(omega_m t) of the cracked post's prescribed
+        motion (``crack.post_inertia``; docs/model.md section 5): the planet on a post that moves by
+        Delta theta_f = a_f (1 - cos omega_m t) is accelerated by it, Q = -m_i a_f omega_m^2 cos(omega_m t)
+        with m_i the cracked planet's share of the carrier column of M (m_p r_c^2 + I_p on the carrier,
+        -I_p on the planet).  Zero unless the option is on (imposed-shift model, Lagrangian form)."""
+        f = np.zeros(self.n_dof)
+        cr = self.crack
+        if (cr.post_inertia and cr.length_mm > 0 and not self.compliant and self.formulation == "lagrange"):
+            tr = self.train
+            i = 2 + cr.post - 1
+            acc = cr.amplitude * self.omega_m ** 2
+            f[1] = -(tr.mass_planet * tr.r_c ** 2 + tr.I_p) * acc
+            f[i] = tr.I_p * acc
+        return f
 
     @property
     def torque(self) -> np.ndarray:
@@ -426,5 +444,6 @@ def rhs_python(system: System, t: float, y: np.ndarray, state=None) -> np.ndarra
     n = system.n_dof
     q, qdot = y[:n], y[n:]
     r = mesh_response(system, np.array([t]), q[None, :], qdot[None, :], state)
-    qdd = np.linalg.solve(system.M, system.torque - system.H @ r["F"][0])
+    Q = system.torque + system.inertial_forcing * math.cos(system.omega_m * t)
+    qdd = np.linalg.solve(system.M, Q - system.H @ r["F"][0])
     return np.concatenate([qdot, qdd])

@@ -54,3 +54,11 @@ def test_results_stability_numbers_match_the_script():
     import sys
     script = SCRIPT.parent / "stability_figure.py"
     assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0
+
+
+@pytest.mark.slow
+def test_results_post_inertia_table_matches_the_script():
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "post_inertia.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0

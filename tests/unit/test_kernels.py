@@ -27,6 +27,7 @@ def _compiled_rhs(system):
 CASES = {
     "healthy": {},
     "crack-post2": {"crack.length_mm": 60.0, "crack.post": 2},
+    "crack-post-inertia": {"crack.length_mm": 60.0, "crack.post": 4, "crack.post_inertia": True},
     "paper": {"model.formulation": "paper", "crack.length_mm": 30.0},
     "phased": {"mesh.error_phase_sun_planet_deg": [0.0, 72.0, 144.0, 216.0, 288.0],
                "mesh.stiffness_phase_ring_planet_deg": [0.0, 10.0, 20.0, 30.0, 40.0], "mesh.stiffness_harmonics": 6},

@@ -104,3 +104,24 @@ def test_crack_shift_enters_only_the_cracked_planet(fan):
     expect = np.zeros(2 * N)
     expect[2], expect[N + 2] = -cfg.train.r_bs * a_f, -cfg.train.r_br * a_f
     np.testing.assert_allclose(s.arrays.crack, expect, rtol=1e-12)
+
+
+def test_post_inertia_is_the_prescribed_motion_of_the_cracked_planet(fan):
+    """crack.post_inertia: Q(t) = -m_i a_f omega^2 cos(omega t), m_i the cracked planet's share of the
+    carrier column of M (m_p r_c^2 + I_p, and -I_p on the planet); the tangential load on the planet,
+    m_p r_c a_f omega^2, is about 64 kN at 60 mm (issue 16's estimate from the preset)."""
+    cfg = fan.replace({"crack.length_mm": 60.0, "crack.post": 2, "crack.post_inertia": True})
+    s = System.from_config(cfg, warn=False)
+    tr, a_f, w = cfg.train, s.crack.amplitude, s.omega_m
+    f = s.inertial_forcing
+    assert f[1] == pytest.approx(-(tr.mass_planet * tr.r_c ** 2 + tr.I_p) * a_f * w ** 2, rel=1e-12)
+    assert f[3] == pytest.approx(tr.I_p * a_f * w ** 2, rel=1e-12) and np.count_nonzero(f) == 2
+    # the same as the carrier column of M for planet 2 alone, times the post's acceleration
+    m_col = np.zeros(s.n_dof)
+    m_col[1], m_col[3] = tr.mass_planet * tr.r_c ** 2 + tr.I_p, -tr.I_p
+    np.testing.assert_allclose(f, -m_col * a_f * w ** 2, rtol=1e-12)
+    assert tr.mass_planet * tr.r_c * a_f * w ** 2 == pytest.approx(64e3, rel=0.05)
+    off = System.from_config(cfg.replace({"crack.post_inertia": False}), warn=False)
+    assert not np.any(off.inertial_forcing)
+    compliant = System.from_config(cfg.replace({"crack.model": "compliant-post"}), warn=False)
+    assert not np.any(compliant.inertial_forcing)
