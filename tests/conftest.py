@@ -19,7 +19,22 @@ def fan():
 
 
 @pytest.fixture(autouse=True)
-def _quiet_epicycle_warnings():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", epicycle.EpicycleWarning)
+def _epicycle_warnings(request):
+    """An unexpected EpicycleWarning fails the test.  A test that expects the model's warnings names
+    them: ``@pytest.mark.model_warnings("65x the half backlash", ...)`` (substrings), or catches them
+    itself with ``pytest.warns``.  Other libraries' warnings are passed on to pytest unchanged."""
+    marker = request.node.get_closest_marker("model_warnings")
+    expected = marker.args if marker else ()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", epicycle.EpicycleWarning)
         yield
+    ours = [w for w in caught if issubclass(w.category, epicycle.EpicycleWarning)]
+    for w in caught:
+        if not issubclass(w.category, epicycle.EpicycleWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    unexpected = sorted({str(w.message) for w in ours if not any(e in str(w.message) for e in expected)})
+    if unexpected:
+        pytest.fail("unexpected EpicycleWarning(s): " + " | ".join(unexpected), pytrace=False)
+    for e in expected:
+        if not any(e in str(w.message) for w in ours):
+            pytest.fail(f"expected an EpicycleWarning containing {e!r}, none was raised", pytrace=False)

@@ -56,6 +56,7 @@ def test_bad_shift_table(tmp_path, fan):
         fan.replace({"crack.coefficients_deg": None, "crack.shift_table": str(csv)})
 
 
+@pytest.mark.model_warnings("the half backlash")
 def test_netcdf_round_trip(fan, tmp_path):
     sim = epicycle.simulate(fan.replace({"crack.length_mm": 60.0}), SolverOptions(duration=0.02))
     path = sim.to_netcdf(tmp_path / "run.nc")
@@ -124,7 +125,14 @@ def test_train_derived_quantities(fan):
     tr = fan.train
     assert tr.r_c == pytest.approx(0.116875) and tr.centre_distance == pytest.approx(0.116875)
     e_sp, e_rp = tr.contact_ratios
-    assert 1.2 < e_sp < 2.0 and 1.2 < e_rp < 2.5
+    # an independent closed form (roll angles at the tips, ISO 21771): eps = sum z (tan a_a - tan a) / (2 pi)
+    a = tr.pressure_angle
+    def tan_tip(z, internal=False):
+        r, ra = z * tr.module / 2, z * tr.module / 2 + (-1 if internal else 1) * tr.module
+        return math.tan(math.acos(r * math.cos(a) / ra))
+    ext = (38 * (tan_tip(38) - math.tan(a)) + 47 * (tan_tip(47) - math.tan(a))) / (2 * math.pi)
+    inner = (47 * (tan_tip(47) - math.tan(a)) - 132 * (tan_tip(132, True) - math.tan(a))) / (2 * math.pi)
+    assert e_sp == pytest.approx(ext, rel=1e-12) and e_rp == pytest.approx(inner, rel=1e-12)
     assert tr.tip_clearance == pytest.approx(2 * 0.116875 * math.sin(math.pi / 5) - 2 * (0.064625 + 0.00275))
     assert tr.I_p == pytest.approx(tr.mass_planet * tr.r_bp ** 2)
     assert np.isclose(tr.ratio_sun_carrier, 170 / 38)

@@ -167,7 +167,10 @@ def test_na4_star_with_baseline(cracked_signal, tmp_path, capsys):
     capsys.readouterr()
     assert main(["indicators", str(nc), "--baseline", str(healthy), "--records", "2", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["na4_star"] > 0 and d["na4"] > 0
+    assert main(["indicators", str(healthy), "--baseline", str(healthy), "--records", "2", "--json"]) == 0
+    h = json.loads(capsys.readouterr().out)
+    # the cracked post's anomaly stands out against the healthy baseline by orders of magnitude
+    assert d["na4_star"] > 100 * h["na4_star"] > 0
 
 
 @pytest.mark.parametrize("make,field", [

@@ -154,6 +154,7 @@ def test_periodic_rejects_paper_formulation(fan):
         gear_period_map(_system(fan.replace({"model.formulation": "paper"})))
 
 
+@pytest.mark.model_warnings("the half backlash")
 def test_fourier_series_feature_equals_finely_sampled_feature(fan):
     """The order amplitudes from the orbit's Fourier series equal the sampled estimator at 200 kHz
     (where aliasing of the mesh harmonics is negligible) within 3e-4; at the default 20 kHz the

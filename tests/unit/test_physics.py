@@ -95,6 +95,7 @@ def test_crack_warning_states_the_factor(fan):
         System.from_config(fan.replace({"crack.length_mm": 60.0}))
 
 
+@pytest.mark.model_warnings("the half backlash")
 def test_crack_shift_enters_only_the_cracked_planet(fan):
     """Eq. (17): the imposed shift adds G[:, carrier] * Delta theta_f to the cracked planet's meshes."""
     cfg = fan.replace({"crack.length_mm": 60.0, "crack.post": 3})

@@ -27,6 +27,15 @@ def test_report_has_every_item_with_a_verdict(report):
         assert item in text, item
     verdicts = {c.verdict for c in rep.claims}
     assert verdicts <= {"agrees", "differs", "cannot be reproduced"} and "cannot be reproduced" in verdicts
+    by_item = {c.item: c for c in rep.claims}
+    assert by_item["Table 8: carrier speed"].verdict == "agrees"          # 350.49 against 350 r/min
+    assert by_item["Table 8: planet speed"].verdict == "differs"          # 984.37 against 982 r/min
+    for item in ("Fig. 11: five peaks per revolution, a sharp change when planet 1 passes",
+                 "Fig. 12: f_c and f_m prominent, asymmetric sidebands", "Fig. 13-14: ring-side amplitude rises about linearly",
+                 "Conclusions: the features indicate crack length and location"):
+        assert by_item[item].detail.startswith("criterion:"), item       # computed, with the criterion stated
+    assert "Diagnosis round trip (simulated signals, 20 dB noise)" in rep.tables and rep.timings["diagnosis"] > 0.5
+    assert rep.references and all(r.key for r in rep.references)
     for name in ("fig08_shift_law", "fig10_speed_sweep", "fig11_sensor_time", "fig12_sensor_spectrum",
                  "fig13_amplitudes", "fig14_feature_curves", "fig15_total"):
         assert (path.parent / "figures" / f"{name}.png").stat().st_size > 1000

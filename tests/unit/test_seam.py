@@ -94,6 +94,7 @@ def test_warnings_raised_once_where_the_model_is_asked_for(fan):
     assert not caught
 
 
+@pytest.mark.model_warnings("the half backlash")
 def test_contact_encoding_is_one_across_kernel_mesh_and_result(fan):
     from epicycle.mesh import CONTACT_BACK, CONTACT_DRIVE, CONTACT_SEPARATED, contact_state
     assert (CONTACT_DRIVE, CONTACT_SEPARATED, CONTACT_BACK) == (1, 0, -1)

@@ -56,6 +56,7 @@ def test_parker_lin_phased_lines_only_at_multiples_of_n(fan):
         assert near[int(np.argmax(a[near]))] == 5 * round(m * 132 / 5)
 
 
+@pytest.mark.model_warnings("the half backlash")
 def test_crack_adds_other_carrier_orders(fan):
     orders, healthy = _lines(fan.replace(NO_SEPARATION))
     cfg = fan.replace({**NO_SEPARATION, "crack.length_mm": 20.0})
@@ -121,6 +122,7 @@ def test_sensor_noise_snr_and_seed(fan):
     assert snr == pytest.approx(20.0, abs=0.3) and np.array_equal(noisy, again)
 
 
+@pytest.mark.model_warnings("the half backlash")
 def test_n_fc_feature_is_fixed_by_torque_balance(fan):
     """Property behind docs/results.md: at N f_c the planets add in phase, so the mean-force part of
     the feature is (sum of mean forces) x (window coefficient) = T_D / r_bs x const, whatever the
@@ -162,6 +164,7 @@ def calib_cache(tmp_path_factory):
         os.environ["EPICYCLE_CACHE"] = old
 
 
+@pytest.mark.model_warnings("the half backlash")
 def test_diagnosis_round_trip_every_post(fan, calib_cache):
     """60 mm crack at 43 % torque (a torque of no preset grid), 20 dB SNR: the estimate's interval
     contains 60 mm, the class is moderate, and the tach finds the cracked post for each post."""

@@ -16,6 +16,12 @@ def test_full_reproduction(tmp_path, capsys):
     assert (tmp_path / "report" / "index.html").is_file()
     assert set(res["verdicts"]) <= {"agrees", "differs", "cannot be reproduced"}
     assert sum(res["verdicts"].values()) == len(res["claims"]) >= 14
+    verdict = {c["item"]: c["verdict"] for c in res["claims"]}
+    assert verdict["Table 8: carrier speed"] == "agrees" and verdict["Table 8: planet speed"] == "differs"
+    assert verdict["Fig. 16: the dynamic model against an ANSYS random-vibration analysis"] == "cannot be reproduced"
+    assert verdict["Conclusions: the features indicate crack length and location"] == "differs"
+    computed = [c for c in res["claims"] if c["item"].startswith(("Fig. 11", "Fig. 12", "Fig. 13-14", "Conclusions"))]
+    assert computed and all(c["detail"].startswith("criterion:") for c in computed)
 
 
 def test_full_feature_curves_both_models(tmp_path, capsys):
