@@ -102,11 +102,6 @@ class GearTrain:
             raise ConfigError(
                 f"gears.n_planets = {n}: {n} planets cannot be equally spaced, (z_s + z_r)/N = "
                 f"{(zs + zr) / n:g} is not a whole number (accepted: a divisor of {zs + zr})")
-        if n > 1 and self.tip_clearance <= 0:
-            raise ConfigError(
-                f"gears.n_planets = {n}: neighbouring planets' tips overlap by {-self.tip_clearance * 1e3:.2f} mm "
-                f"(centre spacing {2 * self.r_c * math.sin(math.pi / n) * 1e3:.2f} mm < tip diameter "
-                f"{2 * self.tip_radius_planet * 1e3:.2f} mm)")
         mism = []
         for key, given, nominal in (
             ("base_radius_sun", self.base_radius_sun, self.nominal_base_radius("sun")),
@@ -126,6 +121,13 @@ class GearTrain:
                     raise ConfigError(msg)
                 mism.append(msg)
         object.__setattr__(self, "radius_mismatches", tuple(mism))
+        field = (f"gears.carrier_radius_mm = {self.carrier_radius * 1e3:g}" if self.carrier_radius is not None
+                 else f"gears.n_planets = {n}")
+        if n > 1 and self.tip_clearance <= 0:
+            raise ConfigError(
+                f"{field}: neighbouring planets' tips overlap by {-self.tip_clearance * 1e3:.2f} mm "
+                f"(centre spacing {2 * self.r_c * math.sin(math.pi / n) * 1e3:.2f} mm < tip diameter "
+                f"{2 * self.tip_radius_planet * 1e3:.2f} mm)")
 
     # ---------------------------------------------------------------- radii
     def nominal_base_radius(self, gear: str) -> float:

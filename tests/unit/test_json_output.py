@@ -72,3 +72,9 @@ def test_sweep_indicators_and_diagnose(capsys, tmp_path):
     assert ind["rms"] > 0 and ind["references"]
     d = _json(capsys, "diagnose", str(nc), "--workers", "2", "--no-progress")
     assert d["post"] == 2 and d["references"]
+
+
+def test_stability_map(capsys, tmp_path):
+    d = _json(capsys, "stability-map", "--speeds", "12000:14000:3", "--values", "0,0.6", "--workers", "1",
+              "--no-progress", "--out-dir", str(tmp_path))
+    assert d["cells"] == 6 and d["unstable_cells"] >= 1 and d["largest_multiplier"] > 1

@@ -12,7 +12,7 @@ pytestmark = pytest.mark.slow
 def test_full_reproduction(tmp_path, capsys):
     """`epicycle reproduce` at full size (Table 4's 14 lengths, 4 torques, 300 speeds)."""
     assert main(["reproduce", "--out", str(tmp_path / "report"), "--no-progress", "--json"]) == 0
-    res = json.loads(capsys.readouterr().out)
+    res = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
     assert (tmp_path / "report" / "index.html").is_file()
     assert set(res["verdicts"]) <= {"agrees", "differs", "cannot be reproduced"}
     assert sum(res["verdicts"].values()) == len(res["claims"]) >= 14
