@@ -28,22 +28,25 @@ def _mathieu_unstable(a, eps=0.2, steps=1500):
     return np.max(np.abs(floquet_multipliers(Phi))) > 1 + 1e-7
 
 
+def tongue_edge(unstable, stable, inside, iterations=30):
+    """Bisection for the boundary of an instability tongue between a stable and an unstable point."""
+    for _ in range(iterations):
+        mid = (stable + inside) / 2
+        if unstable(mid):
+            inside = mid
+        else:
+            stable = mid
+    return (stable + inside) / 2
+
+
 def test_mathieu_first_tongue_matches_scipy():
     """First instability tongue at eps = 0.2: boundaries from our Floquet multipliers vs
     scipy.special.mathieu_b(1, q) and mathieu_a(1, q) with q = eps a / 2, within 1 %."""
     lo_ref = scipy.optimize.brentq(lambda a: a - scipy.special.mathieu_b(1, 0.1 * a), 0.5, 1.0)
     hi_ref = scipy.optimize.brentq(lambda a: a - scipy.special.mathieu_a(1, 0.1 * a), 1.0, 1.5)
 
-    def boundary(a_stable, a_unstable):
-        for _ in range(30):
-            mid = (a_stable + a_unstable) / 2
-            if _mathieu_unstable(mid):
-                a_unstable = mid
-            else:
-                a_stable = mid
-        return (a_stable + a_unstable) / 2
     assert _mathieu_unstable(1.0) and not _mathieu_unstable(0.7) and not _mathieu_unstable(1.4)
-    lo, hi = boundary(0.7, 1.0), boundary(1.4, 1.0)
+    lo, hi = tongue_edge(_mathieu_unstable, 0.7, 1.0), tongue_edge(_mathieu_unstable, 1.4, 1.0)
     assert lo == pytest.approx(lo_ref, rel=0.01) and hi == pytest.approx(hi_ref, rel=0.01)
 
 

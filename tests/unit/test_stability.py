@@ -144,15 +144,8 @@ def test_mathieu_tongue_through_the_gear_kernel(fan):
     flags = np.array([unstable(a) for a in grid])
     assert flags[np.argmin(np.abs(grid - 1.0))] and not flags[0] and not flags[-1]
 
-    def edge(stable, inside):
-        for _ in range(30):
-            mid = (stable + inside) / 2
-            if unstable(mid):
-                inside = mid
-            else:
-                stable = mid
-        return (stable + inside) / 2
-    lo, hi = edge(0.7, 1.0), edge(1.4, 1.0)
+    from test_periodic import tongue_edge
+    lo, hi = tongue_edge(unstable, 0.7, 1.0), tongue_edge(unstable, 1.4, 1.0)
     assert lo == pytest.approx(lo_ref, rel=0.01) and hi == pytest.approx(hi_ref, rel=0.01)
 
 
