@@ -246,30 +246,8 @@ def _refs(refs):
 
 
 def _jsonable(obj, path, reasons):
-    """``obj`` as strict JSON data (RFC 8259): numpy scalars and arrays become numbers and lists; a
-    non-finite number becomes null and its path goes into ``reasons``, unless the object holding it
-    has a ``reason`` field of its own."""
-    import math
-    if isinstance(obj, dict):
-        out = {str(k): _jsonable(v, f"{path}.{k}" if path else str(k), reasons) for k, v in obj.items()}
-        if "reason" in out:
-            for k in out:
-                reasons.pop(f"{path}.{k}" if path else k, None)
-        return out
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v, f"{path}[{i}]", reasons) for i, v in enumerate(obj)]
-    if hasattr(obj, "tolist") and not isinstance(obj, (str, bytes)):
-        return _jsonable(obj.tolist(), path, reasons)
-    if isinstance(obj, bool) or obj is None or isinstance(obj, (str, int)):
-        return obj
-    try:
-        v = float(obj)
-    except (TypeError, ValueError):
-        return str(obj)
-    if not math.isfinite(v):
-        reasons[path] = f"not a finite number ({v})"
-        return None
-    return v
+    from .strict_json import jsonable
+    return jsonable(obj, path, reasons)
 
 
 def _print(obj, as_json, text):

@@ -33,6 +33,7 @@ from .crack import severity
 from .errors import SignalError
 from .io import Signal
 from .spectrum import neighbour_amplitudes, order_amplitudes
+from .strict_json import dumps
 from .train import characteristic_frequencies
 
 __all__ = ["FEATURES", "Calibration", "calibration", "Diagnosis", "diagnose", "locate_post", "cache_dir"]
@@ -79,7 +80,7 @@ def calibration(config, feature="fc", lengths=None, sensor=None, revolutions=10,
     lengths = np.linspace(0.0, 145.0, 30) if lengths is None else np.asarray(lengths, dtype=float)
     sensor = sensor or config.sensor
     sensor_key = (sensor.angle, sensor.width)
-    blob = json.dumps([config.to_toml(), feature, list(map(float, lengths)), sensor_key, revolutions, __version__])
+    blob = dumps([config.to_toml(), feature, list(map(float, lengths)), sensor_key, revolutions, __version__])
     key = hashlib.sha256(blob.encode()).hexdigest()[:20]
     path = cache_dir() / f"calibration-{key}.json"
     if use_cache and path.is_file():
@@ -97,7 +98,7 @@ def calibration(config, feature="fc", lengths=None, sensor=None, revolutions=10,
     cal = Calibration(tuple(map(float, lengths)), tuple(map(float, values)), feature, key, config.to_toml())
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"lengths_mm": cal.lengths_mm, "values": cal.values, "feature": feature,
+        path.write_text(dumps({"lengths_mm": cal.lengths_mm, "values": cal.values, "feature": feature,
                                     "config_toml": cal.config_toml}))
     return cal
 

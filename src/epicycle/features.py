@@ -15,7 +15,6 @@ carrier order exactly up to the record's sub-sample mismatch with whole revoluti
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 
@@ -27,6 +26,7 @@ from .errors import ConfigError, check_int
 from .options import SolverOptions
 from .sensor import Sensor
 from .spectrum import order_amplitudes
+from .strict_json import dumps
 
 __all__ = ["CrackFeature", "crack_feature", "FeatureCase", "CASE_OUTPUTS", "FeatureCurves", "feature_curves",
            "TABLE4_LENGTHS", "feature_options"]
@@ -181,7 +181,7 @@ class FeatureCurves:
     def to_netcdf(self, path):
         """The dataset with the fits (``fits_json``), configuration and references as attributes."""
         ds = self.dataset.copy()
-        ds.attrs.update(fits_json=json.dumps(self.fits), references="\n".join(r.line() for r in self.references))
+        ds.attrs.update(fits_json=dumps(self.fits), references="\n".join(r.line() for r in self.references))
         if self.config is not None:
             ds.attrs["config_toml"] = self.config.to_toml()
         ds.to_netcdf(path)

@@ -6,8 +6,9 @@ from __future__ import annotations
 import base64
 import html
 import io
-import json
 from pathlib import Path
+
+from .strict_json import dumps
 
 __all__ = ["write_report"]
 
@@ -44,8 +45,8 @@ def write_report(rep, out_dir) -> Path:
     for name, ds in rep.data.items():
         ds.to_netcdf(out / "data" / name)
     claims = [c.__dict__ for c in rep.claims]
-    (out / "claims.json").write_text(json.dumps(claims, indent=1))
-    (out / "references.json").write_text(json.dumps([r.to_dict() for r in rep.references], indent=1))
+    (out / "claims.json").write_text(dumps(claims, indent=1))
+    (out / "references.json").write_text(dumps([r.to_dict() for r in rep.references], indent=1))
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>epicycle: Fan et al. 2016 reproduced</title>"
              f"<style>{_CSS}</style></head><body>",
              "<h1>Fan et al. (2016), reproduced by epicycle</h1>",

@@ -14,6 +14,7 @@ import numpy as np
 import xarray as xr
 
 from .errors import ConfigError, SignalError
+from .strict_json import dumps
 
 __all__ = ["SolverStatus", "Periodicity", "Simulation", "load_result", "build_dataset"]
 
@@ -186,11 +187,11 @@ class Simulation:
             "epicycle_version": _version(),
             "config_toml": self.config.to_toml(),
             "solver_ok": int(st.ok), "solver_status": st.code, "solver_message": st.message,
-            "solver_info": json.dumps(st.info),
+            "solver_info": dumps(st.info),
             "periodicity": per.verdict, "periodicity_period": per.period,
             "periodicity_mismatch": per.mismatch if math.isfinite(per.mismatch) else -1.0,
             "periodicity_message": per.message,
-            "frequencies_json": json.dumps(self.frequencies.to_dict()),
+            "frequencies_json": dumps(self.frequencies.to_dict()),
             "crack_length_mm": cr.length_mm, "crack_post": cr.post, "crack_model": cr.model,
             "crack_severity": cr.severity, "crack_amplitude_rad": cr.amplitude,
             "input_torque_Nm": op.input_torque, "load_torque_Nm": op.load_torque, "sun_speed_rpm": op.sun_speed_rpm,

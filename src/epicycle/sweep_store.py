@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import json
 import os
 import shutil
 import socket
@@ -28,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
+from .strict_json import dumps
 
 __all__ = ["spec_digest", "create_store", "StoreLock", "case_checksum", "checksum_width", "verify", "CHECKSUM_LEN"]
 
@@ -40,7 +40,7 @@ def spec_digest(spec) -> str:
                "random": {k: list(v) for k, v in sorted(spec.random.items())}, "seed": spec.seed,
                "samples": spec.samples, "revolutions": spec.revolutions, "fs_hz": spec.fs,
                "indicators": spec.indicators, "signals": spec.signals}
-    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+    return hashlib.sha256(dumps(content, sort_keys=True).encode()).hexdigest()
 
 
 def _alive(pid: int) -> bool:
