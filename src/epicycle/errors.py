@@ -61,14 +61,21 @@ def check_int(field, value, lo=None, hi=None):
     return v
 
 
+def _num(v) -> str:
+    """A bound as text: whole numbers below 1e15 in full, others in %g."""
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) < 10 ** 15:
+        return str(v)
+    return f"{v:g}"
+
+
 def _range_text(lo, hi, lo_open, hi_open, unit):
     u = f" {unit}" if unit else ""
     if lo is None and hi is None:
         return ""
     if hi is None:
-        return f" (accepted: {'>' if lo_open else '>='} {lo:g}{u})"
+        return f" (accepted: {'>' if lo_open else '>='} {_num(lo)}{u})"
     if lo is None:
-        return f" (accepted: {'<' if hi_open else '<='} {hi:g}{u})"
+        return f" (accepted: {'<' if hi_open else '<='} {_num(hi)}{u})"
     left = "(" if lo_open else "["
     right = ")" if hi_open else "]"
-    return f" (accepted: {left}{lo:g}, {hi:g}{right}{u})"
+    return f" (accepted: {left}{_num(lo)}, {_num(hi)}{right}{u})"
