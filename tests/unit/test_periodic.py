@@ -139,7 +139,10 @@ def test_synthesised_signal_equals_time_march(fan):
                                                     lead_time=float(per.dataset.attrs["lead_time_s"])))
     assert per.status.info["method"] == "shooting"
     assert np.max(np.abs(a - per_lead.dataset.F_sp.values)) <= 1e-5 * np.max(np.abs(a))
-    assert b.shape == a.shape
+    # after 0.3 s of time-marching from rest the transient is gone: the march is the orbit, sampled
+    # on the march's own time axis
+    per_03 = simulate_periodic(cfg, lead_time=0.3).dataset.F_sp.values
+    assert b.shape == per_03.shape and np.max(np.abs(b - per_03)) <= 1e-5 * np.max(np.abs(b))
 
 
 def test_speed_sweep_runs_and_marks_resonances():
