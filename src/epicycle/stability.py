@@ -22,6 +22,7 @@ Nayfeh AH, Mook DT. Nonlinear Oscillations. Wiley 1979, ch. 5 (Mathieu equation,
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +65,7 @@ class StabilityCase:
     parameter: str
     values: tuple
     kind: str = "linear"
+    cache: bool = True
 
     def run(self) -> list:
         from .config import Config
@@ -73,12 +75,33 @@ class StabilityCase:
         out = []
         for v in self.values:
             cfg = base.replace({self.parameter: float(v)})
+            path = _cache_path(cfg, self.kind) if self.cache else None
+            if path is not None and path.is_file():
+                out.append(float(path.read_text()))       # "nan" for a point without an orbit
+                continue
             if self.kind == "linear":
-                out.append(ltp_max_multiplier(ltp_system(cfg)))
+                mu = ltp_max_multiplier(ltp_system(cfg))
             else:
                 orbit = find_periodic_orbit(System.from_config(cfg, warn=False))
-                out.append(orbit.max_multiplier if orbit.converged else math.nan)
+                mu = orbit.max_multiplier if orbit.converged else math.nan
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_suffix(f".{os.getpid()}.tmp")
+                tmp.write_text(repr(float(mu)))
+                os.replace(tmp, path)                      # atomic: a reader sees a whole value or none
+            out.append(mu)
         return out
+
+
+def _cache_path(config, kind):
+    """One file per grid point under the cache directory, keyed by the point's full configuration,
+    the map kind and the epicycle version (``$EPICYCLE_CACHE``/stability/<sha256>)."""
+    import hashlib
+
+    from . import __version__
+    from .diagnose import cache_dir
+    key = hashlib.sha256(f"{kind}\n{__version__}\n{config.to_toml()}".encode()).hexdigest()
+    return cache_dir() / "stability" / key
 
 
 def combination_speeds(config, harmonics=(1, 2), max_speed=None):
@@ -120,10 +143,13 @@ class StabilityMap:
 
 
 def stability_map(config, speeds_rpm, parameter="mesh.stiffness_amplitude_ratio", values=(0.0, 0.1, 0.2, 0.3),
-                  kind="linear", workers=None, progress=True, scheduler=None) -> StabilityMap:
+                  kind="linear", workers=None, progress=True, scheduler=None, cache=True) -> StabilityMap:
     """The largest Floquet multiplier over ``speeds_rpm`` x ``values`` of the configuration path
     ``parameter`` (e.g. ``mesh.stiffness_amplitude_ratio``, ``operating.input_torque_percent``,
-    ``mesh.damping_ratio``); every row on the case runner."""
+    ``mesh.damping_ratio``); every row on the case runner.  With ``cache`` each grid point's value is
+    kept in the cache directory (``$EPICYCLE_CACHE`` or ``~/.cache/epicycle``), keyed by the point's
+    full configuration, the kind and the version, so a refined or extended grid recomputes only new
+    points."""
     import xarray as xr
 
     from .runner import run_cases
@@ -139,7 +165,7 @@ def stability_map(config, speeds_rpm, parameter="mesh.stiffness_amplitude_ratio"
         config.replace({parameter: float(v)})          # the path and every value checked before any work
     if config.formulation != "lagrange":
         raise ConfigError("stability maps need model.formulation = 'lagrange' (the printed equations diverge)")
-    cases = [StabilityCase(config.data, config.source, float(s), parameter, tuple(map(float, vals)), kind)
+    cases = [StabilityCase(config.data, config.source, float(s), parameter, tuple(map(float, vals)), kind, cache)
              for s in speeds]
     outcomes = run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="stability map")
     grid = np.full((speeds.size, vals.size), np.nan)

@@ -158,3 +158,14 @@ def test_fan2016_map_has_the_principal_tongue_at_twice_the_highest_mode(fan):
     mu = sm.dataset.max_multiplier.values
     assert mu[1, 1] > 1.0 and mu[1, 0] < 1.0 and mu[0, 1] < 1.0        # unstable only inside the tongue
     assert any(abs(c[0] - centre) < 1e-6 * centre and c[1] == 1 for c in sm.combinations)
+
+
+def test_stability_map_points_are_cached(fan, monkeypatch):
+    import epicycle.stability as st
+    speeds, values = [12000.0, 13000.0], [0.0, 0.5]
+    first = st.stability_map(fan, speeds, values=values, workers=1, progress=False)
+    monkeypatch.setattr(st, "ltp_max_multiplier", lambda *a, **k: pytest.fail("recomputed a cached point"))
+    again = st.stability_map(fan, speeds, values=values, workers=1, progress=False)
+    np.testing.assert_array_equal(first.dataset.max_multiplier.values, again.dataset.max_multiplier.values)
+    with pytest.raises(pytest.fail.Exception):
+        st.stability_map(fan, speeds, values=[0.25], workers=1, progress=False)    # a new point is computed
