@@ -39,13 +39,7 @@ def carrier_angle(t, tach_times):
     return ang
 
 
-def _angle_average(x, weights, angle, n_points):
-    """sum w x / sum w over angular bins of ``angle`` mod 2 pi (bins with no weight: NaN)."""
-    b = np.floor(np.mod(angle, 2 * np.pi) / (2 * np.pi) * n_points).astype(int) % n_points
-    num = np.bincount(b, weights * x, n_points)
-    den = np.bincount(b, weights, n_points)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / den, np.nan), den
+_CHUNK = 1 << 20        # samples per chunk of the planet separation
 
 
 def planet_separation(sig, teeth_sun, teeth_planet, teeth_ring, n_planets, sensor_angle=0.0, width=None,
@@ -64,24 +58,26 @@ def planet_separation(sig, teeth_sun, teeth_planet, teeth_ring, n_planets, senso
     """
     if sig.tach_times is None:
         raise SignalError("planet separation: needs a once-per-carrier-revolution tach")
-    t = sig.t0 + np.arange(sig.x.size) / sig.fs
-    th = carrier_angle(t, sig.tach_times)
     width = 2 * np.pi / n_planets if width is None else width
     P = int(n_points or 64 * teeth_planet)
-    planets, cover = [], []
-    sun_num = np.zeros(int(n_points or 64 * teeth_sun))
-    sun_den = np.zeros_like(sun_num)
-    Ps = sun_num.size
-    for k in range(n_planets):
-        beta = -2 * np.pi * k / n_planets
-        d = (th + beta - sensor_angle + np.pi) % (2 * np.pi) - np.pi
-        w = hann_weight(d, width)
-        avg, den = _angle_average(sig.x, w, th * teeth_ring / teeth_planet, P)
-        planets.append(avg)
-        cover.append(float(np.mean(den > 0)))
-        b = np.floor(np.mod(beta - th * teeth_ring / teeth_sun, 2 * np.pi) / (2 * np.pi) * Ps).astype(int) % Ps
-        sun_num += np.bincount(b, w * sig.x, Ps)
-        sun_den += np.bincount(b, w, Ps)
+    Ps = int(n_points or 64 * teeth_sun)
+    num, den = np.zeros((n_planets, P)), np.zeros((n_planets, P))
+    sun_num, sun_den = np.zeros(Ps), np.zeros(Ps)
+    for a in range(0, sig.x.size, _CHUNK):               # in chunks of samples: memory bounded by the chunk
+        x = sig.x[a:a + _CHUNK]
+        th = carrier_angle(sig.t0 + np.arange(a, a + x.size) / sig.fs, sig.tach_times)
+        for k in range(n_planets):
+            beta = -2 * np.pi * k / n_planets
+            w = hann_weight((th + beta - sensor_angle + np.pi) % (2 * np.pi) - np.pi, width)
+            b = np.floor(np.mod(th * teeth_ring / teeth_planet, 2 * np.pi) / (2 * np.pi) * P).astype(int) % P
+            num[k] += np.bincount(b, w * x, P)
+            den[k] += np.bincount(b, w, P)
+            b = np.floor(np.mod(beta - th * teeth_ring / teeth_sun, 2 * np.pi) / (2 * np.pi) * Ps).astype(int) % Ps
+            sun_num += np.bincount(b, w * x, Ps)
+            sun_den += np.bincount(b, w, Ps)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        planets = [np.where(den[k] > 0, num[k] / den[k], np.nan) for k in range(n_planets)]
+    cover = [float(np.mean(den[k] > 0)) for k in range(n_planets)]
     with np.errstate(invalid="ignore", divide="ignore"):
         sun = np.where(sun_den > 0, sun_num / sun_den, np.nan)
     return {"planets": np.array(planets), "sun": sun, "coverage": cover + [float(np.mean(sun_den > 0))]}
