@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -224,12 +225,13 @@ def _load(args, base=None):
         changes["crack.model"] = args.crack_model
     if getattr(args, "formulation", None):
         changes["model.formulation"] = args.formulation
-    signal_fs = getattr(args, "command", "") in ("diagnose", "indicators")   # there --fs is the file's rate
-    for attr, key in (("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"),
-                      ("fs", "signal fs" if signal_fs else "solver.fs_hz"),
-                      ("method", "solver.method"), ("rtol", "solver.rtol"), ("sensor_angle", "sensor.angle_deg"),
-                      ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed")):
-        if getattr(args, attr, None) is not None and key != "signal fs":
+    options = [("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"),
+               ("method", "solver.method"), ("rtol", "solver.rtol"), ("sensor_angle", "sensor.angle_deg"),
+               ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed")]
+    if getattr(args, "command", "") not in ("diagnose", "indicators"):   # there --fs is the file's rate
+        options.append(("fs", "solver.fs_hz"))
+    for attr, key in options:
+        if getattr(args, attr, None) is not None:
             changes[key] = getattr(args, attr)
     if getattr(args, "events", None) is False:
         changes["solver.events"] = False
@@ -245,15 +247,11 @@ def _refs(refs):
     return [r.to_dict() for r in refs]
 
 
-def _jsonable(obj, path, reasons):
-    from .strict_json import jsonable
-    return jsonable(obj, path, reasons)
-
-
 def _print(obj, as_json, text):
     if as_json:
         reasons = {}
-        data = _jsonable(obj, "", reasons)
+        from .strict_json import jsonable
+        data = jsonable(obj, "", reasons)
         if reasons and isinstance(data, dict):
             data["null_reasons"] = dict(data.get("null_reasons", {}), **reasons)
         print(json.dumps(data, indent=2, allow_nan=False))
@@ -301,8 +299,6 @@ def _check_out(path, kind, flag):
 
 
 def _cmd_simulate(args, cfg=None):
-    import math
-
     cfg = cfg or _load(args)
     _check_out(args.out, "netcdf", "--out")
     _check_out(args.plot, "figure", "--plot")
@@ -410,10 +406,29 @@ def _cmd_features(args):
     return 0
 
 
+def _recorded_operating_point(args, cfg, rec):
+    """The configuration at the torque and speed a file records: used where the flag is omitted,
+    a flag that contradicts the file refused."""
+    for key, given, flag, changes, unit, now in (
+            ("input_torque_Nm", args.torque, "--torque",
+             lambda v: {"operating.input_torque_Nm": v, "operating.input_torque_percent": None}, "N m",
+             cfg.operating.input_torque),
+            ("sun_speed_rpm", args.sun_speed, "--sun-speed", lambda v: {"operating.sun_speed_rpm": v}, "r/min",
+             cfg.operating.sun_speed_rpm)):
+        if key not in rec:
+            continue
+        if given is None:
+            if not math.isclose(rec[key], now, rel_tol=1e-9):          # the file says what it was run at
+                cfg = cfg.replace(changes(rec[key]))
+        elif not math.isclose(rec[key], now, rel_tol=5e-3):
+            raise ConfigError(f"{flag} {given}: {now:.4g} {unit} differs from the {rec[key]:.4g} {unit} recorded "
+                              f"in {args.signal} (omit {flag} to use the recorded value)")
+    return cfg
+
+
 def _cmd_diagnose(args):
     from .diagnose import diagnose
     from .io import read_signal
-    import math
     sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach, scale=args.scale)
     rec = sig.recorded
     cfg = _load(args)
@@ -428,20 +443,8 @@ def _cmd_diagnose(args):
             given = f"--config {args.config}" if args.config else f"--preset {args.preset}"
             raise ConfigError(f"{given}: its train or meshes differ from those recorded in {args.signal} "
                               f"({own.name}); omit {given.split()[0]} to use the file's")
-    for key, flag, field, unit, now in (("input_torque_Nm", "--torque", "operating.input_torque_Nm", "N m",
-                                         cfg.operating.input_torque),
-                                        ("sun_speed_rpm", "--sun-speed", "operating.sun_speed_rpm", "r/min",
-                                         cfg.operating.sun_speed_rpm)):
-        if key not in rec:
-            continue
-        if getattr(args, flag[2:].replace("-", "_"), None) is None:
-            if not math.isclose(rec[key], now, rel_tol=1e-9):            # the file says what it was run at
-                cfg = cfg.replace({field: rec[key]} if key != "input_torque_Nm" else
-                                  {field: rec[key], "operating.input_torque_percent": None})
-        elif not math.isclose(rec[key], now, rel_tol=5e-3):
-            raise ConfigError(f"{flag} {getattr(args, flag[2:].replace('-', '_'))}: {now:.4g} {unit} differs from the "
-                              f"{rec[key]:.4g} {unit} recorded in {args.signal} (omit {flag} to use the recorded value)")
-    angle = None if args.sensor_angle is None else __import__("math").radians(args.sensor_angle)
+    cfg = _recorded_operating_point(args, cfg, rec)
+    angle = None if args.sensor_angle is None else math.radians(args.sensor_angle)
     d = diagnose(sig, cfg, feature=args.feature, sensor_angle=angle, workers=args.workers,
                  progress=not args.no_progress)
     from .references import references_of_config

@@ -181,7 +181,8 @@ class FeatureCurves:
     def to_netcdf(self, path):
         """The dataset with the fits (``fits_json``), configuration and references as attributes."""
         ds = self.dataset.copy()
-        ds.attrs.update(fits_json=dumps(self.fits), references="\n".join(r.line() for r in self.references))
+        ds.attrs["fits_json"] = dumps(self.fits)
+        ds.attrs["references"] = "\n".join(r.line() for r in self.references)
         if self.config is not None:
             ds.attrs["config_toml"] = self.config.to_toml()
         ds.to_netcdf(path)
@@ -248,11 +249,6 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
              "sensor_width_rad": sensor.width if sensor.width is not None else 2 * math.pi / config.train.n_planets,
              "crack_post": config.crack.post, "crack_model": config.crack.model, "formulation": config.formulation}
     ds = xr.Dataset(data, coords={"torque_percent": torques, "length_mm": lengths}, attrs=attrs)
-    return FeatureCurves(ds, fits, config, tuple(dict.fromkeys(_feature_references(config, lengths))))
-
-
-def _feature_references(config, lengths):
-    from .equations import System
-    from .references import cite, references_for
-    sys_ = System.from_config(config.replace({"crack.length_mm": float(np.max(lengths))}), warn=False)
-    return references_for(sys_) + cite("mcfadden-smith1985", "inalpolat-kahraman2009")
+    from .references import references_of_config
+    refs = references_of_config(config.replace({"crack.length_mm": float(np.max(lengths))}), sensor=True)
+    return FeatureCurves(ds, fits, config, refs)

@@ -154,9 +154,7 @@ def read_signal(path, fs=None, channel=None, tach_channel=None, scale=None) -> S
         warnings.simplefilter("always")
         try:
             sig = _read(path, fs, channel, tach_channel)
-        except SignalError:
-            raise
-        except (MemoryError, KeyboardInterrupt):
+        except (SignalError, MemoryError):
             raise
         except Exception as exc:  # noqa: BLE001 - a malformed file the checks above did not foresee
             msg = str(exc).splitlines()[0][:160] if str(exc) else ""

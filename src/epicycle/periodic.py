@@ -172,23 +172,20 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=None, option
     period_map, T = gear_period_map(system, n, steps_per_period)
     null = rigid_mode(system.G)
     nn = 2 * system.n_dof
-    tries = []
     y0 = np.zeros(nn) if y_guess is None else np.asarray(y_guess, dtype=float)
-    if y_guess is not None:
-        tries.append(("continuation from the previous orbit", y0))
-    tries.append((f"after time-marching {options.march_periods} mesh periods", None))
+    # starts in order; "march" and "linear" are computed only when reached
+    tries = [("continuation from the previous orbit", y0)] if y_guess is not None else []
+    tries += [(f"after time-marching {options.march_periods} mesh periods", "march"),
+              ("from the linear periodic response", "linear")]
     msgs = []
-    linear_tried = False
-    while tries:
-        label, start = tries.pop(0)
-        if start is None:
+    for label, start in tries:
+        if isinstance(start, str) and start == "march":
             start = _march(system, y0, options.march_periods * 2 * math.pi / system.omega_m, options)
             if start is None:
                 msgs.append(f"time-marching {options.march_periods} mesh periods failed (the response grows)")
-                if not linear_tried:
-                    tries.append(("from the linear periodic response", linear_periodic_guess(system)))
-                    linear_tried = True
                 continue
+        elif isinstance(start, str):
+            start = linear_periodic_guess(system)
         y, ok, it, res, Phi, traj = shoot(period_map, start, _scale(system, start), options.newton_tol,
                                           options.max_newton)
         if ok:
@@ -201,9 +198,6 @@ def find_periodic_orbit(system, y_guess=None, n=1, steps_per_period=None, option
             return PeriodicOrbit(y, T, n, mult, stable, it, True, res, msg, traj)
         msgs.append(f"Newton {label} did not converge ({it} iterations, residual {res:.1e})")
         y0 = y
-        if not tries and not linear_tried:
-            tries.append(("from the linear periodic response", linear_periodic_guess(system)))
-            linear_tried = True
     return PeriodicOrbit(y0, T, n, np.array([]), False, 0, False, math.nan,
                          "; ".join(msgs) + f": no period-{n} orbit found; use simulate() (time-marching)")
 

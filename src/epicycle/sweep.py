@@ -276,12 +276,10 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
     existing Dask scheduler (then ``workers`` is ignored); ``threads``: a LocalCluster of threads in
     this process (for tests and debugging).
     """
-    from .runner import run_cases
-
     store = str(store)
     lock = StoreLock(store).acquire()          # one writer, from before the store exists
     try:
-        return _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress, threads, run_cases)
+        return _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress, threads)
     finally:
         lock.release()
 
@@ -304,7 +302,9 @@ def _check_resumable(spec, store):
         raise ConfigError(f"sweep store {store!r}: made by another sweep spec (dimensions differ), cannot resume it")
 
 
-def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress, threads, run_cases):
+def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress, threads):
+    from .runner import run_cases
+
     exists = Path(store).exists()
     if exists and not resume:
         raise ConfigError(f"sweep store {store!r}: exists (resume it, or write another store)")

@@ -6,7 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from epicycle.cli import _jsonable, main
+from epicycle.cli import main
+from epicycle.strict_json import jsonable as _jsonable
 
 
 def _strict(text):
