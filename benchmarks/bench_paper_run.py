@@ -73,7 +73,9 @@ def main():
     ap.add_argument("--baseline-duration", type=float, default=2.0, help="kept duration of the scipy run [s]")
     args = ap.parse_args()
     warnings.simplefilter("ignore", epicycle.EpicycleWarning)
-    cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0, "operating.input_torque_percent": 50.0})
+    # the case measured in RESULTS.md: without the post's inertial load (the default before epicycle 0.2)
+    cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0, "operating.input_torque_percent": 50.0,
+                                                   "crack.post_inertia": False})
     opts = SolverOptions(Dopri5(rtol=1e-6, atol=1e-12), duration=2.0, fs=20000.0)
     system = System.from_config(cfg, warn=False)
 
@@ -142,7 +144,7 @@ def main():
 
     # warm-cache first call in a fresh process
     code = ("import time, warnings; t0 = time.perf_counter(); import epicycle; "
-            "warnings.simplefilter('ignore'); cfg = epicycle.load_preset('fan2016').replace({'crack.length_mm': 60.0}); "
+            "warnings.simplefilter('ignore'); cfg = epicycle.load_preset('fan2016').replace({'crack.length_mm': 60.0, 'crack.post_inertia': False}); "
             "sim = epicycle.simulate(cfg); print(time.perf_counter() - t0)")
     code_first = code.replace("t0 = time.perf_counter(); import epicycle; ", "import epicycle; import epicycle.solve, epicycle._kernels; t0 = time.perf_counter(); ")
     first_call_all = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)

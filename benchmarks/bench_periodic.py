@@ -38,7 +38,8 @@ def best(f, repeat=3):
 
 
 def main():
-    cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0})
+    # the case measured in RESULTS.md (period-2): without the post's inertial load (default before epicycle 0.2)
+    cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0, "crack.post_inertia": False})
     opts = feature_options(cfg, revolutions=10)
     cfg_p = cfg.replace({"solver.duration_s": opts.duration, "solver.lead_time_s": opts.lead_time})
     ref_opts = feature_options(cfg, revolutions=10, fs=200000.0)

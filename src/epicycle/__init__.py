@@ -42,7 +42,7 @@ Quick start::
     sim.status.message, sim.dataset.F_sp
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _LAZY = {
     "simulate": ("solve", "simulate"),

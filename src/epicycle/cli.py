@@ -71,6 +71,8 @@ def _parser():
     p.add_argument("--initial-state", metavar="KIND|FILE.nc",
                    help="zero (default), static, random (seeded by --seed), or a previous result's netCDF file "
                         "(start from its last sample)")
+    p.add_argument("--attractor-starts", type=int, metavar="K",
+                   help="also start from K seeded random states and say whether they end on the same attractor")
     p.add_argument("--no-events", dest="events", action="store_const", const=False, default=None,
                    help="step across contact changes instead of locating them (as scipy's solve_ivp does)")
     _sensor_args(p)
@@ -227,7 +229,8 @@ def _load(args, base=None):
         changes["model.formulation"] = args.formulation
     options = [("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"),
                ("method", "solver.method"), ("rtol", "solver.rtol"), ("sensor_angle", "sensor.angle_deg"),
-               ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed")]
+               ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed"),
+               ("attractor_starts", "solver.attractor_starts")]
     if getattr(args, "command", "") not in ("diagnose", "indicators"):   # there --fs is the file's rate
         options.append(("fs", "solver.fs_hz"))
     for attr, key in options:
@@ -701,7 +704,7 @@ _FLAGS = {"operating.sun_speed_rpm": "--sun-speed", "operating.input_torque_Nm":
           "sensor.noise_snr_db": "--noise-snr", "periodic.n_periods": "--period", "diagnose.feature": "--feature",
           "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers",
           "operating.input_torque": "--torque", "crack.model": "--crack-model", "model.formulation": "--formulation",
-          "solver.method": "--method", "sensor.seed": "--seed"}
+          "solver.method": "--method", "sensor.seed": "--seed", "solver.attractor_starts": "--attractor-starts"}
 
 
 def _with_flag(message: str) -> str:

@@ -88,6 +88,7 @@ SCHEMA = {
         "max_steps": (_INT, 1, 10 ** 12), "divergence_limit_rad": (_NUM, 1e-9, 1e6, "rad"),
         "initial_state": (_STR,), "initial_state_seed": (_INT, 0, 2 ** 32 - 1),
         "initial_state_scale_rad": (_NUM, 0, 1, "rad"),
+        "attractor_starts": (_INT, 0, 64), "attractor_scale_rad": (_NUM, 0, 1, "rad"),
     },
     "periodic": {
         "newton_tol": (_NUM, 1e-15, 0.1), "max_newton": (_INT, 0, 1000), "march_periods": (_INT, 0, 10 ** 6),
@@ -296,7 +297,7 @@ class Config:
                              model=c.get("model", "imposed-shift"), post_force=c.get("post_force_N", 5290.0),
                              post_shift0_deg=c.get("post_shift0_deg", 0.17),
                              post_damping_ratio=c.get("post_damping_ratio", 0.03),
-                             post_stiffness=c.get("post_stiffness_N_per_m"), post_inertia=c.get("post_inertia", False))
+                             post_stiffness=c.get("post_stiffness_N_per_m"), post_inertia=c.get("post_inertia", True))
         crack.validate(train.n_planets)
         return crack
 
@@ -327,7 +328,9 @@ class Config:
                              fs=s.get("fs_hz", 20000.0), max_steps=s.get("max_steps", 20_000_000),
                              divergence_limit=s.get("divergence_limit_rad", 1.0),
                              initial_state=s.get("initial_state", "zero"), initial_seed=s.get("initial_state_seed", 0),
-                             initial_scale=s.get("initial_state_scale_rad", 1e-6))
+                             initial_scale=s.get("initial_state_scale_rad", 1e-6),
+                             attractor_starts=s.get("attractor_starts", 0),
+                             attractor_scale=s.get("attractor_scale_rad", 1e-4))
 
     # ------------------------------------------------------------------ API
     @property

@@ -204,8 +204,9 @@ class CarrierCrack:
     softens its post).  ``post_force``, ``post_shift0_deg``: the finite-element load case (Tables
     3-4); ``post_damping_ratio``: damping of the post springs, c = 2 zeta sqrt(k m_p) (assumed);
     ``post_stiffness``: an explicit sound-post stiffness [N/m] replacing the table's.
-    ``post_inertia``: with the imposed shift, also apply the inertial load of the planet carried by
-    the moving post (docs/model.md section 5; off by default, see there).
+    ``post_inertia``: with the imposed shift in the Lagrangian formulation, also apply the inertial
+    load of the planet carried by the moving post (docs/model.md section 5; on by default, as the
+    consistent formulation requires; ``False`` gives the form of epicycle 0.1, without it).
     """
 
     length_mm: float = 0.0
@@ -216,7 +217,7 @@ class CarrierCrack:
     post_shift0_deg: float = 0.17
     post_damping_ratio: float = 0.03
     post_stiffness: float | None = None
-    post_inertia: bool = False
+    post_inertia: bool = True
 
     def validate(self, n_planets: int) -> None:
         check_range("crack.length_mm", self.length_mm, 0, 1000, unit="mm")

@@ -40,6 +40,13 @@ class SolverOptions:
         relative to the nominal rotation) or
         "random" (a seeded Gaussian perturbation: ``initial_scale`` [rad] on the angles and
         ``initial_scale`` x omega_m [rad/s] on the rates, seed ``initial_seed``).
+    attractor_starts : int
+        Also integrate from this many further random initial states (seeds ``initial_seed + 1``, ...;
+        ``attractor_scale`` [rad] on the angles, x omega_m on the rates) and say in the periodicity
+        verdict whether they end on the main run's attractor (:mod:`epicycle.attractors`); 0 = no check.
+    attractor_scale : float
+        Size of those perturbations [rad] (default 1e-4: about 5 um of mesh deflection on the
+        fan2016 train, half the backlash).
     """
 
     method: Dopri5 | RK4 = Dopri5()
@@ -51,6 +58,8 @@ class SolverOptions:
     initial_state: str = "zero"
     initial_seed: int = 0
     initial_scale: float = 1e-6
+    attractor_starts: int = 0
+    attractor_scale: float = 1e-4
 
     def __post_init__(self):
         if not isinstance(self.method, (Dopri5, RK4)):
@@ -67,6 +76,8 @@ class SolverOptions:
                               "on the command line)")
         check_int("solver.initial_state_seed", self.initial_seed, 0, 2 ** 32 - 1)
         check_range("solver.initial_state_scale_rad", self.initial_scale, 0, 1, unit="rad")
+        check_int("solver.attractor_starts", self.attractor_starts, 0, 64)
+        check_range("solver.attractor_scale_rad", self.attractor_scale, 0, 1, lo_open=True, unit="rad")
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,7 @@ class Periodicity:
     period: int
     mismatch: float
     message: str
+    attractors: "AttractorCheck | None" = None   # noqa: F821 (epicycle.attractors), with solver.attractor_starts
 
 
 def _version():
@@ -125,6 +126,8 @@ class Simulation:
         out = {"status": self.status.code, "message": self.status.message, "periodicity": self.periodicity.verdict,
                "samples": int(ds.sizes.get("time", 0)), "warnings": list(self.warnings),
                "references": [r.key for r in self.references]}
+        if self.periodicity.attractors is not None:
+            out["attractors"] = dict(self.periodicity.attractors.__dict__)
         if ds.sizes.get("time", 0):
             for v in ("F_sp", "F_rp"):
                 out[f"{v}_mean_N"] = [float(a) for a in ds[v].mean("time").values]
@@ -191,6 +194,7 @@ class Simulation:
             "periodicity": per.verdict, "periodicity_period": per.period,
             "periodicity_mismatch": per.mismatch if math.isfinite(per.mismatch) else -1.0,
             "periodicity_message": per.message,
+            "periodicity_attractors_json": dumps(per.attractors.__dict__ if per.attractors is not None else None),
             "frequencies_json": dumps(self.frequencies.to_dict()),
             "crack_length_mm": cr.length_mm, "crack_post": cr.post, "crack_model": cr.model,
             "crack_severity": cr.severity, "crack_amplitude_rad": cr.amplitude,
@@ -225,8 +229,13 @@ def load_result(path) -> Simulation:
         status = SolverStatus(bool(a["solver_ok"]), str(a["solver_status"]), str(a["solver_message"]),
                               json.loads(a["solver_info"]))
         mism = float(a["periodicity_mismatch"])
+        att = json.loads(a.get("periodicity_attractors_json", "null"))
+        if att is not None:
+            from .attractors import AttractorCheck
+            att = AttractorCheck(tuple(att["starts"]), tuple(att["verdicts"]), tuple(att["groups"]),
+                                 int(att["distinct"]), str(att["message"]))
         per = Periodicity(str(a["periodicity"]), int(a["periodicity_period"]), mism if mism >= 0 else math.nan,
-                          str(a["periodicity_message"]))
+                          str(a["periodicity_message"]), att)
         freqs = Frequencies(**json.loads(a["frequencies_json"]))
         refs = tuple(Reference.from_line(line) for line in str(a.get("references", "")).split("\n") if line)
     except (KeyError, ValueError, TypeError, tomllib.TOMLDecodeError, ConfigError) as exc:

@@ -123,6 +123,11 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
     ok_p = np.all(np.isfinite(Yp), axis=1)
     per = periodicity(system, t_sec[ok_p], Yp[ok_p, :n], Yp[ok_p, n:], tol=method.periodicity_tolerance) \
         if status.ok else Periodicity("unknown", 0, float("nan"), "not checked: the solver failed")
+    if status.ok and options.attractor_starts > 0 and ok_p.all():
+        from dataclasses import replace
+        from .attractors import attractor_check
+        check = attractor_check(system, options, t0, t_sec, Yp, per, note)
+        per = replace(per, message=f"{per.message}; {check.message}", attractors=check)
     sim = build_dataset(system, t_samples[ok_s], Ys[ok_s], status, per, freqs, lead)
     sim.dataset.attrs["initial_state"] = note
     return sim

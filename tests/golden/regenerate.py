@@ -21,6 +21,9 @@ _RUN = {"solver.lead_time_s": 0.05, "solver.duration_s": 0.01, "solver.rtol": 1e
 CASES = {
     "fan2016_healthy_200pct": {**_RUN, "operating.input_torque_percent": 200.0},
     "fan2016_crack60_post1_200pct": {**_RUN, "crack.length_mm": 60.0, "operating.input_torque_percent": 200.0},
+    # the imposed shift without the post's inertial load (the default before epicycle 0.2)
+    "fan2016_crack60_post1_200pct_no_post_inertia": {**_RUN, "crack.length_mm": 60.0, "crack.post_inertia": False,
+                                                     "operating.input_torque_percent": 200.0},
     "fan2016_compliant_crack60_post2_200pct": {**_RUN, "crack.model": "compliant-post", "crack.length_mm": 60.0,
                                                "crack.post": 2, "operating.input_torque_percent": 200.0},
 }

@@ -62,3 +62,26 @@ def test_results_post_inertia_table_matches_the_script():
     import sys
     script = SCRIPT.parent / "post_inertia.py"
     assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0
+
+
+@pytest.mark.slow
+def test_results_crack_numbers_match_the_script():
+    """Every <!-- v:NAME --> value of docs/results.md (crack runs, both crack models, sampling rate)."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "results_numbers.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=900).returncode == 0
+
+
+def test_results_number_markers_are_all_known():
+    """Quick tier: the document's markers and the script's names are checked by substitute()."""
+    spec = importlib.util.spec_from_file_location("results_numbers", SCRIPT.parent / "results_numbers.py")
+    rn = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rn)
+    text = rn.RESULTS.read_text()
+    values = {m.group("name"): m.group("text") for m in rn.MARK.finditer(text)}
+    assert len(values) > 40
+    same, changed = rn.substitute(text, values)
+    assert same == text and not changed
+    with pytest.raises(SystemExit, match="unknown"):
+        rn.substitute(text + "<!-- v:no_such_value -->1<!-- /v -->", values)

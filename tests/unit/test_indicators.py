@@ -8,6 +8,7 @@ import pytest
 import scipy.io
 import scipy.stats
 
+import epicycle
 from epicycle.cli import main
 from epicycle.errors import SignalError
 from epicycle.indicators import (crest_factor, difference_signal, energy_operator, energy_ratio, fm0, fm4, kurtosis,
@@ -136,16 +137,24 @@ def test_indicators_cli_on_epicycle_csv_and_mat_files(cracked_signal, tmp_path, 
     with open(tmp_path / "s73.mat", "r+b") as fh:
         fh.write(b"MATLAB 7.3 MAT-file, written by h5py for a test".ljust(116, b" "))
     # the files carry the tach as 0/1 samples, so their pulse times are quantised to the sample grid
-    # (the netCDF file has the exact times): the TSA-based indicators agree within 0.5 %; the planet
-    # separation, which maps carrier-angle errors x z_r/z_p onto planet-angle bins, only has to find
-    # the same planet.  The three files agree with each other exactly.
+    # (the netCDF file has the exact times, the readers put a pulse on the 0 -> 1 edge): the
+    # indicators equal those of the exact samples with the file's pulse times; the planet separation, which maps carrier-angle errors
+    # x z_r/z_p onto planet-angle bins, only has to find the same planet.  The three files agree with
+    # each other exactly.
+    from epicycle.indicators import indicator_table
+    from epicycle.io import Signal
+    tr = epicycle.load_preset("fan2016").train
+    pulses = read_signal(csv).tach_times
+    assert pulses.size == sig.tach_times.size and np.max(np.abs(pulses - sig.tach_times)) <= 1 / sig.fs
+    q = Signal(sig.x, sig.fs, sig.t0, pulses)
+    ref_q = indicator_table(q, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets)
     tables = []
     for path in (csv, tmp_path / "s.mat", tmp_path / "s73.mat"):
         assert main(["indicators", str(path), "--json"]) == 0
         got = json.loads(capsys.readouterr().out)
         assert got["revolutions_averaged"] == ref["revolutions_averaged"]
         for k in ("rms", "kurtosis", "fm4", "sideband_ratio_h1"):
-            assert got[k] == pytest.approx(ref[k], rel=5e-3), (path, k)
+            assert got[k] == pytest.approx(ref_q[k], rel=1e-9), (path, k)
         assert max(range(1, 6), key=lambda k: got[f"planet{k}_rms"]) == 3
         tables.append(got)
     assert tables[0]["references"] == tables[1]["references"] == tables[2]["references"]
