@@ -1,19 +1,31 @@
 """Cost of `diagnose` and `indicators` on long recordings (issue 17): 10^6 and 10^7 samples.
 
-    python benchmarks/bench_long_records.py [--sizes 1e6,1e7]
+    python benchmarks/bench_long_records.py [--sizes 1e6,1e7] [--no-cli]
 
 A synthetic sensor channel at 20 kHz (the fan2016 train's carrier and mesh orders, a 1 x f_c line,
 white noise) with exact tach pulses; `diagnose` is given a calibration curve (its model runs are
-not what is measured here).  Prints wall time and peak traced memory (tracemalloc) per size, and the
-growth from the smaller size to the larger (1.0 per decade = linear).
+not what is measured here).  Prints wall time and peak traced memory (tracemalloc: the analysis's
+working memory, the record itself excluded) per size, and the growth from the smaller size to the
+larger (10 per decade = linear).
+
+Then the command line on the same signal written as a 2-channel float32 WAV file (signal, tach):
+`epicycle indicators` and `epicycle diagnose` (its calibration computed once beforehand, so that the
+timed run reads it from the cache), wall time and peak resident memory (``/usr/bin/time -v``: the
+whole process, imports and the record included).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
@@ -43,9 +55,43 @@ def measure(fn):
     return wall, peak / 2 ** 20
 
 
+def cli(argv, env):
+    """(wall [s], peak RSS [MiB]) of ``epicycle argv`` in a fresh process."""
+    p = subprocess.run(["/usr/bin/time", "-v", sys.executable, "-m", "epicycle.cli"] + argv, capture_output=True,
+                       text=True, env=env)
+    if p.returncode != 0:
+        raise SystemExit(f"epicycle {' '.join(argv)} failed: {p.stderr[-2000:]}")
+    rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr).group(1)) / 1024
+    m = re.search(r"Elapsed \(wall clock\) time.*: (?:(\d+):)?(\d+):([\d.]+)", p.stderr)
+    wall = int(m.group(1) or 0) * 3600 + int(m.group(2)) * 60 + float(m.group(3))
+    return wall, rss
+
+
+def cli_rows(sizes, cfg):
+    import scipy.io.wavfile
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, EPICYCLE_CACHE=str(Path(tmp) / "cache"))
+        rows = {}
+        for n in sizes:
+            sig = signal(n, cfg)
+            tach = np.zeros(n, dtype=np.float32)
+            tach[np.round(sig.tach_times * sig.fs).astype(int)[:-1]] = 1.0
+            path = Path(tmp) / f"rec{n}.wav"
+            scipy.io.wavfile.write(path, int(sig.fs), np.stack([sig.x.astype(np.float32), tach], axis=1))
+            del sig, tach
+            base = [str(path), "--tach", "1", "--scale", "1", "--no-progress"]
+            cli(["diagnose"] + base + ["--workers", "1"], env)            # computes and caches the calibration
+            rows[n] = cli(["indicators", str(path), "--tach", "1", "--scale", "1"], env) + \
+                cli(["diagnose"] + base, env)
+            print(f"{n:>10,d} samples, WAV file: epicycle indicators {rows[n][0]:6.2f} s, peak RSS "
+                  f"{rows[n][1]:6.0f} MiB; epicycle diagnose {rows[n][2]:6.2f} s, peak RSS {rows[n][3]:6.0f} MiB")
+        return rows
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="1e6,1e7")
+    ap.add_argument("--no-cli", action="store_true", help="skip the command-line rows")
     args = ap.parse_args()
     cfg = epicycle.load_preset("fan2016")
     cal = Calibration(tuple(np.linspace(0, 145, 30)), tuple(np.linspace(10.0, 8e5, 30)), "fc", "bench", "")
@@ -67,6 +113,10 @@ def main():
               f"indicators time x{(rows[b][2] / rows[a][2]) ** (1 / dec):.1f} (10 = linear)")
     print(json.dumps({str(k): dict(zip(("diagnose_s", "diagnose_MiB", "indicators_s", "indicators_MiB"), v))
                       for k, v in rows.items()}))
+    if not args.no_cli:
+        out = cli_rows(sizes, cfg)
+        print(json.dumps({str(k): dict(zip(("indicators_s", "indicators_RSS_MiB", "diagnose_s", "diagnose_RSS_MiB"), v))
+                          for k, v in out.items()}))
 
 
 if __name__ == "__main__":

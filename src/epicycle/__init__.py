@@ -16,6 +16,7 @@ module                   owns
 ``_kernels``             every ``@njit`` function: right-hand side, DOPRI5, RK4, RK4 monodromy
 ``stepping``             readable pure-Python twins of the compiled steppers
 ``solve``                :func:`simulate`: lead time, sampling, periodicity verdict, status
+``attractors``           do other initial states end on the same steady state? (``solver.attractor_starts``)
 ``result``               :class:`Simulation` (xarray Dataset + status), netCDF I/O
 ``modal``                natural frequencies and mode shapes of the mean linear system
 ``sensor``               the virtual ring sensor (transmission-path windows, noise, tach)

@@ -748,13 +748,21 @@ def main(argv=None) -> int:
         try:
             return handler(args)
         except ConfigError as exc:
-            print(f"epicycle: error: {_with_flag(str(exc))}", file=sys.stderr)
-            return 2
+            return _error(_with_flag(str(exc)))
         except BrokenPipeError:  # output piped into head & co.
             return 0
         except OSError as exc:
-            print(f"epicycle: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-            return 2
+            return _error(f"{exc.filename or ''}: {exc.strerror or exc}")
+
+
+def _error(message: str) -> int:
+    """Print the one error line and return exit code 2.  Nothing may follow it: zarr's background
+    event loop can still hold reads that the error cut short, and asyncio would report each one as
+    "Task was destroyed but it is pending!" when the process exits; its logger is silenced here."""
+    import logging
+    print(f"epicycle: error: {message}", file=sys.stderr)
+    logging.getLogger("asyncio").disabled = True
+    return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -159,16 +159,14 @@ def _check_signal(sig: Signal, f_c, f_m):
 
 def locate_post(sig: Signal, n_planets, sensor_angle=0.0, points_per_rev=None):
     """Cracked post from the tach-synchronous average: (post, ratio of the top anomaly to the next)."""
+    from .indicators.tsa import revolution_average
     tach = np.asarray(sig.tach_times)
-    t = sig.t0 + np.arange(sig.x.size) / sig.fs
-    tach = tach[(tach >= t[0]) & (tach <= t[-1])]
+    t_end = sig.t0 + (sig.x.size - 1) / sig.fs
+    tach = tach[(tach >= sig.t0) & (tach <= t_end)]
     if tach.size < 2:
         raise SignalError("tach: fewer than 2 pulses inside the signal (need at least one whole revolution)")
     P = points_per_rev or 64 * n_planets
-    revs = []
-    for a, b in zip(tach[:-1], tach[1:]):
-        revs.append(np.interp(a + (b - a) * np.arange(P) / P, t, sig.x))
-    tsa = np.mean(revs, axis=0)
+    tsa, _ = revolution_average(np.asarray(sig.x, dtype=float), sig.fs, sig.t0, tach[:-1], tach[1:], P)
     theta = 2 * np.pi * np.arange(P) / P
     means = []
     for k in range(n_planets):

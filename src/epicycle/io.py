@@ -56,29 +56,46 @@ class Signal:
         return replace(self, x=y, fs=self.fs * r.numerator / r.denominator)
 
 
+_TACH_CHUNK = 1 << 18      # samples per chunk of tach_pulses
+
+
 def tach_pulses(tach, fs, t0=0.0, threshold=None, hysteresis=0.1):
     """Rising-edge times [s] of a tach channel (threshold with hysteresis).
 
     The threshold defaults to the middle of the channel's range; an edge needs the signal to fall
     below ``threshold - hysteresis * range`` before the next rise counts.  A channel that starts high
     gets a pulse at its first sample only if that pulse lies one median interval before the next.
+    The channel is read chunk by chunk in its own numeric type (no float copy of the whole channel).
     """
-    tach = np.asarray(tach, dtype=float)
-    if tach.size < 2 or not np.all(np.isfinite(tach)):
+    tach = np.asarray(tach)
+    if tach.dtype.kind not in "biuf":
+        tach = tach.astype(float)
+    if tach.size < 2:
         raise SignalError("tach: empty or not finite")
-    lo, hi = float(tach.min()), float(tach.max())
+    lo, hi = float(np.min(tach)), float(np.max(tach))      # NaN propagates
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise SignalError("tach: empty or not finite")
     if hi - lo <= 0:
         raise SignalError("tach: the channel is constant, no pulses found")
     thr = (lo + hi) / 2 if threshold is None else threshold
     low = thr - hysteresis * (hi - lo)
-    times, armed = [], tach[0] < thr
-    for n in range(1, tach.size):
-        if armed and tach[n] >= thr:
-            frac = (thr - tach[n - 1]) / (tach[n] - tach[n - 1]) if tach[n] != tach[n - 1] else 0.0
-            times.append(t0 + (n - 1 + frac) / fs)
-            armed = False
-        elif not armed and tach[n] < low:
-            armed = True
+    # the hysteresis state per sample: 1 high (>= thr), 0 armed (< low), carried through the band in
+    # between (vectorised: the index of the last decisive sample, carried forward), chunk by chunk
+    times = []
+    last = 0 if float(tach[0]) < thr else 1        # the state before sample 1
+    for a in range(1, tach.size, _TACH_CHUNK):
+        seg = tach[a:a + _TACH_CHUNK].astype(float)
+        state = np.where(seg >= thr, 1, np.where(seg < low, 0, -1)).astype(np.int8)
+        idx = np.where(state >= 0, np.arange(1, seg.size + 1), 0)
+        np.maximum.accumulate(idx, out=idx)
+        state = np.concatenate([[last], state])[idx]      # index 0 = the carried state
+        rise = np.flatnonzero((state == 1) & (np.concatenate([[last], state[:-1]]) == 0))
+        n = a + rise                                      # sample numbers of the rising edges
+        prev, cur = tach[n - 1].astype(float), tach[n].astype(float)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            frac = np.where(cur != prev, (thr - prev) / (cur - prev), 0.0)
+        times.extend(t0 + (n - 1 + frac) / fs)
+        last = int(state[-1])
     if tach[0] >= thr:
         # a channel that starts high: count a pulse at its first sample if that fits the pulse train
         intervals = np.diff(times)
@@ -101,7 +118,7 @@ def _finish(x, fs, source, channel, t0=0.0, tach=None, tach_times=None):
             raise SignalError(f"{source}: the tach channel must be one numeric channel of {x.size} samples "
                               f"(got type {t.dtype}, shape {t.shape})")
         try:
-            tach_times = tach_pulses(t.astype(float), fs, t0)
+            tach_times = tach_pulses(t, fs, t0)
         except SignalError as exc:
             raise SignalError(f"{source}: {exc}") from None
     elif tach_times is not None:
@@ -205,14 +222,18 @@ def _read(path, fs, channel, tach_channel) -> Signal:
     if suffix == ".wav":
         import scipy.io.wavfile
         try:
-            rate, data = scipy.io.wavfile.read(p)
+            try:                                   # memory-mapped: only the channels used are converted
+                rate, data = scipy.io.wavfile.read(p, mmap=True)
+            except ValueError:                     # 24-bit or other formats that cannot be mapped
+                rate, data = scipy.io.wavfile.read(p)
         except Exception as exc:  # noqa: BLE001
             raise SignalError(f"signal {src!r}: not a readable WAV file ({exc})") from None
-        data = np.asarray(data, dtype=float)
         data = data[:, None] if data.ndim == 1 else data
         col = _index(channel or 0, "channel", data.shape[1], src)
         tach = data[:, _index(tach_channel, "tach channel", data.shape[1], src)] if tach_channel is not None else None
-        return replace(_finish(data[:, col], float(fs or rate), src, str(col), tach=tach), units="WAV sample units")
+        x = np.array(data[:, col], dtype=float)
+        del data
+        return replace(_finish(x, float(fs or rate), src, str(col), tach=tach), units="WAV sample units")
     if suffix in (".csv", ".txt", ".tsv"):
         return _read_csv(p, src, fs, channel, tach_channel)
     if suffix == ".mat":

@@ -29,6 +29,8 @@ __all__ = ["check_signal", "amplitude_spectrum", "order_amplitudes", "order_spec
 #: largest accepted |sample|: squares and fourth powers (kurtosis, FM4, NA4) must stay finite
 MAX_ABS_SAMPLE = 1e75
 
+_CHUNK = 1 << 18        # samples per chunk of the checks and order sums (bounded memory for long records)
+
 
 def check_signal(x, fs, source="signal", channel=None):
     """``x`` as a 1-D float array, or a one-line :class:`SignalError`: shape, length, numeric real
@@ -41,17 +43,21 @@ def check_signal(x, fs, source="signal", channel=None):
         a = a.real
     if a.dtype.kind not in "biuf":
         raise SignalError(f"{source}: {what} is not numeric (type {a.dtype})")
-    x = a.astype(float)
+    x = np.asarray(a, dtype=float)               # no copy of a float64 record
     if x.ndim != 1:
         raise SignalError(f"{source}: expected one channel (1-D), got shape {x.shape}")
     if x.size < 2:
         raise SignalError(f"{source}: {x.size} samples, at least 2 needed")
-    if not np.all(np.isfinite(x)):
+    lo, hi = math.inf, -math.inf
+    for c in range(0, x.size, _CHUNK):            # in chunks: working memory bounded by the chunk
+        seg = x[c:c + _CHUNK]
+        lo, hi = min(lo, float(np.min(seg))), max(hi, float(np.max(seg)))   # NaN propagates
+    if not (math.isfinite(lo) and math.isfinite(hi)):
         raise SignalError(f"{source}: {what} contains NaN or infinite values")
-    peak = float(np.max(np.abs(x)))
+    peak = max(-lo, hi)
     if peak > MAX_ABS_SAMPLE:
         raise SignalError(f"{source}: {what} reaches {peak:.3g} (accepted: |x| <= {MAX_ABS_SAMPLE:g}; rescale it)")
-    if float(np.ptp(x)) == 0.0:
+    if hi == lo:
         raise SignalError(f"{source}: {what} is constant ({x[0]:g}): there is nothing to analyse")
     if fs is None:
         raise SignalError(f"{source}: no sampling rate (give fs [Hz] or a time column)")
@@ -119,9 +125,6 @@ def _whole_revolutions(x, fs, f_c, t0):
     return x[:M], K, M
 
 
-_CHUNK = 1 << 20        # samples per chunk of the order sums (bounded memory for long records)
-
-
 def order_amplitudes(x, fs, f_c, orders, t0=0.0):
     """Amplitudes at carrier orders ``orders`` (any real numbers) over whole carrier revolutions.
 
@@ -139,7 +142,7 @@ def order_amplitudes(x, fs, f_c, orders, t0=0.0):
     """
     x = check_signal(x, fs)
     xr_, K, M = _whole_revolutions(x, fs, f_c, t0)
-    xr_ = xr_ - xr_.mean()
+    mean = float(np.mean(xr_))                    # removed chunk by chunk (no copy of the record)
     orders = np.atleast_1d(np.asarray(orders, dtype=float))
     out = np.empty(orders.size)
     step = np.diff(orders)
@@ -151,7 +154,7 @@ def order_amplitudes(x, fs, f_c, orders, t0=0.0):
             t = t0 + np.arange(a, min(a + _CHUNK, M)) / fs
             e = np.exp(-2j * np.pi * orders[0] * f_c * t)
             rot = np.exp(-2j * np.pi * step[0] * f_c * t)
-            seg = xr_[a:a + t.size]
+            seg = xr_[a:a + t.size] - mean
             for i in range(orders.size):
                 acc[i] += np.sum(seg * e.real) + 1j * np.sum(seg * e.imag)
                 e *= rot
@@ -161,27 +164,67 @@ def order_amplitudes(x, fs, f_c, orders, t0=0.0):
         for a in range(0, M, _CHUNK):
             t = t0 + np.arange(a, min(a + _CHUNK, M)) / fs
             phase = 2 * np.pi * o * f_c * t
-            seg = xr_[a:a + t.size]
+            seg = xr_[a:a + t.size] - mean
             re += float(np.sum(seg * np.cos(phase)))
             im += float(np.sum(seg * np.sin(phase)))
         out[i] = 2 * math.hypot(re, im) / M
     return out, K
 
 
+_CZT_CHUNK = 1 << 16    # samples per chirp-z transform of neighbour_amplitudes (its error grows with it)
+
+
 def neighbour_amplitudes(x, fs, f_c, order):
     """Amplitudes at the 2K - 2 neighbours o + j/K (0 < |j| < K) of carrier order ``o`` over the K
-    whole revolutions of ``x`` (the noise around the line), by one FFT: order o + j/K is DFT bin
-    o K + j of the whole-revolution record (exact when the record holds exactly K revolutions; else
-    the nearest bin, within half a bin).  Cost O(M log M) instead of O(K M).  Returns (amplitudes, K)."""
+    whole revolutions of ``x`` (the noise around the line): order o + j/K is DFT bin o K + j of the
+    whole-revolution record of M samples (exact when the record holds exactly K revolutions; else the
+    nearest bin, within half a bin).
+
+    The bins X_b = sum_n x_n exp(-2 pi i b n / M) are evaluated over the contiguous band of bins
+    they span, chunk by chunk of samples: for a chunk starting at sample a, sum_m x_(a+m)
+    exp(-2 pi i b m / M) is a chirp-z transform (:func:`_band_dft`) and the chunk's phase
+    exp(-2 pi i b a / M) is formed from the exact integer (b a) mod M.  Cost O(M log(chunk + 2K)),
+    working memory O(chunk + K) whatever the record's length; equal to one FFT of the record to
+    about 1e-12 of the largest bin (test).  Returns (amplitudes, K)."""
     x = check_signal(x, fs)
     xr_, K, M = _whole_revolutions(x, fs, f_c, 0.0)
     if K < 2:
         return np.zeros(0), K
-    import scipy.fft
-    X = scipy.fft.rfft(xr_ - xr_.mean())
     bins = np.array([int(round((order * K + j) * M * f_c / (K * fs))) for j in range(-K + 1, K) if j != 0])
-    bins = bins[(bins >= 0) & (bins < X.size)]
-    return 2 * np.abs(X[bins]) / M, K
+    bins = bins[(bins >= 0) & (bins < M // 2 + 1)]
+    if bins.size == 0:
+        return np.zeros(0), K
+    lo, hi = int(bins.min()), int(bins.max())
+    m = hi - lo + 1
+    k = lo + np.arange(m, dtype=np.int64)
+    mean = float(np.mean(xr_))
+    acc = np.zeros(m, dtype=complex)
+    kernels = {}
+    for a in range(0, M, _CZT_CHUNK):
+        seg = xr_[a:a + _CZT_CHUNK] - mean
+        acc += _band_dft(seg, lo, m, M, kernels) * np.exp(-2j * np.pi * ((k * a) % M) / M)
+    return 2 * np.abs(acc[bins - lo]) / M, K
+
+
+def _band_dft(u, lo, m, M, kernels):
+    """sum_n u_n exp(-2 pi i (lo + k) n / M) for k = 0 .. m-1 (Bluestein's chirp-z algorithm).
+
+    With k n = (n^2 + k^2 - (k - n)^2) / 2 the sum is a convolution of u_n exp(-i pi (2 lo n + n^2) / M)
+    with exp(i pi j^2 / M), done by FFT.  Every chirp phase is formed from an exact integer modulo 2M
+    (not by powering a rounded exp(-2 pi i / M), whose angle error grows as n^2), so the result
+    keeps double precision for chunks of any length.  ``kernels`` caches the chirp's FFT by length."""
+    import scipy.fft
+    L = u.size
+    n = np.arange(L, dtype=np.int64)
+    size = scipy.fft.next_fast_len(L + m - 1)
+    if (L, size) not in kernels:
+        j = np.arange(-(L - 1), m, dtype=np.int64)
+        v = np.exp(1j * np.pi * ((j * j) % (2 * M)) / M)
+        kernels[(L, size)] = scipy.fft.fft(v, size)
+    pre = np.exp(-1j * np.pi * ((2 * lo * n + n * n) % (2 * M)) / M)
+    conv = scipy.fft.ifft(scipy.fft.fft(u * pre, size) * kernels[(L, size)])[L - 1:L - 1 + m]
+    kk = np.arange(m, dtype=np.int64)
+    return conv * np.exp(-1j * np.pi * ((kk * kk) % (2 * M)) / M)
 
 
 def order_spectrum(x, fs, f_c, max_order=None, resolution=1, t0=0.0):

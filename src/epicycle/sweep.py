@@ -46,7 +46,8 @@ import numpy as np
 import xarray as xr
 
 from .errors import ConfigError
-from .sweep_store import StoreLock, case_checksum, checksum_width, create_store, spec_digest, verify
+from .sweep_store import (StoreLock, case_checksum, check_metadata, checksum_width, create_store, open_group,
+                          spec_digest, verify)
 
 __all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", "OUTPUTS"]
 
@@ -288,6 +289,12 @@ def _check_resumable(spec, store):
     try:
         have = xr.open_zarr(store, consolidated=False)
     except Exception as exc:  # noqa: BLE001
+        try:
+            _, _, names = _stored_layout(store)
+        except Exception:  # noqa: BLE001 - no layout: the generic message below
+            names = None
+        if names is not None:
+            check_metadata(store, names)            # names the variable when its metadata is the cause
         raise ConfigError(f"sweep store {store!r}: not a readable Zarr store ({type(exc).__name__}); "
                           "remove it to start again") from None
     digest, version = have.attrs.get("spec_sha256"), have.attrs.get("epicycle_version")
@@ -339,8 +346,7 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
 
 def _stored_layout(store):
     """(dims, shape, checksummed variable names) of a store, from its own metadata."""
-    import zarr
-    g = zarr.open_group(str(store), mode="r", zarr_format=2)
+    g = open_group(store)
     done = g["done"]
     return (list(done.attrs.get("_ARRAY_DIMENSIONS", [])), tuple(done.shape),
             [n for n in str(g.attrs.get("checksum_variables", "")).split(",") if n])
@@ -395,7 +401,6 @@ def sweep_status(store) -> dict:
     if damaged:
         out["first_damaged"] = _describe(dims, damaged[0]) + " (resume the sweep to recompute it)"
     if out["failed"]:
-        import zarr
-        msgs = zarr.open_group(str(store), mode="r", zarr_format=2)["message"][...]
+        msgs = open_group(store)["message"][...]
         out["first_failure"] = bytes(msgs[flags == 2][0]).decode(errors="replace").rstrip("\x00")
     return out

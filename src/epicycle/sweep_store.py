@@ -154,15 +154,34 @@ def checksum_width(n_variables: int) -> int:
     return CHECKSUM_LEN + 4 * n_variables
 
 
+def open_group(store):
+    """The store's Zarr group, read from each variable's own metadata (not the consolidated copy,
+    which would hide a damaged ``.zarray`` that xarray then fails on)."""
+    import zarr
+    return zarr.open_group(str(store), mode="r", zarr_format=2, use_consolidated=False)
+
+
+def check_metadata(store, names):
+    """Raise a one-line :class:`ConfigError` naming the first variable among ``names`` (and
+    ``done``, ``checksum``) whose metadata cannot be read: a resume cannot repair that."""
+    g = open_group(store)
+    for name in ["done", "checksum", *sorted(names)]:
+        try:
+            g[name]
+        except Exception as exc:  # noqa: BLE001 - any reader failure means "unreadable metadata"
+            raise ConfigError(f"sweep store {str(store)!r}: the metadata of variable {name!r} is unreadable "
+                              f"({type(exc).__name__}); a resume cannot repair it, remove the store to start "
+                              "again") from None
+
+
 def verify(store, shape, names):
     """Check every finished case of ``store``; ``names`` are the variables written per case.
 
     Returns ``(flags, damaged)``: the ``done`` flags (0 missing, 1 done, 2 failed) with every damaged
     or unreadable case set to 0, and a list of ``(case index, variable, reason)``.
     """
-    import zarr
-
-    g = zarr.open_group(str(store), mode="r", zarr_format=2)
+    check_metadata(store, names)
+    g = open_group(store)
     damaged = []
     flags = np.zeros(shape, dtype=np.int8)
     try:

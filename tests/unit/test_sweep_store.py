@@ -171,3 +171,21 @@ def test_checksum_names_the_variable():
     b = dict(a, y=np.array(3.0))
     ca, cb = case_checksum(a), case_checksum(b)
     assert ca[:16] != cb[:16] and ca[16:20] == cb[16:20] and ca[20:24] != cb[20:24]
+
+
+def test_damaged_variable_metadata_is_named_by_status_and_resume_with_one_line(ref, tmp_path):
+    """A garbled A_sun/.zarray: zarr's consolidated copy would hide it from `status` while xarray
+    fails on it; both commands name the variable, exit 2, and nothing follows the error line (zarr's
+    background reads, cut short, used to print "Task was destroyed but it is pending!" tracebacks)."""
+    d, spec, _ = ref
+    store = tmp_path / "meta.zarr"
+    shutil.copytree(d / "ref.zarr", store)
+    (store / "A_sun" / ".zarray").write_text("{bad")
+    with pytest.raises(ConfigError, match="the metadata of variable 'A_sun' is unreadable"):
+        sweep_status(store)
+    for argv in (["sweep", "status", str(store)],
+                 ["sweep", str(d / "spec.toml"), "--out", str(store), "--resume", "--workers", "2", "--no-progress"]):
+        p = subprocess.run([sys.executable, "-m", "epicycle.cli", *argv], capture_output=True, text=True, timeout=300)
+        assert p.returncode == 2, p.stderr
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and "variable 'A_sun'" in lines[0], p.stderr

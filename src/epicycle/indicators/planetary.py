@@ -39,7 +39,7 @@ def carrier_angle(t, tach_times):
     return ang
 
 
-_CHUNK = 1 << 20        # samples per chunk of the planet separation
+_CHUNK = 1 << 18        # samples per chunk of the planet separation
 
 
 def planet_separation(sig, teeth_sun, teeth_planet, teeth_ring, n_planets, sensor_angle=0.0, width=None,

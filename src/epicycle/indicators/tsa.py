@@ -30,15 +30,13 @@ __all__ = ["TSA", "tsa", "regular_signal", "residual_signal", "difference_signal
 
 @dataclass(frozen=True)
 class TSA:
-    """One-revolution average ``signal`` (``n_points`` samples per revolution), the ``revolutions``
-    matrix it was averaged from (M x n_points) and ``n_revolutions`` = M."""
+    """One-revolution average ``signal`` (``n_points`` samples per revolution) of ``n_revolutions``
+    revolutions; ``revolutions`` is the matrix it was averaged from (n_revolutions x n_points) when
+    :func:`tsa` was asked to keep it (``keep_revolutions=True``), else None."""
 
     signal: np.ndarray
-    revolutions: np.ndarray
-
-    @property
-    def n_revolutions(self) -> int:
-        return self.revolutions.shape[0]
+    n_revolutions: int
+    revolutions: np.ndarray | None = None
 
     @property
     def n_points(self) -> int:
@@ -52,7 +50,28 @@ class TSA:
         return plot_tsa(self.signal, res, ax=ax, unit=unit)
 
 
-def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0):
+def revolution_average(x, fs, t0, starts, ends, n_points, keep=False):
+    """(mean over revolutions, matrix or None) of ``x`` resampled at ``n_points`` equally spaced
+    angles of each revolution [starts_k, ends_k) by linear interpolation.
+
+    Each revolution is interpolated from its own samples only, and the average is accumulated, so
+    the working memory is one revolution (plus the matrix when ``keep``), whatever the record's
+    length; the result equals interpolating on the whole record's time axis."""
+    acc = np.zeros(n_points)
+    revs = np.empty((len(starts), n_points)) if keep else None
+    frac = np.arange(n_points) / n_points
+    for k, (a, b) in enumerate(zip(starts, ends)):
+        tq = a + (b - a) * frac
+        i0 = max(int(np.floor((tq[0] - t0) * fs)) - 1, 0)
+        i1 = min(int(np.ceil((tq[-1] - t0) * fs)) + 2, x.size)
+        r = np.interp(tq, t0 + np.arange(i0, i1) / fs, x[i0:i1])
+        acc += r
+        if keep:
+            revs[k] = r
+    return acc / len(starts), revs
+
+
+def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0, keep_revolutions=False):
     """Time-synchronous average over whole revolutions.
 
     Parameters
@@ -67,9 +86,11 @@ def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0):
         Constant shaft speed [r/min], used when there is no tach (revolutions start at ``t0``).
     n_points : int, optional
         Points per revolution (default: the next power of two above the samples per revolution).
+    keep_revolutions : bool
+        Also return the matrix of resampled revolutions (memory proportional to the record).
     """
     x = check_signal(x, fs)
-    t = t0 + np.arange(x.size) / fs
+    t = (t0, t0 + (x.size - 1) / fs)             # first and last sample times
     if pulse_times is not None:
         p = np.asarray(pulse_times, dtype=float)
         p = p[(p >= t[0]) & (p <= t[-1])]
@@ -89,10 +110,8 @@ def tsa(x, fs, pulse_times=None, rpm=None, n_points=None, t0=0.0):
         raise SignalError("tsa: give a tach (pulse times) or a speed (rpm)")
     per_rev = float(np.mean(ends - starts)) * fs
     P = int(n_points or 2 ** int(np.ceil(np.log2(max(per_rev, 8)))))
-    revs = np.empty((starts.size, P))
-    for k, (a, b) in enumerate(zip(starts, ends)):
-        revs[k] = np.interp(a + (b - a) * np.arange(P) / P, t, x)
-    return TSA(revs.mean(axis=0), revs)
+    mean, revs = revolution_average(x, fs, t0, starts, ends, P, keep=keep_revolutions)
+    return TSA(mean, int(starts.size), revs)
 
 
 def order_mask(n_points, shaft_orders=(1,), n_shaft_harmonics=1, mesh_orders=(), n_mesh_harmonics=3,
