@@ -28,6 +28,9 @@ module                   owns
 ``sweep``                sweep specs into a Zarr store (cases on the case runner), resume, status
 ``sweep_store``          the store's life: atomic creation, writer lock, spec digest, per-case checksums
 ``stability``            parametric-instability maps (LTP and orbit Floquet multipliers over a grid)
+``detect``               detection studies: populations under nuisance scatter, every detector, a crash-safe store
+``detection_stats``      ROC with bootstrap bands, AUC, POD against crack length, a90, attractor census
+``detect_cli``           ``epicycle detect``: the study's files (store, statistics, figures, tables)
 ``indicators``           TSA, regular/residual/difference, condition indicators, planetary methods
 ``reproduce``            every table and figure of the paper with verdicts; ``report``: the HTML page
 ``spectrum``             amplitude and order spectra, characteristic lines

@@ -17,10 +17,11 @@ nharm      int     number of odd harmonics of Eq. (9)
 omega      float   mesh angular frequency [rad/s]
 ========== ======= ==============================================================================
 
-Columns of P: GVAL..GVAL+w-1 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t)); HVAL.. =
+Columns of P: GVAL..GVAL+w-1 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t) + offset); HVAL.. =
 H[gidx[j], j] (generalised force Q = torque - H F, H = G^T for "lagrange"); KMEAN mean stiffness
 [N/m]; KVAR = 2 k_a / pi [N/m] (Eq. 9); BLASH half backlash [m]; DAMP [N s/m]; EAMP error
-amplitude [m]; CRACK imposed crack displacement amplitude [m].  One packed array keeps the compiled calls cheap
+amplitude [m]; CRACK imposed crack displacement amplitude [m]; OFFSET static mesh displacement of a
+pin position error [m].  One packed array keeps the compiled calls cheap
 (each array argument costs reference counting at every call).
 
 The state is y = (q, qdot), q the deviations from the nominal rigid rotation.  The readable
@@ -45,8 +46,8 @@ def njit(**kw):
 SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
 FREE = 2        # contact state 'decided by the deflection' (see rhs)
 MAX_WIDTH = 4   # DOFs one element may couple (4: a sun mesh with a compliant post)
-GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK = 0, 4, 8, 9, 10, 11, 12, 13
-N_COLUMNS = 14
+GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK, OFFSET = 0, 4, 8, 9, 10, 11, 12, 13, 14
+N_COLUMNS = 15
 INV_ODD = 1.0 / (2.0 * np.arange(64) + 1.0)   # 1/h for the odd harmonics h = 1, 3, 5, ...
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Solving ODE I, II.5)
@@ -93,7 +94,7 @@ def _element(j, y, n, width, gidx, P, work, s, c, omega):
         v += P[j, GVAL + k] * y[n + gidx[j, k]]
     g3 = 3 * gidx[j, width]
     # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
-    x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
+    x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1] + P[j, OFFSET]
     v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
     kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
     return x, v, kt

@@ -138,6 +138,15 @@ def _parser():
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("detect", help="detection study: ROC, POD and the 90 % detectable crack length under scatter")
+    p.add_argument("spec", metavar="SPEC", help="study spec TOML (docs/detection.md)")
+    p.add_argument("--out", metavar="DIR", required=True, help="directory for study.zarr, detection.nc, figures, tables")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted study: run only missing cases")
+    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("indicators", help="gear condition indicators of a signal (TSA on the carrier, planetary methods)")
     p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV, WAV, MATLAB .mat (v5, v7.3) or HDF5")
     _source_args(p)
@@ -497,6 +506,11 @@ def _cmd_sweep_speed(args):
     return 0
 
 
+def _cmd_detect(args):
+    from .detect_cli import run_detect
+    return run_detect(args, _print, _check_out)
+
+
 def _cmd_sweep(args):
     from .sweep import load_spec, run_sweep, sweep_status
     if args.spec == "status":
@@ -741,7 +755,7 @@ def main(argv=None) -> int:
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
                "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,
                "reproduce": _cmd_reproduce, "indicators": _cmd_indicators,
-               "sweep": _cmd_sweep, "stability-map": _cmd_stability_map}[args.command]
+               "sweep": _cmd_sweep, "stability-map": _cmd_stability_map, "detect": _cmd_detect}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

@@ -56,12 +56,12 @@ SCHEMA = {
         "stiffness_amplitude_ratio": (_NUM, 0, 1.9), "stiffness_harmonics": (_INT, 0, 50),
         "damping_ratio": (_NUM, 0, 1), "damping_sun_planet_Ns_per_m": (_NUM, 0, 1e9, "N s/m"),
         "damping_ring_planet_Ns_per_m": (_NUM, 0, 1e9, "N s/m"),
-        "half_backlash_sun_planet_um": (_NUM, 0, 1e4, "um"), "half_backlash_ring_planet_um": (_NUM, 0, 1e4, "um"),
-        "error_amplitude_sun_planet_um": (_NUM, 0, 1e4, "um"), "error_amplitude_ring_planet_um": (_NUM, 0, 1e4, "um"),
+        "half_backlash_sun_planet_um": (_LIST, 0, 1e4, "um"), "half_backlash_ring_planet_um": (_LIST, 0, 1e4, "um"),
+        "error_amplitude_sun_planet_um": (_LIST, 0, 1e4, "um"), "error_amplitude_ring_planet_um": (_LIST, 0, 1e4, "um"),
         "error_phase_sun_planet_deg": (_LIST, -3600, 3600, "deg"), "error_phase_ring_planet_deg": (_LIST, -3600, 3600, "deg"),
         "stiffness_phase_sun_planet_deg": (_LIST, -3600, 3600, "deg"),
         "stiffness_phase_ring_planet_deg": (_LIST, -3600, 3600, "deg"),
-        "phasing": (_STR,),
+        "phasing": (_STR,), "pin_position_error_um": (_LIST, -1000, 1000, "um"),
     },
     "sensor": {
         "angle_deg": (_NUM, -3600, 3600, "deg"), "width_deg": (_NUM, 0.1, 360, "deg"),
@@ -241,18 +241,25 @@ class Config:
         def deg(key):
             vals = m[key] if isinstance(m.get(key), list) else [m.get(key, 0.0)] * N
             return [math.radians(v) + float(x) for v, x in zip(vals, extra)]
+        def per(key):                         # [um] -> [m]: a number, or one value per planet
+            v = m.get(key, 0.0)
+            return tuple(x * um for x in v) if isinstance(v, list) else v * um
         for key in ("error_phase_sun_planet_deg", "error_phase_ring_planet_deg",
-                    "stiffness_phase_sun_planet_deg", "stiffness_phase_ring_planet_deg"):
+                    "stiffness_phase_sun_planet_deg", "stiffness_phase_ring_planet_deg",
+                    "half_backlash_sun_planet_um", "half_backlash_ring_planet_um",
+                    "error_amplitude_sun_planet_um", "error_amplitude_ring_planet_um", "pin_position_error_um"):
             if isinstance(m.get(key), list) and len(m[key]) != N:
                 raise ConfigError(f"mesh.{key}: {len(m[key])} values for {N} planets (accepted: one value or {N})")
         return MeshParameters(
             k_sp=k_sp, k_rp=k_rp, c_sp=c_sp, c_rp=c_rp,
-            B_sp=m.get("half_backlash_sun_planet_um", 0.0) * um, B_rp=m.get("half_backlash_ring_planet_um", 0.0) * um,
-            E_sp=m.get("error_amplitude_sun_planet_um", 0.0) * um, E_rp=m.get("error_amplitude_ring_planet_um", 0.0) * um,
+            B_sp=per("half_backlash_sun_planet_um"), B_rp=per("half_backlash_ring_planet_um"),
+            E_sp=per("error_amplitude_sun_planet_um"), E_rp=per("error_amplitude_ring_planet_um"),
             n_planets=N, amplitude_ratio=m.get("stiffness_amplitude_ratio", 0.5),
             n_harmonics=m.get("stiffness_harmonics", 3),
             phase_sp=tuple(deg("stiffness_phase_sun_planet_deg")), phase_rp=tuple(deg("stiffness_phase_ring_planet_deg")),
-            error_phase_sp=tuple(deg("error_phase_sun_planet_deg")), error_phase_rp=tuple(deg("error_phase_ring_planet_deg")))
+            error_phase_sp=tuple(deg("error_phase_sun_planet_deg")), error_phase_rp=tuple(deg("error_phase_ring_planet_deg")),
+            pin_errors=tuple(v * um for v in pin) if isinstance(pin := m.get("pin_position_error_um", 0.0), list)
+            else (pin * um,) * N)
 
     @staticmethod
     def _build_operating(o, train):

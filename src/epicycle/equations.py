@@ -63,6 +63,7 @@ class MeshArrays(NamedTuple):
     ecos: np.ndarray
     esin: np.ndarray
     crack: np.ndarray
+    offset: np.ndarray | None = None     # static displacement [m] of pin position errors (None: none)
 
 
 @dataclass(frozen=True)
@@ -135,7 +136,8 @@ class System:
         P[:, _kernels.GVAL:_kernels.GVAL + width] = gval
         P[:, _kernels.HVAL:_kernels.HVAL + width] = hval
         for col, v in ((_kernels.KMEAN, a.kmean), (_kernels.KVAR, a.kvar), (_kernels.BLASH, a.blash),
-                       (_kernels.DAMP, a.damp), (_kernels.EAMP, a.eamp), (_kernels.CRACK, a.crack)):
+                       (_kernels.DAMP, a.damp), (_kernels.EAMP, a.eamp), (_kernels.CRACK, a.crack),
+                       (_kernels.OFFSET, _offset(a))):
             P[:, col] = v
         return KernelParams(np.ascontiguousarray(gidx), P, np.ascontiguousarray(PG), np.linalg.inv(self.M),
                             self.torque, self.inertial_forcing, int(self.mesh.n_harmonics), self.omega_m)
@@ -306,20 +308,23 @@ def _assemble(cls, train, mesh, operating, crack, formulation, config):
     kphase = np.concatenate([mesh.phase_sp, mesh.phase_rp])
     ephase = np.concatenate([mesh.error_phase_sp, mesh.error_phase_rp])
     kvar = 2 * mesh.amplitude_ratio * kmean / math.pi
-    blash = np.concatenate([mesh.B_sp * ones, mesh.B_rp * ones])
+    blash = np.concatenate([mesh.per_planet("B_sp"), mesh.per_planet("B_rp")])
     damp = np.concatenate([mesh.c_sp * ones, mesh.c_rp * ones])
-    eamp = np.concatenate([mesh.E_sp * ones, mesh.E_rp * ones])
+    eamp = np.concatenate([mesh.per_planet("E_sp"), mesh.per_planet("E_rp")])
     d = crack_mesh_displacement(G, N, crack.post, crack.amplitude) if crack.length_mm > 0 and not compliant \
         else np.zeros(2 * N)
+    offset = pin_offsets(G, N, np.asarray(mesh.pin_errors) / train.r_c)
     if compliant:                              # N post springs: constant stiffness, no backlash, no error
         k_post = crack.post_stiffnesses(N, train.r_c)
         zeros = np.zeros(N)
         kmean, kvar = np.concatenate([kmean, k_post]), np.concatenate([kvar, zeros])
         kphase, ephase = np.concatenate([kphase, zeros]), np.concatenate([ephase, zeros])
         blash, eamp, d = np.concatenate([blash, zeros]), np.concatenate([eamp, zeros]), np.concatenate([d, zeros])
+        offset = np.concatenate([offset, zeros])
         damp = np.concatenate([damp, 2 * crack.post_damping_ratio * np.sqrt(k_post * train.mass_planet)])
     arrays = MeshArrays(kmean=kmean, kvar=kvar, kcos=np.cos(kphase), ksin=np.sin(kphase), blash=blash, damp=damp,
-                        eamp=eamp, ecos=np.cos(ephase), esin=np.sin(ephase), crack=d)
+                        eamp=eamp, ecos=np.cos(ephase), esin=np.sin(ephase), crack=d,
+                        offset=offset if np.any(offset) else None)
     return cls(train, mesh, operating, crack, formulation, M, G, H, arrays, omega, config)
 
 
@@ -394,7 +399,7 @@ def mesh_response(system: System, t, q, qdot, state=None):
     edot = mesh_models.transmission_error_rate(t, p.eamp, omega, ephase)
     crack = breathing_shift(t, p.crack, omega)                                                   # Eq. (16)
     crack_rate = breathing_shift_rate(t, p.crack, omega)
-    x = q @ system.G.T + crack - e                                                               # Eq. (7), (17)
+    x = q @ system.G.T + crack - e + _offset(p)                                                  # Eq. (7), (17)
     xdot = qdot @ system.G.T + crack_rate - edot
     if state is None:
         f_el = k * mesh_models.backlash(x, p.blash)
@@ -402,6 +407,25 @@ def mesh_response(system: System, t, q, qdot, state=None):
         f_el = k * mesh_models.backlash_branch(x, p.blash, np.asarray(state))
     f_d = p.damp * xdot
     return {"x": x, "xdot": xdot, "k": k, "F_elastic": f_el, "F_damping": f_d, "F": f_el + f_d}
+
+
+def _offset(arrays) -> np.ndarray:
+    """The static mesh displacements of pin position errors (zeros when there are none)."""
+    return arrays.offset if arrays.offset is not None else np.zeros_like(arrays.kmean)
+
+
+def pin_offsets(G, n_planets, errors):
+    """Static mesh displacements [m] of planet-pin position errors.
+
+    A pin displaced by e_i [m] tangentially (positive in the carrier's direction of rotation) puts
+    planet i's centre at the carrier angle theta_c + e_i / r_c, so its two meshes see it as a
+    constant extra carrier rotation: d_j = G[j, carrier] e_i / r_c, the static counterpart of the
+    imposed post shift (:func:`crack_mesh_displacement`).  ``errors`` are e_i / r_c [rad]."""
+    d = np.zeros(2 * n_planets)
+    for k, e in enumerate(errors):
+        for j in (k, n_planets + k):
+            d[j] = G[j, 1] * e
+    return d
 
 
 def static_equilibrium(system: System):
@@ -413,9 +437,9 @@ def static_equilibrium(system: System):
     """
     a = system.arrays
     K = system.H @ (a.kmean[:, None] * system.G)
-    rhs = system.torque + system.H @ (a.kmean * a.blash)
+    rhs = system.torque + system.H @ (a.kmean * (a.blash - _offset(a)))
     q, *_ = np.linalg.lstsq(K, rhs, rcond=None)
-    x = system.G @ q
+    x = system.G @ q + _offset(a)
     m = system.n_meshes
     if np.any(x[:m] < a.blash[:m]):
         raise ValueError("static_equilibrium: some meshes are not in contact at this load")

@@ -78,7 +78,7 @@ class SpeedSweepCase:
                 t = np.arange(traj.shape[0]) * orbit.period / traj.shape[0]
                 r = mesh_response(s, t, traj[:, :n], traj[:, n:])
                 N = cfg.train.n_planets
-                Fsp, Frp = dimensionless_mesh_forces(r["F"], N, cfg.mesh.k_sp, cfg.mesh.k_rp, cfg.mesh.B_sp)
+                Fsp, Frp = dimensionless_mesh_forces(r["F"], N, cfg.mesh.k_sp, cfg.mesh.k_rp, cfg.mesh.B_nominal)
                 contact = np.abs(r["x"][:, :2 * N]) <= s.arrays.blash[None, :2 * N]
                 row.update(rms_sp=float(np.sqrt(np.mean(Fsp ** 2))), p2p_sp=float(np.ptp(Fsp)),
                            rms_rp=float(np.sqrt(np.mean(Frp ** 2))), p2p_rp=float(np.ptp(Frp)),

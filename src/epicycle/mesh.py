@@ -250,7 +250,8 @@ class MeshParameters:
     ``phase_*`` and ``error_phase_*`` hold one value per planet [rad]; the paper's planets are
     in phase (all zero).  ``k_*`` are the mean stiffnesses of Eq. (10), ``c_*`` the damping
     coefficients of Eq. (13), ``B_*`` half backlashes of Eq. (12), ``E_*`` the error amplitudes of
-    Eq. (8).
+    Eq. (8): each a number (every planet's mesh alike) or one value per planet (manufacturing
+    scatter); :attr:`B_sp_planets` etc. give the per-planet tuples.
     """
 
     k_sp: float
@@ -268,6 +269,17 @@ class MeshParameters:
     phase_rp: tuple = ()
     error_phase_sp: tuple = ()
     error_phase_rp: tuple = ()
+    pin_errors: tuple = ()          # tangential position error of each planet's pin [m] (carrier geometry)
+
+    def per_planet(self, name) -> np.ndarray:
+        """``B_sp``, ``B_rp``, ``E_sp`` or ``E_rp`` as one value per planet [m]."""
+        return np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (self.n_planets,)).copy()
+
+    @property
+    def B_nominal(self) -> float:
+        """The sun-mesh half backlash [m] (the mean over planets when they differ): the length
+        scale of dimensionless forces."""
+        return float(np.mean(self.per_planet("B_sp")))
 
     def __post_init__(self):
         n = self.n_planets
@@ -276,9 +288,16 @@ class MeshParameters:
         for name in ("c_sp", "c_rp"):
             check_range(f"mesh.{name}", getattr(self, name), 0, 1e9, unit="N s/m")
         for name in ("B_sp", "B_rp", "E_sp", "E_rp"):
-            check_range(f"mesh.{name}", getattr(self, name), 0, 1e-2, unit="m")
+            v = getattr(self, name)
+            if isinstance(v, (list, tuple, np.ndarray)):
+                object.__setattr__(self, name, _per_planet(f"mesh.{name}", v, n, 0, 1e-2, unit="m"))
+            else:
+                check_range(f"mesh.{name}", v, 0, 1e-2, unit="m")
         check_range("mesh.stiffness_amplitude_ratio", self.amplitude_ratio, 0, 1.9)
         check_int("mesh.stiffness_harmonics", self.n_harmonics, 0, 50)
         for name in ("phase_sp", "phase_rp", "error_phase_sp", "error_phase_rp"):
             v = getattr(self, name)
             object.__setattr__(self, name, _per_planet(f"mesh.{name}", v if len(v) else 0.0, n))
+        v = self.pin_errors
+        object.__setattr__(self, "pin_errors", _per_planet("mesh.pin_position_error_um", v if len(v) else 0.0, n,
+                                                           -1e-3, 1e-3, unit="m"))

@@ -215,7 +215,8 @@ def linear_periodic_guess(system):
     C = system.damping_matrix
     M = system.M
     # static part: x = G q + d (1 - cos w t) - e(t); the mean of d (1 - cos) is d
-    q0, *_ = np.linalg.lstsq(K, system.torque - system.H @ (a.kmean * a.crack), rcond=None)
+    static = a.crack + (a.offset if a.offset is not None else 0.0)
+    q0, *_ = np.linalg.lstsq(K, system.torque - system.H @ (a.kmean * static), rcond=None)
     # first harmonic: e = E sin(w t + phi) = Im(E e^{i phi} e^{i w t}); crack part -d cos(w t)
     exc = a.eamp * (a.ecos + 1j * a.esin) / 1j + a.crack     # complex amplitude of (e - d cos w t) ~ e^{i w t}
     rhs = system.H @ ((a.kmean + 1j * w * a.damp) * exc)

@@ -15,7 +15,8 @@ from matplotlib.figure import Figure
 from .spectrum import amplitude_spectrum
 
 __all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves", "plot_speed_sweep",
-           "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_diagnosis", "plot_stability_map"]
+           "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_diagnosis", "plot_stability_map",
+           "plot_roc", "plot_pod"]
 
 
 def _axes(ax, shape, figsize, **kw):
@@ -344,4 +345,60 @@ def plot_stability_map(smap, ax=None):
             first = False
     ax.set(xlabel="sun speed [r/min]", ylabel=smap.parameter,
            title=f"stability map ({smap.kind}): black = tongue boundary |mu| = 1; dotted: h f_m = f_i + f_j [Hz]")
+    return fig
+
+
+def _top_detectors(ds, condition, crack_model, n):
+    """The ``n`` detectors with the largest AUC at (condition, crack model)."""
+    a = ds.auc.sel(condition=condition, crack_model=crack_model).values
+    order = np.argsort(np.where(np.isfinite(a), -a, np.inf))
+    return [str(ds.detector.values[i]) for i in order[:n]]
+
+
+def plot_roc(result, condition=None, crack_model=None, detectors=4, ax=None):
+    """ROC curves (false-alarm rate on a log axis) of the best ``detectors`` by AUC, with their
+    bootstrap 95 % bands, for one operating condition and crack model (default: the first)."""
+    ds = result.dataset
+    c = ds.condition.values[0] if condition is None else condition
+    m = ds.crack_model.values[0] if crack_model is None else crack_model
+    fig, axs = _axes(ax, (1, 1), (6.4, 4.6))
+    ax = axs[0, 0]
+    f = ds.far_grid.values[1:]
+    for det in _top_detectors(ds, c, m, detectors):
+        sub = ds.sel(detector=det, condition=c, crack_model=m)
+        line, = ax.plot(f, sub.roc_tpr.values[1:], label=f"{det} (AUC {float(sub.auc):.3f})")
+        ax.fill_between(f, sub.roc_lo.values[1:], sub.roc_hi.values[1:], color=line.get_color(), alpha=0.15, lw=0)
+    ax.plot(f, f, ":", color="0.5", label="chance")
+    ax.set_xscale("log")
+    ax.set_xlabel("false-alarm rate")
+    ax.set_ylabel("probability of detection (all studied lengths)")
+    ax.set_title(f"ROC, {c:g} % torque, {m} (bands: bootstrap 95 %)")
+    ax.legend(fontsize=8, loc="upper left")
+    return fig
+
+
+def plot_pod(result, far=None, detectors=4):
+    """POD against crack length at false-alarm rate ``far`` (default: the first), a panel per
+    (condition, crack model), the best ``detectors`` by AUC with Wilson 95 % intervals and the
+    0.9 level."""
+    ds = result.dataset
+    f = float(ds.far.values[0]) if far is None else float(far)
+    panels = [(c, m) for c in ds.condition.values for m in ds.crack_model.values]
+    fig = Figure(figsize=(5.2 * len(panels), 4.2), layout="constrained")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    L = ds.length_mm.values
+    for ax, (c, m) in zip(axes, panels):
+        for det in _top_detectors(ds, c, m, detectors):
+            sub = ds.sel(detector=det, condition=c, crack_model=m, far=f)
+            p = sub.pod.values
+            err = np.vstack([p - sub.pod_lo.values, sub.pod_hi.values - p])
+            a9 = float(sub.a90)
+            ax.errorbar(L, p, yerr=err, marker="o", capsize=3,
+                        label=f"{det} (a90 {'not reached' if not math.isfinite(a9) else f'{a9:.1f} mm'})")
+        ax.axhline(0.9, ls="--", color="0.4", lw=1)
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("crack length [mm]")
+        ax.set_ylabel(f"POD at false-alarm rate {f:g}")
+        ax.set_title(f"{c:g} % torque, {m}", fontsize=10)
+        ax.legend(fontsize=7, loc="lower right")
     return fig

@@ -230,7 +230,7 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     dec = pass_mean["sun"][0] < others["sun"] and np.sign(pass_mean["sun"][0]) == np.sign(others["sun"])
     inc = pass_mean["ring"][0] > others["ring"] and np.sign(pass_mean["ring"][0]) == np.sign(others["ring"])
     s60 = System.from_config(c60, warn=False)
-    past = 2 * float(np.max(np.abs(s60.arrays.crack))) / c60.mesh.B_sp
+    past = 2 * float(np.max(np.abs(s60.arrays.crack))) / c60.mesh.B_nominal
     rep.claims.append(Claim("Fig. 11: five peaks per revolution, a sharp change when planet 1 passes",
                             "an apparent decrease (sun side) and an increase (ring side) at planet 1's pass",
                             "mean signal during each planet's pass [kN], sun side: "

@@ -35,7 +35,8 @@ import numpy as np
 
 from .errors import ConfigError, check_range
 
-__all__ = ["Sensor", "SensorSignals", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times"]
+__all__ = ["Sensor", "SensorSignals", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times",
+           "speed_fluctuation"]
 
 
 def hann_weight(delta, width):
@@ -189,3 +190,55 @@ class SensorSignals:
         figure (:func:`epicycle.plotting.plot_sensor`)."""
         from .plotting import plot_sensor
         return plot_sensor(self, revolutions=revolutions, ax=ax)
+
+
+def speed_fluctuation(x, fs, t0, tach_times, amplitude, frequency, phase=0.0):
+    """A record taken at constant speed, re-timed as if the speed fluctuated within it.
+
+    The speed is r(t) = 1 + a sin(2 pi f_p (t - t0) + phi) times the nominal, so the shaft angle the
+    nominal record shows at time tau is reached at the time t with
+    tau(t) = t + a / (2 pi f_p) (cos phi - cos(2 pi f_p (t - t0) + phi)).  The new record samples
+    x(tau(t_n)) on the same grid t_n = t0 + n / fs (cubic interpolation) for every t_n whose tau
+    lies inside the nominal record, and the tach follows: pulse k moves to tau^-1(p_k).  This is a
+    kinematic model of the fluctuation: the dynamics are those of the nominal speed (valid while
+    the fluctuation is slow against the mesh and resonance frequencies).
+
+    Parameters
+    ----------
+    x : ndarray
+        Nominal record [any unit], sampled at ``fs`` [Hz] from ``t0`` [s].
+    tach_times : ndarray
+        Nominal once-per-revolution pulse times [s].
+    amplitude : float
+        a, the relative speed amplitude (0.02 = +/- 2 %); |a| < 0.5.
+    frequency : float
+        f_p [Hz], the fluctuation's frequency (> 0).
+    phase : float
+        phi [rad].
+
+    Returns
+    -------
+    (x_new, tach_new)
+    """
+    from scipy.interpolate import CubicSpline
+
+    from .errors import SignalError
+    if not (0 <= amplitude < 0.5 and frequency > 0):
+        raise SignalError(f"speed fluctuation: amplitude {amplitude!r} (accepted: [0, 0.5)) and frequency "
+                          f"{frequency!r} Hz (accepted: > 0)")
+    x = np.asarray(x, dtype=float)
+    t = t0 + np.arange(x.size) / fs
+    w = 2 * np.pi * frequency
+
+    def tau(tt):
+        return tt + amplitude / w * (math.cos(phase) - np.cos(w * (tt - t0) + phase))
+    tn = tau(t)
+    keep = tn <= t[-1]
+    x_new = CubicSpline(t, x)(tn[keep])
+    p = np.asarray(tach_times, dtype=float)
+    grid = np.linspace(t[0], t[-1], 20 * x.size // max(1, int(fs / (4 * frequency))) + 64) \
+        if amplitude > 0 else t
+    grid = np.union1d(grid, t[::max(1, x.size // 4096)])
+    p_new = np.interp(p, tau(grid), grid)                 # tau is increasing: invert by interpolation
+    t_end = t[0] + (np.count_nonzero(keep) - 1) / fs
+    return x_new, p_new[(p >= tau(t[0])) & (p_new <= t_end)]

@@ -35,7 +35,10 @@ CHECKSUM_LEN = 16           # hex characters of the per-case BLAKE2b digest (8 b
 
 
 def spec_digest(spec) -> str:
-    """SHA-256 of everything in a :class:`~epicycle.sweep.SweepSpec` that decides its results."""
+    """SHA-256 of everything in a :class:`~epicycle.sweep.SweepSpec` (or a spec with a
+    ``digest_content()`` method, such as :class:`~epicycle.detect.StudySpec`) that decides its results."""
+    if hasattr(spec, "digest_content"):
+        return hashlib.sha256(dumps(spec.digest_content(), sort_keys=True).encode()).hexdigest()
     content = {"base": spec.base.to_toml(), "axes": spec.axes, "cases": list(spec.cases),
                "random": {k: list(v) for k, v in sorted(spec.random.items())}, "seed": spec.seed,
                "samples": spec.samples, "revolutions": spec.revolutions, "fs_hz": spec.fs,

@@ -85,3 +85,13 @@ def test_results_number_markers_are_all_known():
     assert same == text and not changed
     with pytest.raises(SystemExit, match="unknown"):
         rn.substitute(text + "<!-- v:no_such_value -->1<!-- /v -->", values)
+
+
+@pytest.mark.slow
+def test_results_detection_section_matches_the_study():
+    """docs/results.md's detection section from a fresh run of docs/studies/fan2016_detection.toml
+    (2,176 cases, about 15 minutes on 2 cores)."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "detection_results.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=5400).returncode == 0

@@ -31,6 +31,11 @@ CASES = {
     "paper": {"model.formulation": "paper", "crack.length_mm": 30.0},
     "phased": {"mesh.error_phase_sun_planet_deg": [0.0, 72.0, 144.0, 216.0, 288.0],
                "mesh.stiffness_phase_ring_planet_deg": [0.0, 10.0, 20.0, 30.0, 40.0], "mesh.stiffness_harmonics": 6},
+    "scatter": {"mesh.pin_position_error_um": [5.0, -3.0, 0.0, 2.0, 0.0],
+                "mesh.half_backlash_sun_planet_um": [8.0, 9.0, 10.0, 11.0, 12.0],
+                "mesh.error_amplitude_ring_planet_um": [5.0, 6.0, 7.0, 8.0, 9.0]},
+    "scatter-compliant": {"mesh.pin_position_error_um": [5.0, -3.0, 0.0, 2.0, 0.0], "crack.model": "compliant-post",
+                          "crack.length_mm": 40.0},
 }
 
 

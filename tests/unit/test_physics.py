@@ -126,3 +126,27 @@ def test_post_inertia_is_the_prescribed_motion_of_the_cracked_planet(fan):
     assert not np.any(off.inertial_forcing)
     compliant = System.from_config(cfg.replace({"crack.model": "compliant-post"}), warn=False)
     assert not np.any(compliant.inertial_forcing)
+
+
+def test_a_pin_position_error_shifts_load_by_the_mesh_stiffness(fan):
+    """Static load sharing with planet 1's pin 5 um ahead (mesh.pin_position_error_um): the pin
+    error acts as a static carrier rotation e / r_c of that planet alone, so its meshes carry the
+    extra deflection and the others share the difference; the total sun-mesh force still balances
+    the input torque (T_D / r_bs).  Checked against an independent solve of K q = T - H k d0."""
+    from epicycle.equations import System, static_equilibrium
+    cfg = fan.replace({"operating.input_torque_percent": 200.0})
+    base = System.from_config(cfg, warn=False)
+    e = np.array([5.0, 0.0, 0.0, 0.0, 0.0]) * 1e-6
+    pin = System.from_config(cfg.replace({"mesh.pin_position_error_um": (e * 1e6).tolist()}), warn=False)
+    q0, F0 = static_equilibrium(base)
+    q1, F1 = static_equilibrium(pin)
+    N = 5
+    d0 = np.zeros(2 * N)
+    d0[[0, N]] = pin.G[[0, N], 1] * e[0] / pin.train.r_c
+    K = pin.H @ (pin.arrays.kmean[:, None] * pin.G)
+    q_ind, *_ = np.linalg.lstsq(K, pin.torque + pin.H @ (pin.arrays.kmean * (pin.arrays.blash - d0)), rcond=None)
+    F_ind = pin.arrays.kmean * (pin.G @ q_ind + d0 - pin.arrays.blash)
+    np.testing.assert_allclose(F1, F_ind, rtol=1e-9)
+    assert F1[0] != pytest.approx(F0[0], rel=1e-3)               # planet 1's sun mesh load changes
+    np.testing.assert_allclose(F1[:N].sum(), F0[:N].sum(), rtol=1e-9)   # the torque balance holds
+    np.testing.assert_allclose(F1[1], F1[2], rtol=1e-12)             # the sound planets alike
