@@ -94,7 +94,9 @@ def _element(j, y, n, width, gidx, P, work, s, c, omega):
         v += P[j, GVAL + k] * y[n + gidx[j, k]]
     g3 = 3 * gidx[j, width]
     # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
-    x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1] + P[j, OFFSET]
+    x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
+    if P[j, OFFSET] != 0.0:          # a branch, so that trains without pin errors keep their arithmetic
+        x += P[j, OFFSET]
     v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
     kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
     return x, v, kt

@@ -138,7 +138,7 @@ def _parser():
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
 
-    p = sub.add_parser("detect", help="detection study: ROC, POD and the 90 % detectable crack length under scatter")
+    p = sub.add_parser("detect", help="detection study: ROC, POD and the 90 %% detectable crack length under scatter")
     p.add_argument("spec", metavar="SPEC", help="study spec TOML (docs/detection.md)")
     p.add_argument("--out", metavar="DIR", required=True, help="directory for study.zarr, detection.nc, figures, tables")
     p.add_argument("--resume", action="store_true", help="continue an interrupted study: run only missing cases")

@@ -404,21 +404,27 @@ def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False
     stored case's checksum and recomputes the damaged ones) on the case runner; returns the store's
     Dataset (:func:`open_study`)."""
     from .runner import run_cases
-    from .sweep_store import StoreLock, create_store, spec_digest, verify
+    from .sweep_store import StoreLock, clear_damaged_chunks, create_store, open_group, spec_digest, verify
     store = str(store)
     with StoreLock(store):
         if Path(store).exists():
             if not resume:
                 raise ConfigError(f"study store {store!r}: exists (resume it with --resume, or write another store)")
-            have = open_study(store, check=False)
+            try:                                   # the attributes only: damaged chunks are repaired below
+                attrs = dict(open_group(store).attrs)
+            except Exception as exc:  # noqa: BLE001 - any reader failure: not a study store
+                raise ConfigError(f"study store {store!r}: not readable ({type(exc).__name__}); remove it to start "
+                                  "again") from None
             from . import __version__
-            if have.attrs.get("spec_sha256") != spec_digest(spec) or have.attrs.get("epicycle_version") != __version__:
+            if attrs.get("spec_sha256") != spec_digest(spec) or attrs.get("epicycle_version") != __version__:
                 raise ConfigError(f"study store {store!r}: made by another study spec or epicycle version, "
                                   "cannot resume it with this one")
         else:
             template = _template(spec)
             create_store(store, template, {v: {"chunks": (min(_CHUNK, spec.n_cases),)} for v in template.data_vars})
-        flags, _ = verify(store, (spec.n_cases,), _variables(spec))
+        flags, damaged = verify(store, (spec.n_cases,), _variables(spec))
+        if damaged:
+            clear_damaged_chunks(store, damaged)
         todo = [int(i) for i in np.flatnonzero(flags == 0)]
         cases = [spec.case(i) for i in todo]
 

@@ -373,7 +373,7 @@ def plot_roc(result, condition=None, crack_model=None, detectors=4, ax=None):
     ax.set_xlabel("false-alarm rate")
     ax.set_ylabel("probability of detection (all studied lengths)")
     ax.set_title(f"ROC, {c:g} % torque, {m} (bands: bootstrap 95 %)")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="lower right")
     return fig
 
 

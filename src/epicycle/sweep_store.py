@@ -235,3 +235,25 @@ def verify(store, shape, names):
             damaged.append((idx, *bad))
             flags[idx] = 0
     return flags, damaged
+
+
+def clear_damaged_chunks(store, damaged):
+    """Rewrite, with the variable's fill value, every chunk that holds a damaged case of a damaged
+    variable (``damaged`` as :func:`verify` returns it), so that the cases can be written again
+    into a store whose chunks hold several cases (a write into a chunk reads it first, and a
+    truncated chunk cannot be read).  Every case of such a chunk was flagged by :func:`verify`,
+    since none of its values could be read or matched its checksum; a 1-D ``case`` layout."""
+    import zarr
+    g = zarr.open_group(str(store), mode="r+", zarr_format=2, use_consolidated=False)
+    todo = {}
+    for idx, var, _ in damaged:
+        for name in str(var).split(", "):
+            if name in g:
+                todo.setdefault(name, set()).add(int(idx[0]))
+    for name, cases in sorted(todo.items()):
+        arr = g[name]
+        size, n = arr.chunks[0], arr.shape[0]
+        fill = arr.fill_value if arr.fill_value is not None else 0
+        for c in sorted({i // size for i in cases}):
+            a, b = c * size, min((c + 1) * size, n)
+            arr[a:b] = np.full(b - a, fill, dtype=arr.dtype)

@@ -221,3 +221,22 @@ def test_sigkills_lose_no_case_and_repeat_none(tmp_path):
     assert (ds.done.values == 1).all()
     for v in DETECTORS + ("periodicity",):
         np.testing.assert_array_equal(ds[v].values, ref[v].values, err_msg=v)
+
+
+def test_a_truncated_chunk_is_found_and_its_cases_recomputed(tmp_path):
+    spec = load_study(_spec(tmp_path))
+    ref = run_study(spec, tmp_path / "ref.zarr", workers=1, progress=False)
+    import shutil
+    store = tmp_path / "t.zarr"
+    shutil.copytree(tmp_path / "ref.zarr", store)
+    (store / "fc" / "0").write_bytes((store / "fc" / "0").read_bytes()[:7])
+    from epicycle.sweep_store import verify
+    flags, damaged = verify(store, (spec.n_cases,), spec.detectors + ("periodicity", "message", "seconds"))
+    assert damaged and {d[1] for d in damaged} == {"fc"} and (flags == 0).all()
+    ds = run_study(spec, store, workers=1, progress=False, resume=True)
+    assert ds.attrs["last_run_cases"] == spec.n_cases
+    for v in DETECTORS:
+        np.testing.assert_array_equal(ds[v].values, ref[v].values, err_msg=v)
+    other = load_study(_spec(tmp_path, SMALL.replace("seed = 3", "seed = 4"), "other.toml"))
+    with pytest.raises(ConfigError, match="another study spec"):
+        run_study(other, store, workers=1, progress=False, resume=True)

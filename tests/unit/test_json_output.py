@@ -79,3 +79,15 @@ def test_stability_map(capsys, tmp_path):
     d = _json(capsys, "stability-map", "--speeds", "12000:14000:3", "--values", "0,0.6", "--workers", "1",
               "--no-progress", "--out-dir", str(tmp_path))
     assert d["cells"] == 6 and d["unstable_cells"] >= 1 and d["largest_multiplier"] > 1
+
+
+def test_detect_json_is_strict_and_names_its_nulls(capsys, tmp_path):
+    """A tiny study (4 healthy, 2 cracked at one length): a90 may be unreached (NaN in the
+    dataset): the JSON says null with a reason, never NaN."""
+    spec = tmp_path / "d.toml"
+    spec.write_text('[base]\npreset = "fan2016"\n[study]\nhealthy = 4\ncracked = 2\nlengths_mm = [2.5]\n'
+                    'revolutions = 2\n[detect]\nbootstrap = 10\n')
+    d = _json(capsys, "detect", str(spec), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress")
+    assert d["cases"] == 6 and d["failed"] == 0 and len(d["best"]) == 2
+    assert set(d["census"]) == {"50 % healthy", "50 % imposed-shift"}
+    assert all(r["auc"] is not None for r in d["best"])

@@ -4,6 +4,7 @@ streamed computations equal their whole-record definitions.  Analytic/property t
 import tracemalloc
 
 import numpy as np
+import pytest
 import scipy.fft
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -115,3 +116,25 @@ def test_working_memory_does_not_grow_with_the_record():
     for a, b in zip(small, large):
         assert b <= 1.1 * a + 2 ** 20, (small, large)      # 4x the record, the same working memory
         assert b < 32 * 2 ** 20 < record * 4, (large, record)       # and far below a copy of a long record
+
+
+def test_speed_fluctuation_retimes_a_tone_and_its_tach_exactly():
+    """epicycle.sensor.speed_fluctuation (detection studies' speed profile): a tone at shaft order
+    132 of a 5.84 Hz shaft, re-timed by a +/- 2 % profile at 1 Hz, equals sin(2 pi 132 f_c tau(t))
+    with tau(t) = t + a / w (cos phi - cos(w t + phi)); the tach pulses move to tau^-1(p_k)."""
+    from epicycle.sensor import speed_fluctuation
+    fs, fc, a, f_p, phi = 20000.0, 5.84, 0.02, 1.0, 0.3
+    t = np.arange(40000) / fs
+    x = np.sin(2 * np.pi * 132 * fc * t)
+    p = np.arange(0, 2, 1 / fc)
+    xn, pn = speed_fluctuation(x, fs, 0.0, p, a, f_p, phi)
+    w = 2 * np.pi * f_p
+    tt = np.arange(xn.size) / fs
+    tau = tt + a / w * (np.cos(phi) - np.cos(w * tt + phi))
+    assert xn.size <= x.size and np.max(np.abs(xn - np.sin(2 * np.pi * 132 * fc * tau))) < 1e-4   # cubic interpolation
+    tau_p = pn + a / w * (np.cos(phi) - np.cos(w * pn + phi))
+    np.testing.assert_allclose(tau_p, p[:pn.size], rtol=0, atol=1e-8)
+    same, tach = speed_fluctuation(x, fs, 0.0, p, 0.0, f_p)
+    np.testing.assert_allclose(same, x, rtol=0, atol=1e-12)
+    with pytest.raises(SignalError, match="amplitude"):
+        speed_fluctuation(x, fs, 0.0, p, 0.7, f_p)
