@@ -35,7 +35,7 @@ module                   owns
 ``reproduce``            every table and figure of the paper with verdicts; ``report``: the HTML page
 ``spectrum``             amplitude and order spectra, characteristic lines
 ``plotting``             figures (the only module that imports matplotlib)
-``cli``                  the ``epicycle`` command
+``cli``                  the ``epicycle`` command (``cli_parser``: its subcommands and flags)
 ======================== ========================================================================
 
 Quick start::
