@@ -89,13 +89,13 @@ def main():
     ap.add_argument("--study-dir", type=Path)
     ap.add_argument("--workers", type=int)
     args = ap.parse_args()
-    from epicycle.detect import detect, load_study, open_study
+    from epicycle.detect import detect, load_study
     spec = load_study(SPEC)
     with tempfile.TemporaryDirectory() as tmp:
         out = args.study_dir or Path(tmp)
         fresh = not (out / "study.zarr").exists()
         res = detect(spec, out, workers=args.workers, resume=not fresh, progress=True)
-        block = section(res, open_study(out / "study.zarr"))
+        block = section(res, res.study)
         if not args.check:
             for c in res.dataset.condition.values:
                 for m in res.dataset.crack_model.values:

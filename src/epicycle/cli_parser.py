@@ -30,6 +30,15 @@ def _crack_args(p):
     p.add_argument("--formulation", choices=["lagrange", "paper"], help="equations of motion (default lagrange)")
 
 
+def _store_run_args(p, what):
+    """--resume, --workers, --scheduler, --no-progress, --json of the commands that fill a store."""
+    p.add_argument("--resume", action="store_true", help=f"continue an interrupted {what}: run only missing cases")
+    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
+
 def _sensor_args(p):
     p.add_argument("--sensor-angle", type=float, metavar="DEG", help="sensor position on the ring [deg] (default 0)")
     p.add_argument("--noise-snr", type=float, metavar="DB", help="add white noise at this SNR [dB] to the sensor channels")
@@ -124,22 +133,14 @@ def build_parser():
     p.add_argument("spec", metavar="SPEC", help="sweep spec TOML (or the word 'status')")
     p.add_argument("store", nargs="?", metavar="STORE", help="with 'status': the store to inspect")
     p.add_argument("--out", metavar="STORE", help="Zarr store to write")
-    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep: run only missing cases")
+    _store_run_args(p, "sweep")
     p.add_argument("--retry-failed", action="store_true", help="with --resume: also rerun failed cases")
-    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--threads", action="store_true", help="one process with worker threads (debugging)")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("detect", help="detection study: ROC, POD and the 90 %% detectable crack length under scatter")
     p.add_argument("spec", metavar="SPEC", help="study spec TOML (docs/detection.md)")
     p.add_argument("--out", metavar="DIR", required=True, help="directory for study.zarr, detection.nc, figures, tables")
-    p.add_argument("--resume", action="store_true", help="continue an interrupted study: run only missing cases")
-    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--json", action="store_true")
+    _store_run_args(p, "study")
 
     p = sub.add_parser("indicators", help="gear condition indicators of a signal (TSA on the carrier, planetary methods)")
     p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV, WAV, MATLAB .mat (v5, v7.3) or HDF5")

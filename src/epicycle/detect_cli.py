@@ -34,8 +34,7 @@ def run_detect(args, print_result, check_out) -> int:
         for pop in ds.population.values:
             counts = ds.census.sel(condition=c, population=pop)
             census[f"{c:g} % {pop}"] = {str(v): int(n) for v, n in zip(ds.verdict.values, counts.values) if n}
-    from .detect import open_study
-    store = open_study(out / "study.zarr")
+    store = res.study
     failed = int((store.done.values == 2).sum())
     summary = {"cases": int(store.sizes["case"]), "failed": failed, "best": res.best(), "census": census,
                "files": files}

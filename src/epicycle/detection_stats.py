@@ -116,8 +116,9 @@ class DetectionResult:
     (the best detector per condition, crack model and false-alarm rate), ``.plot_roc()``,
     ``.plot_pod()`` (figures via :mod:`epicycle.plotting`), ``.to_netcdf()``, ``.to_csv()``."""
 
-    def __init__(self, dataset):
+    def __init__(self, dataset, study=None):
         self.dataset = dataset
+        self.study = study            # the study store's Dataset the statistics came from
 
     def best(self):
         """Rows (condition torque [%], crack model, far, detector, a90, a90_lo, a90_hi, AUC) of the
@@ -182,7 +183,7 @@ def detection_statistics(ds, false_alarm_rates=(0.01, 0.001), bootstrap=200, see
     import xarray as xr
 
     from .detect import PERIODICITY
-    DETECTORS = tuple(str(ds.attrs["detectors"]).split(","))
+    detectors = tuple(str(ds.attrs["detectors"]).split(","))
     rng = np.random.default_rng([seed, 7919])
     torques = [float(v) for v in np.atleast_1d(ds.attrs["condition_torque_percent"])]
     models = [s.split(" ", 1)[1] for s in str(ds.attrs["crack_model_meaning"]).split(", ")]
@@ -190,7 +191,7 @@ def detection_statistics(ds, false_alarm_rates=(0.01, 0.001), bootstrap=200, see
     cond, model, length = ds.condition.values, ds.crack_model.values, ds.length_mm.values
     lengths = np.unique(length[model > 0])
     fars = np.asarray(false_alarm_rates, dtype=float)
-    D, C, Mo, F, L, G = len(DETECTORS), len(torques), len(models) - 1, fars.size, lengths.size, FAR_GRID.size
+    D, C, Mo, F, L, G = len(detectors), len(torques), len(models) - 1, fars.size, lengths.size, FAR_GRID.size
     out = {k: np.full((D, C, Mo), np.nan) for k in ("auc", "auc_lo", "auc_hi")}
     roc = {k: np.full((D, C, Mo, G), np.nan) for k in ("roc_tpr", "roc_lo", "roc_hi")}
     pod = {k: np.full((D, C, Mo, F, L), np.nan) for k in ("pod", "pod_lo", "pod_hi")}
@@ -203,7 +204,7 @@ def detection_statistics(ds, false_alarm_rates=(0.01, 0.001), bootstrap=200, see
     for ci in range(C):
         hmask = done & (cond == ci) & (model == 0)
         n_h[ci] = int(hmask.sum())
-        for di, det in enumerate(DETECTORS):
+        for di, det in enumerate(detectors):
             x = ds[det].values
             h_raw = x[hmask & np.isfinite(x)]
             if h_raw.size < 2:
@@ -268,10 +269,10 @@ def detection_statistics(ds, false_alarm_rates=(0.01, 0.001), bootstrap=200, see
     data["n_healthy"] = (("condition",), n_h)
     data["n_cracked"] = (("condition", "crack_model", "length_mm"), n_c)
     data["census"] = (("condition", "population", "verdict"), census)
-    coords = {"detector": list(DETECTORS), "condition": torques, "crack_model": models[1:], "far": fars,
+    coords = {"detector": list(detectors), "condition": torques, "crack_model": models[1:], "far": fars,
               "length_mm": lengths, "far_grid": FAR_GRID, "population": ["healthy"] + models[1:],
               "verdict": list(PERIODICITY)}
     attrs = {"score": "two-sided robust z-score against the condition's healthy population",
              "bootstrap": int(bootstrap), "seed": int(seed), "study_toml": ds.attrs.get("study_toml", ""),
              "config_toml": ds.attrs.get("config_toml", ""), "epicycle_version": ds.attrs.get("epicycle_version", "")}
-    return DetectionResult(xr.Dataset(data, coords=coords, attrs=attrs))
+    return DetectionResult(xr.Dataset(data, coords=coords, attrs=attrs), study=ds)

@@ -236,9 +236,6 @@ def speed_fluctuation(x, fs, t0, tach_times, amplitude, frequency, phase=0.0):
     keep = tn <= t[-1]
     x_new = CubicSpline(t, x)(tn[keep])
     p = np.asarray(tach_times, dtype=float)
-    grid = np.linspace(t[0], t[-1], 20 * x.size // max(1, int(fs / (4 * frequency))) + 64) \
-        if amplitude > 0 else t
-    grid = np.union1d(grid, t[::max(1, x.size // 4096)])
-    p_new = np.interp(p, tau(grid), grid)                 # tau is increasing: invert by interpolation
+    p_new = np.interp(p, tn, t)                 # tau is increasing and smooth: invert on the sample grid
     t_end = t[0] + (np.count_nonzero(keep) - 1) / fs
     return x_new, p_new[(p >= tau(t[0])) & (p_new <= t_end)]
