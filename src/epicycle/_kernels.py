@@ -6,15 +6,21 @@ The model enters as flat arrays (built by :class:`epicycle.equations.System`, it
 name       shape   meaning
 ========== ======= ==============================================================================
 gidx       (m, w+1) columns 0..w-1: the DOFs that element j couples (w <= MAX_WIDTH; the
-                   elements are the 2N meshes, then N post springs for the compliant-post
-                   model); column w: its phase group
-P          (m, 14) per-mesh parameters, columns named by the constants below
+                   elements are the 2N meshes, then the model's other springs: N post
+                   springs of the torsional compliant-post model, the supports of the
+                   lateral model); column w: its phase group
+P          (m, 21) per-element parameters, columns named by the constants below
 PG         (g, 4)  per phase group: cos, sin of the stiffness phase; cos, sin of the error phase
 Minv       (n, n)  inverse mass matrix
 torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carrier)
 fcos       (n,)    amplitudes of generalised forces ~ cos(omega t) (the post's inertial load, Eq. 16)
 nharm      int     number of odd harmonics of Eq. (9)
 omega      float   mesh angular frequency [rad/s]
+Bptr       (r, 3)  sparse acceleration operator, row k: entries Bptr[k,0]..Bptr[k,1]-1 act on the
+                   generalised forces (M^-1), Bptr[k,1]..Bptr[k,2]-1 on the state y (a constant
+                   linear part A y: the lateral model's supports, A = -M^-1 [K_s, C_s]);
+                   r = 0: none, the dense Minv is used (the torsional model)
+Bidx, Bval (nnz,)  its column indices (into the forces, or into y) and values
 ========== ======= ==============================================================================
 
 Columns of P: GVAL..GVAL+w-1 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t) + offset); HVAL.. =
@@ -45,9 +51,9 @@ def njit(**kw):
 
 SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
 FREE = 2        # contact state 'decided by the deflection' (see rhs)
-MAX_WIDTH = 4   # DOFs one element may couple (4: a sun mesh with a compliant post)
-GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK, OFFSET = 0, 4, 8, 9, 10, 11, 12, 13, 14
-N_COLUMNS = 15
+MAX_WIDTH = 7   # DOFs one element may couple (7: a mesh of the lateral model)
+GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK, OFFSET = 0, 7, 14, 15, 16, 17, 18, 19, 20
+N_COLUMNS = 21
 INV_ODD = 1.0 / (2.0 * np.arange(64) + 1.0)   # 1/h for the odd harmonics h = 1, 3, 5, ...
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Solving ODE I, II.5)
@@ -124,7 +130,7 @@ def _elastic(x, b, state):
 
 
 @njit(cache=True)
-def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, dy, work, qdd, Kt=None, state=None, xv=None):
+def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, dy, work, qdd, Kt=None, state=None, xv=None):
     """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
 
     ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
@@ -168,6 +174,16 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, dy, work, qdd, Kt=N
         f = kt * fe + P[j, DAMP] * v
         for k in range(width):
             qdd[gidx[j, k]] -= P[j, HVAL + k] * f
+    if Bptr.shape[0] > 0:                  # sparse operator with a linear part (lateral model)
+        for k in range(n):
+            acc = 0.0
+            for e in range(Bptr[k, 0], Bptr[k, 1]):
+                acc += Bval[e] * qdd[Bidx[e]]
+            for e in range(Bptr[k, 1], Bptr[k, 2]):
+                acc += Bval[e] * y[Bidx[e]]
+            dy[k] = y[n + k]
+            dy[n + k] = acc
+        return
     for k in range(n):
         acc = 0.0
         for i in range(n):
@@ -295,7 +311,7 @@ def _dense(out, y, ynew, k1, k7, r5, h, th):
 
 @njit(cache=True)
 def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events,
-                 gidx, P, PG, Minv, torque, fcos, nharm, omega):
+                 gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval):
     """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
 
     Error norm: RMS of err_i / (atol + rtol max(|y_i|, |y_new_i|)).  With ``fixed_step``
@@ -336,7 +352,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     use_events = events and not fixed_step
     t = t0
     h = min(h0, t_end - t0)
-    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, k1, work, qdd, None, state, xv0)
+    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k1, work, qdd, None, state, xv0)
     stats[2] += 1
     if use_events:
         for e in range(m):
@@ -364,22 +380,22 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         # one Dormand-Prince step from (t, y) with k1 = f(t, y) (inlined: a call costs ~25 %)
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
-        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k2, work, qdd, None, state)
+        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k2, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k3, work, qdd, None, state)
+        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k3, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k4, work, qdd, None, state)
+        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k4, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k5, work, qdd, None, state)
+        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k5, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-        rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k6, work, qdd, None, state)
+        rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k6, work, qdd, None, state)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
-        rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, k7, work, qdd, None, state, xv1)
+        rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k7, work, qdd, None, state, xv1)
         for i in range(nn):
             err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
@@ -425,7 +441,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                     if th_e[e] <= th_ev + 1e-6:
                         state[e] = ns_e[e]
                         stats[3] += 1
-                rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, k1, work, qdd, None, state, xv0)
+                rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k1, work, qdd, None, state, xv0)
                 stats[2] += 1
             else:
                 t = t_new
@@ -443,7 +459,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                             state[e] = ce
                             changed = True
                     if changed:
-                        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, k1, work, qdd, None, state, xv0)
+                        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k1, work, qdd, None, state, xv0)
                         stats[2] += 1
             where, code = _check_state(y, n, max_dev)
             if where >= 0:
@@ -469,7 +485,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
 
 @njit(cache=True)
 def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
-              gidx, P, PG, Minv, torque, fcos, nharm, omega):
+              gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval):
     """Classical fixed-step RK4 with cubic Hermite output at ``t_out``; same returns as dopri5_solve."""
     nn = y0.size
     n = nn // 2
@@ -486,7 +502,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
-    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, f0, work, qdd)
+    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, f0, work, qdd)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -503,16 +519,16 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         hh = min(h, t_end - t)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k2, work, qdd, None)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k2, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k3, work, qdd, None)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k3, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
-        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, k4, work, qdd, None)
+        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k4, work, qdd, None)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, f1, work, qdd, None)
+        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, f1, work, qdd, None)
         stats[2] += 4
         stats[0] += 1
         t_new = t + hh
@@ -539,7 +555,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
 
 
 @njit(cache=True)
-def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm, omega):
+def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval):
     """State and monodromy matrix over [t0, t0 + T] by classical RK4 on the variational equations.
 
     Integrates y' = f(t, y) and Phi' = J(t, y) Phi, Phi(t0) = I, with J = [[0, I], [-Minv Kt, Cd]]
@@ -575,7 +591,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     ys[i] = y[i] + fac * h * ky[stage - 1, i]
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
-            rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, dy, work, qdd, Kt)
+            rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, dy, work, qdd, Kt)
             for i in range(nn):
                 ky[stage, i] = dy[i]
             for a in range(n):
@@ -584,6 +600,11 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     for c in range(n):
                         acc -= Minv[a, c] * Kt[c, b]
                     A[a, b] = acc
+            if Bptr.shape[0] > 0:          # the linear part's stiffness block (its damping is in Cd)
+                for a in range(n):
+                    for e in range(Bptr[a, 1], Bptr[a, 2]):
+                        if Bidx[e] < n:
+                            A[a, Bidx[e]] += Bval[e]
             for i in range(n):
                 for j in range(nn):
                     kP[stage, i, j] = Ps[n + i, j]

@@ -40,6 +40,10 @@ def _load(args, base=None):
         changes["crack.model"] = args.crack_model
     if getattr(args, "formulation", None):
         changes["model.formulation"] = args.formulation
+    if getattr(args, "model", None):
+        changes["model.type"] = args.model
+    if getattr(args, "sensor", None):
+        changes["sensor.kind"] = args.sensor
     options = [("duration", "solver.duration_s"), ("lead_time", "solver.lead_time_s"),
                ("method", "solver.method"), ("rtol", "solver.rtol"), ("sensor_angle", "sensor.angle_deg"),
                ("noise_snr", "sensor.noise_snr_db"), ("seed", "sensor.seed"),
@@ -479,7 +483,7 @@ def _cmd_preset(args):
     from .config import load_preset, preset_names, preset_text
     if args.action == "list":
         items = [{"name": n, "description": load_preset(n).description} for n in preset_names()]
-        _print(items, args.json, "\n".join(f"{i['name']:14s} {i['description']}" for i in items))
+        _print(items, args.json, "\n".join(f"{i['name']:16s} {i['description']}" for i in items))
     else:
         print(preset_text(args.name), end="")
     return 0

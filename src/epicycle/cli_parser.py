@@ -15,6 +15,9 @@ def _source_args(p):
     g = p.add_mutually_exclusive_group()
     g.add_argument("--preset", default=None, help="built-in preset (default fan2016; see 'epicycle preset list')")
     g.add_argument("--config", default=None, metavar="FILE", help="TOML configuration file")
+    p.add_argument("--model", choices=["torsional", "lateral"],
+                   help="model family (default: the configuration's model.type, torsional; lateral: the "
+                        "translational-rotational model with its [lateral] section or the fan2016_lateral values)")
 
 
 def _operating_args(p):
@@ -43,6 +46,9 @@ def _sensor_args(p):
     p.add_argument("--sensor-angle", type=float, metavar="DEG", help="sensor position on the ring [deg] (default 0)")
     p.add_argument("--noise-snr", type=float, metavar="DB", help="add white noise at this SNR [dB] to the sensor channels")
     p.add_argument("--seed", type=int, help="noise seed (default 0)")
+    p.add_argument("--sensor", choices=["mesh-force", "accelerometer"],
+                   help="mesh-force: the window sum of mesh forces [N] (default); accelerometer: the housing "
+                        "acceleration [m/s^2] (lateral model)")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,7 +1,8 @@
 """Configurations: TOML files, presets, validation, and the objects they build.
 
 A configuration is a TOML document with the sections ``[meta] [gears] [masses] [mesh]
-[operating] [crack] [model] [solver] [sensor]``; the presets in ``epicycle/presets`` use the same schema a
+[operating] [crack] [model] [lateral] [solver] [sensor]`` (``[lateral]`` only with ``model.type =
+"lateral"``); the presets in ``epicycle/presets`` use the same schema a
 user writes (``epicycle preset show fan2016`` prints one to start from).  Keys carry their unit.
 Every value is checked here, and a bad one raises a one-line
 :class:`~epicycle.errors.ConfigError` naming ``section.key`` and the accepted range.
@@ -28,6 +29,8 @@ from .options import METHODS, PeriodicOptions, SolverOptions
 from .train import GearTrain
 
 __all__ = ["Config", "load_config", "load_preset", "preset_names", "preset_text"]
+
+MODEL_TYPES = ("torsional", "lateral")
 
 _NUM, _INT, _STR, _BOOL, _LIST = "number", "whole number", "string", "boolean", "number or list"
 
@@ -66,6 +69,7 @@ SCHEMA = {
     "sensor": {
         "angle_deg": (_NUM, -3600, 3600, "deg"), "width_deg": (_NUM, 0.1, 360, "deg"),
         "noise_snr_db": (_NUM, -40, 200, "dB"), "seed": (_INT, 0, 2 ** 32 - 1), "fs_hz": (_NUM, 1, 1e8, "Hz"),
+        "kind": (_STR,), "path_mass_kg": (_NUM, 1e-6, 1e6, "kg"), "terms": ("list of strings",),
     },
     "operating": {
         "sun_speed_rpm": (_NUM, 1e-3, 1e6, "r/min"), "input_torque_Nm": (_NUM, 0, 1e8, "N m"),
@@ -79,7 +83,16 @@ SCHEMA = {
         "post_damping_ratio": (_NUM, 0, 1), "post_stiffness_N_per_m": (_NUM, 1.0, 1e14, "N/m"),
         "post_inertia": (_BOOL,),
     },
-    "model": {"formulation": (_STR,)},
+    "model": {"formulation": (_STR,), "type": (_STR,)},
+    "lateral": {
+        "ring_kg": (_NUM, 1e-6, 1e6, "kg"), "ring_inertia_kgm2": (_NUM, 1e-12, 1e6, "kg m^2"),
+        "sun_bearing_N_per_m": (_NUM, 1.0, 1e14, "N/m"), "ring_bearing_N_per_m": (_NUM, 1.0, 1e14, "N/m"),
+        "carrier_bearing_N_per_m": (_NUM, 1.0, 1e14, "N/m"), "ring_torsional_N_m_per_rad": (_NUM, 1.0, 1e14, "N m/rad"),
+        "planet_bearing_radial_N_per_m": (_NUM, 1.0, 1e14, "N/m"),
+        "planet_bearing_tangential_N_per_m": (_NUM, 1.0, 1e14, "N/m"),
+        "sun_shaft_N_m_per_rad": (_NUM, 0, 1e14, "N m/rad"), "carrier_shaft_N_m_per_rad": (_NUM, 0, 1e14, "N m/rad"),
+        "support_damping_ratio": (_NUM, 0, 1), "carrier_speed_terms": (_BOOL,), "post_compliance_radial": (_BOOL,),
+    },
     "solver": {
         "method": (_STR,), "rtol": (_NUM, 1e-14, 0.1), "atol": (_NUM, 1e-20, 1e-2),
         "first_step_s": (_NUM, 1e-15, 1, "s"), "max_step_s": (_NUM, 1e-12, 1, "s"),
@@ -179,6 +192,8 @@ class Config:
     operating: OperatingPoint = field(init=False, repr=False)
     crack: CarrierCrack = field(init=False, repr=False)
     formulation: str = field(init=False)
+    model_type: str = field(init=False)
+    lateral: object = field(init=False, repr=False)     # LateralParameters with model.type = "lateral", else None
     solver: SolverOptions = field(init=False, repr=False)
     periodic: PeriodicOptions = field(init=False, repr=False)
     sensor: Sensor = field(init=False, repr=False)
@@ -208,15 +223,45 @@ class Config:
         if formulation not in ("lagrange", "paper"):
             raise ConfigError(f"model.formulation = {formulation!r}: not known (accepted: 'lagrange', 'paper')")
         object.__setattr__(self, "formulation", formulation)
+        model_type = d.get("model", {}).get("type", "torsional")
+        if model_type not in MODEL_TYPES:
+            raise ConfigError(f"model.type = {model_type!r}: not known (accepted: {', '.join(map(repr, MODEL_TYPES))})")
+        object.__setattr__(self, "model_type", model_type)
+        object.__setattr__(self, "lateral", self._build_lateral(d.get("lateral", {}), model_type, formulation))
         object.__setattr__(self, "solver", self._build_solver(d.get("solver", {})))
         object.__setattr__(self, "periodic", self._build_periodic(d.get("periodic", {})))
         sn = d.get("sensor", {})
         object.__setattr__(self, "sensor", Sensor(
             angle=math.radians(sn.get("angle_deg", 0.0)),
             width=math.radians(sn["width_deg"]) if "width_deg" in sn else None,
-            noise_snr_db=sn.get("noise_snr_db"), seed=sn.get("seed", 0), fs=sn.get("fs_hz")))
+            noise_snr_db=sn.get("noise_snr_db"), seed=sn.get("seed", 0), fs=sn.get("fs_hz"),
+            kind=sn.get("kind", "mesh-force"), path_mass=sn.get("path_mass_kg"),
+            terms=tuple(sn.get("terms", ("motion", "path")))))
+        if self.sensor.kind == "accelerometer" and model_type != "lateral":
+            raise ConfigError("sensor.kind = 'accelerometer': needs model.type = 'lateral' (the torsional model has "
+                              "no housing motion)")
 
     # ------------------------------------------------------------------ builders
+    @staticmethod
+    def _build_lateral(lt, model_type, formulation):
+        if model_type != "lateral":
+            if lt:
+                key = sorted(lt)[0]
+                raise ConfigError(f"lateral.{key}: only with model.type = 'lateral' (the torsional model has no "
+                                  "translational supports)")
+            return None
+        if formulation != "lagrange":
+            raise ConfigError(f"model.formulation = {formulation!r}: the lateral model is derived from energies "
+                              "(accepted with model.type = 'lateral': 'lagrange')")
+        from .lateral import LateralParameters
+        keys = {"ring_kg": "ring_mass", "ring_inertia_kgm2": "ring_inertia", "sun_bearing_N_per_m": "k_sun",
+                "ring_bearing_N_per_m": "k_ring", "carrier_bearing_N_per_m": "k_carrier",
+                "ring_torsional_N_m_per_rad": "k_ring_torsion", "planet_bearing_radial_N_per_m": "k_planet_radial",
+                "planet_bearing_tangential_N_per_m": "k_planet_tangential", "sun_shaft_N_m_per_rad": "k_sun_shaft",
+                "carrier_shaft_N_m_per_rad": "k_carrier_shaft", "support_damping_ratio": "support_damping_ratio",
+                "carrier_speed_terms": "carrier_speed_terms", "post_compliance_radial": "post_compliance_radial"}
+        return LateralParameters(**{keys[k]: v for k, v in lt.items()})
+
     @staticmethod
     def _build_mesh(m, train):
         N = train.n_planets

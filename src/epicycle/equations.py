@@ -48,6 +48,9 @@ class KernelParams(NamedTuple):
     fcos: np.ndarray
     nharm: int
     omega: float
+    Bptr: np.ndarray
+    Bidx: np.ndarray
+    Bval: np.ndarray
 
 
 class MeshArrays(NamedTuple):
@@ -82,6 +85,8 @@ class System:
     omega_m: float
     config: object = None
 
+    family = "torsional"
+
     @classmethod
     def from_config(cls, config, warn: bool = True) -> "System":
         """The model of a :class:`~epicycle.config.Config`: the one way the package builds a model.
@@ -90,6 +95,15 @@ class System:
         :class:`~epicycle.errors.EpicycleWarning`; analyses that build many models (the case runner)
         pass ``warn=False`` and keep the warnings in their results.
         """
+        if getattr(config, "model_type", "torsional") == "lateral":
+            from .lateral_system import assemble_lateral
+            system = assemble_lateral(config.train, config.mesh, config.operating, config.crack, config.lateral,
+                                      config, config.formulation)
+            if warn:
+                level = _caller_stacklevel()
+                for w in system.warnings:
+                    warnings.warn(w, EpicycleWarning, stacklevel=level)
+            return system
         return cls.assemble(config.train, config.mesh, config.operating, config.crack, config.formulation,
                             warn=warn, config=config)
 
@@ -127,20 +141,34 @@ class System:
     def params(self) -> KernelParams:
         """The packed arrays for :mod:`epicycle._kernels`."""
         a = self.arrays
-        width = 4 if self.compliant else 3
-        gidx, gval, hval = sparse_rows(self.G, self.H, width)
-        phases = np.stack([a.kcos, a.ksin, a.ecos, a.esin], axis=1)
+        rows = self.kernel_rows
+        G, H = self.G[rows], self.H[:, rows]
+        width = int(max(np.count_nonzero((G != 0) | (H.T != 0), axis=1).max(), 1))
+        gidx, gval, hval = sparse_rows(G, H, width)
+        phases = np.stack([a.kcos[rows], a.ksin[rows], a.ecos[rows], a.esin[rows]], axis=1)
         PG, group = np.unique(phases, axis=0, return_inverse=True)
         gidx = np.concatenate([gidx, group.reshape(-1, 1).astype(np.int64)], axis=1)
-        P = np.zeros((self.G.shape[0], _kernels.N_COLUMNS))
+        P = np.zeros((G.shape[0], _kernels.N_COLUMNS))
         P[:, _kernels.GVAL:_kernels.GVAL + width] = gval
         P[:, _kernels.HVAL:_kernels.HVAL + width] = hval
         for col, v in ((_kernels.KMEAN, a.kmean), (_kernels.KVAR, a.kvar), (_kernels.BLASH, a.blash),
                        (_kernels.DAMP, a.damp), (_kernels.EAMP, a.eamp), (_kernels.CRACK, a.crack),
                        (_kernels.OFFSET, _offset(a))):
-            P[:, col] = v
+            P[:, col] = v[rows]
         return KernelParams(np.ascontiguousarray(gidx), P, np.ascontiguousarray(PG), np.linalg.inv(self.M),
-                            self.torque, self.inertial_forcing, int(self.mesh.n_harmonics), self.omega_m)
+                            self.torque, self.inertial_forcing, int(self.mesh.n_harmonics), self.omega_m,
+                            *self.acceleration_operator())
+
+    @property
+    def kernel_rows(self) -> np.ndarray:
+        """The elements the kernels loop over (all of them here; the lateral model keeps its linear
+        supports out of the loop, in the constant part of :meth:`kernel_inverse_mass`)."""
+        return np.arange(self.G.shape[0])
+
+    def acceleration_operator(self):
+        """(Bptr, Bidx, Bval): the kernels' sparse acceleration operator; empty here (the dense M^-1
+        is used), see :mod:`epicycle._kernels` and the lateral model."""
+        return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
 
     @property
     def inertial_forcing(self) -> np.ndarray:
@@ -351,7 +379,7 @@ def warnings_for(system: System) -> list[str]:
     """Plain-text warnings about a system (also stored in results)."""
     out = list(system.train.radius_mismatches)
     p = system.arrays
-    if np.any(p.crack):
+    if np.any(p.crack[:system.n_meshes]):
         peak = 2 * np.max(np.abs(p.crack))
         blash = float(np.min(p.blash[p.crack != 0]))
         factor = peak / blash if blash > 0 else math.inf
@@ -360,6 +388,7 @@ def warnings_for(system: System) -> list[str]:
                 f"crack: the imposed shift moves the cracked planet's meshes by up to {peak * 1e6:.0f} um, "
                 f"{factor:.0f}x the half backlash of {blash * 1e6:.1f} um; the cracked planet is "
                 f"displacement-driven far outside the elastic tooth regime (docs/model.md, section 5)")
+    if np.any(p.crack):
         if system.crack.length_mm > system.crack.law.max_length_mm:
             out.append(f"crack.length_mm = {system.crack.length_mm:g}: beyond the shift law's fitted range "
                        f"(0-{system.crack.law.max_length_mm:g} mm), extrapolated")

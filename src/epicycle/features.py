@@ -36,7 +36,12 @@ TABLE4_LENGTHS = tuple(float(v) for v in table4()[0])
 
 @dataclass(frozen=True)
 class CrackFeature:
-    """Amplitudes [N] at N f_c; ``revolutions`` whole carrier revolutions were used."""
+    """Amplitudes at N f_c; ``revolutions`` whole carrier revolutions were used.
+
+    Units and sides follow the sensor: for the mesh-force sensor [N], ``A_sun``/``A_ring`` the
+    sun- and ring-side channels; for the accelerometer [m/s^2], ``A_sun`` is the housing-motion
+    term and ``A_ring`` the transmission-path term (``A_sun_planet`` NaN, ``A_ring_planet`` the
+    cracked planet's path term)."""
 
     A_sun: float
     A_ring: float
@@ -64,18 +69,23 @@ def crack_feature(signals: xr.Dataset, dataset: xr.Dataset | None = None, post: 
     fs = float(signals.attrs["fs_hz"])
     t0 = float(signals.time.values[0])
     f_c = float(signals.attrs["f_c_hz"])
+    sides = list(signals.attrs.get("side_channels", ["sun", "ring"]))
     amps = {}
-    for name in ("sun", "ring", "total"):
+    for name in (*sides, "total"):
         a, K = order_amplitudes(signals[name].values, fs, f_c, [N], t0=t0)
         amps[name] = float(a[0])
     a_fc = float(order_amplitudes(signals["total"].values, fs, f_c, [1], t0=t0)[0][0])
     planet = [math.nan, math.nan]
     if dataset is not None and dataset.sizes["time"] == signals.sizes["time"]:
         w = signals.weight.values[:, post - 1]
-        for i, var in enumerate(("F_sp", "F_rp")):
-            planet[i] = float(order_amplitudes(w * dataset[var].values[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
-    return CrackFeature(amps["sun"], amps["ring"], amps["sun"] + amps["ring"], amps["total"], a_fc,
-                        planet[0], planet[1], N, K)
+        if signals.attrs.get("sensor_kind", "mesh-force") == "accelerometer":    # the path term of the planet
+            m_path = float(signals.attrs["path_mass_kg"])
+            planet[1] = float(order_amplitudes(w * dataset.F_rp.values[:, post - 1] / m_path, fs, f_c, [N], t0=t0)[0][0])
+        else:
+            for i, var in enumerate(("F_sp", "F_rp")):
+                planet[i] = float(order_amplitudes(w * dataset[var].values[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
+    a, b = amps[sides[0]], amps[sides[1]]
+    return CrackFeature(a, b, a + b, amps["total"], a_fc, planet[0], planet[1], N, K)
 
 
 def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:

@@ -11,6 +11,13 @@ Each mode is classified as
 * ``planet``: sun and carrier at rest, planets moving with zero sum (N - 1 of them in a train of
   equally spaced, identical planets; Lin & Parker 1999 call them planet modes);
 * ``rotational``: all others (sun, carrier and planets moving together).
+
+The lateral model's modes (``model.type = "lateral"``, its non-rotating system) are classified after
+Lin & Parker (1999): ``rotational`` (central members rotate only, every planet moves alike;
+multiplicity 1; the zero-frequency Willis mode is ``rigid-body``), ``translational`` (central members
+translate only; multiplicity 2), ``planet`` (central members still; multiplicity N - 3), else
+``mixed`` (a train without that symmetry).  Each mode carries its ``multiplicity`` (the number of
+modes within a relative 1e-6 of its frequency).
 """
 
 from __future__ import annotations
@@ -33,9 +40,10 @@ class Mode:
     frequency: float
     kind: str
     shape: tuple
+    multiplicity: int = 1
 
     def to_dict(self, dof_names):
-        return {"frequency_hz": self.frequency, "kind": self.kind,
+        return {"frequency_hz": self.frequency, "kind": self.kind, "multiplicity": self.multiplicity,
                 "shape": dict(zip(dof_names, self.shape))}
 
 
@@ -69,8 +77,55 @@ def _classify(shape, freq, f_max, n_planets):
     return "rotational"
 
 
+def _multiplicities(freq, rel=1e-6):
+    f_max = max(float(np.max(np.abs(freq))), 1e-300)
+    return [int(np.sum(np.abs(freq - f) <= rel * max(abs(f), 1e-3 * f_max))) for f in freq]
+
+
+def _lateral_modes(system) -> ModalResult:
+    """Modes of the lateral model's non-rotating system, classified (module docstring)."""
+    K = system.stationary_stiffness_matrix
+    w2, V = sla.eigh(K, system.M)
+    freq = np.sqrt(np.abs(w2)) / (2 * np.pi)
+    mult = _multiplicities(freq)
+    N = system.train.n_planets
+    tr = system.train
+    names = system.dof_names
+    ix = {name: i for i, name in enumerate(names)}
+    # length scale of every coordinate: rotations times their radius, translations as they are
+    scale = np.ones(len(names))
+    scale[ix["sun"]], scale[ix["carrier"]], scale[ix["ring"]] = tr.r_bs, tr.r_c, tr.r_br
+    scale[2:2 + N] = tr.r_bp
+    central_rot = [ix["sun"], ix["carrier"], ix["ring"]]
+    central_tr = [ix[f"{m}_{a}"] for m in ("sun", "ring", "carrier") for a in "xy"]
+    planet_sets = [[2 + i, ix[f"planet{i + 1}_r"], ix[f"planet{i + 1}_t"]] for i in range(N)]
+    f_max = float(freq.max())
+    out = []
+    for i in range(len(freq)):
+        v = V[:, i] * scale
+        tol = 1e-6 * np.abs(v).max()
+        still_rot = np.abs(v[central_rot]).max() < tol
+        still_tr = np.abs(v[central_tr]).max() < tol
+        alike = all(np.abs(v[ps] - v[planet_sets[0]]).max() < tol for ps in planet_sets)
+        if freq[i] < 1e-6 * f_max:
+            kind = "rigid-body"
+        elif still_rot and still_tr:
+            kind = "planet"
+        elif still_tr and alike:
+            kind = "rotational"
+        elif still_rot:
+            kind = "translational"
+        else:
+            kind = "mixed"
+        shape = V[:, i] / V[np.argmax(np.abs(V[:, i])), i]
+        out.append(Mode(float(freq[i]) if kind != "rigid-body" else 0.0, kind, tuple(float(a) for a in shape), mult[i]))
+    return ModalResult(system.formulation, tuple(names), tuple(out))
+
+
 def system_modes(system: System) -> ModalResult:
     """Modes of an assembled :class:`~epicycle.equations.System`."""
+    if system.family == "lateral":
+        return _lateral_modes(system)
     K = system.mean_stiffness_matrix
     M = system.M
     if system.formulation == "lagrange":
@@ -88,6 +143,8 @@ def system_modes(system: System) -> ModalResult:
         if freq[i] < 0 and kind != "rigid-body":
             kind += " (unstable: imaginary frequency)"
         out.append(Mode(float(freq[i]) if kind != "rigid-body" else 0.0, kind, tuple(float(a) for a in v)))
+    mult = _multiplicities(np.array([m.frequency for m in out]))
+    out = [Mode(m.frequency, m.kind, m.shape, k) for m, k in zip(out, mult)]
     return ModalResult(system.formulation, tuple(system.dof_names), tuple(out))
 
 

@@ -87,9 +87,16 @@ def plot_sensor(signals, revolutions=2.0, ax=None):
     fig, axes = _axes(ax, (2, 1), (11, 6), sharex=ax is None)
     axes = axes[:, 0]
     psi = float(signals.attrs["sensor_angle_rad"])
-    for ax, name, label in ((axes[0], "sun", "(a) sun gear / planet pairs"), (axes[1], "ring", "(b) ring gear / planet pairs")):
-        ax.plot(t[keep], signals[name].values[keep] * 1e-3, lw=0.5)
-        ax.set(ylabel="sensor signal [kN]", title=label)
+    if signals.attrs.get("sensor_kind", "mesh-force") == "accelerometer":
+        panels = (("motion", "(a) housing (ring) acceleration on the sensor axis"),
+                  ("path", "(b) transmission-path term of the ring-planet forces"))
+        scale, ylabel = 1.0, "acceleration [m/s^2]"
+    else:
+        panels = (("sun", "(a) sun gear / planet pairs"), ("ring", "(b) ring gear / planet pairs"))
+        scale, ylabel = 1e-3, "sensor signal [kN]"
+    for ax, (name, label) in zip(axes, panels):
+        ax.plot(t[keep], signals[name].values[keep] * scale, lw=0.5)
+        ax.set(ylabel=ylabel, title=label)
         k0 = np.ceil((t[0] * f_c - psi / (2 * np.pi)) * N)
         for k in np.arange(k0, k0 + revolutions * N + 1):
             tp = (k / N + psi / (2 * np.pi)) / f_c

@@ -48,6 +48,12 @@ REGISTRY = {r.key: r for r in (
     Reference("fan2016-crack", "carrier crack as an imposed post shift: Table 4, Eq. (14)-(17)", _FAN),
     Reference("epicycle-compliant-post", "carrier crack as a softer planet post, stiffness from Table 4's shifts "
               "under Table 3's load (epicycle docs/model.md, section 10)", _FAN),
+    Reference("lin-parker1999", "translational-rotational (lateral) model and its modal structure",
+              "Lin J, Parker RG. Analytical characterization of the unique properties of planetary gear free "
+              "vibration. J Vib Acoust 1999;121(3):316-21"),
+    Reference("ambarisha-parker2007", "lateral model with nonlinear meshes (contact loss, time-varying stiffness)",
+              "Ambarisha VK, Parker RG. Nonlinear dynamics of planetary gears using analytical and finite element "
+              "models. J Sound Vib 2007;302(3):577-95"),
     Reference("parker-lin2004", "mesh phasing of equally spaced planets",
               "Parker RG, Lin J. Mesh phasing relationships in planetary and epicyclic gears. "
               "J Mech Des 2004;126(2):365-70"),
@@ -80,8 +86,11 @@ def references_for(system) -> tuple:
     """The references of the models an assembled :class:`~epicycle.equations.System` uses."""
     keys = ["fan2016-train", "fan2016-lagrange" if system.formulation == "lagrange" else "fan2016-printed",
             "fan2016-mesh"]
-    if system.crack.length_mm > 0 or system.compliant:
-        keys.append("epicycle-compliant-post" if system.compliant else "fan2016-crack")
+    compliant = system.crack.model == "compliant-post"
+    if system.crack.length_mm > 0 or compliant:
+        keys.append("epicycle-compliant-post" if compliant else "fan2016-crack")
+    if system.family == "lateral":
+        keys += ["lin-parker1999", "ambarisha-parker2007"]
     if any(abs(v) > 0 for v in tuple(system.mesh.phase_sp) + tuple(system.mesh.phase_rp)):
         keys.append("parker-lin2004")
     keys.append("dormand-prince1980")

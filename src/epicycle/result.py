@@ -79,13 +79,40 @@ def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=()):
         data[f"F_{name}_damping"] = (dims, f_d[:, sl], {"units": "N"})
         data[f"contact_{name}"] = (dims, contact_state(x[:, sl], system.arrays.blash[sl]).astype(np.int8),
                                    dict(contact_attrs, long_name=f"{label} contact state (Eq. 12 branch)"))
+    coords = {"time": ("time", np.asarray(t, dtype=float), {"units": "s"}), "planet": planets,
+              "dof": system.dof_names[:nr]}
     config = system.config
     attrs = {"title": f"epicycle simulation of {config.name}", "formulation": system.formulation,
-             "lead_time_s": float(lead)}
-    ds = xr.Dataset(data, coords={"time": ("time", np.asarray(t, dtype=float), {"units": "s"}), "planet": planets,
-                                  "dof": system.dof_names[:nr]}, attrs=attrs)
+             "lead_time_s": float(lead), "model_type": system.family}
+    if system.family == "lateral":
+        _lateral_variables(system, t, q, qdot, F, data, coords)
+    ds = xr.Dataset(data, coords=coords, attrs=attrs)
     return Simulation(ds, config, status, per, freqs, tuple(system.warnings) + tuple(extra_warnings),
                       references_for(system))
+
+
+def _lateral_variables(system, t, q, qdot, F, data, coords):
+    """The lateral model's own variables: ring rotation, translations, support forces and the ring
+    centre's fixed-frame acceleration (from the equations of motion at each sample, exact)."""
+    from .lateral import ring_acceleration
+    N = system.train.n_planets
+    nr = 2 + N
+    names = system.dof_names
+    p = system.params
+    c = np.cos(system.omega_m * np.asarray(t))
+    qdd = (p.torque[None, :] + c[:, None] * p.fcos[None, :] - F @ system.H.T) @ np.linalg.inv(system.M).T
+    omega_c = 2 * np.pi * system.operating.sun_speed_rpm / 60 / system.train.ratio_sun_carrier
+    ms = system.stationary_rows
+    data["theta_ring"] = ("time", q[:, nr], {"units": "rad", "long_name": "ring rotation (torsional support)"})
+    data["omega_ring"] = ("time", qdot[:, nr], {"units": "rad/s"})
+    data["displacement"] = (("time", "tdof"), q[:, nr + 1:], {"units": "m", "long_name": "translations in the carrier frame"})
+    data["velocity"] = (("time", "tdof"), qdot[:, nr + 1:], {"units": "m/s"})
+    data["F_support"] = (("time", "support"), F[:, 2 * N:ms], {"units": "N", "long_name": "support forces (elastic + damping)"})
+    data["a_ring"] = (("time", "axis"), ring_acceleration(np.asarray(t), qdd, qdot, q, N, omega_c),
+                      {"units": "m/s^2", "long_name": "ring centre acceleration, fixed frame"})
+    coords["tdof"] = list(names[nr + 1:])
+    coords["support"] = list(system.element_names[2 * N:ms])
+    coords["axis"] = ["X", "Y"]
 
 
 class Simulation:
@@ -161,7 +188,8 @@ class Simulation:
         The description objects become attributes here (and only here): ``config_toml``,
         ``solver_*``, ``periodicity*``, ``frequencies_json``, ``warnings``, ``references``
         (one line per model used) and ``epicycle_version``.  With a :class:`~epicycle.sensor.Sensor`
-        its channels are added as ``sensor_sun``, ``sensor_ring``, ``sensor_total`` (same time axis)
+        its channels are added as ``sensor_sun``, ``sensor_ring``, ``sensor_total`` (accelerometer:
+        ``sensor_motion``, ``sensor_path``, ``sensor_total`` in m/s^2; same time axis)
         with ``sensor_*`` attributes, so that ``epicycle diagnose`` can read the file.
         """
         path = Path(path)
@@ -177,10 +205,11 @@ class Simulation:
                 raise ConfigError(f"sensor.fs_hz = {sensor.fs:g} Hz differs from solver.fs_hz = "
                                   f"{1 / float(ds.time[1] - ds.time[0]):g} Hz: a netCDF result holds one time axis "
                                   "(set sensor.fs_hz equal to solver.fs_hz, or leave it unset)")
-            for name in ("sun", "ring", "total"):
+            for name in (*sig.attrs["side_channels"], "total"):
                 ds[f"sensor_{name}"] = ("time", sig[name].values, sig[name].attrs)
             for k, v in sig.attrs.items():
-                ds.attrs[f"sensor_{k}"] = v
+                is_text_list = isinstance(v, (list, tuple)) and all(isinstance(a, str) for a in v)
+                ds.attrs[f"sensor_{k}"] = ", ".join(v) if is_text_list else v
         ds.to_netcdf(path)
         return path
 

@@ -35,8 +35,12 @@ import numpy as np
 
 from .errors import ConfigError, check_range
 
-__all__ = ["Sensor", "SensorSignals", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times",
+__all__ = ["Sensor", "SensorSignals", "accelerometer_channels", "SENSOR_KINDS", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times",
            "speed_fluctuation"]
+
+
+SENSOR_KINDS = ("mesh-force", "accelerometer")
+ACCELEROMETER_TERMS = ("motion", "path")
 
 
 def hann_weight(delta, width):
@@ -67,6 +71,15 @@ class Sensor:
         Seed of the noise generator.
     fs : float or None
         The sensor's own sampling rate [Hz]; ``None`` keeps the simulation's.
+    kind : str
+        ``"mesh-force"`` (default: the window sum of mesh forces [N], the torsional model's sensor)
+        or ``"accelerometer"`` (lateral model only: the housing acceleration [m/s^2] on the radial
+        axis at ``angle``, :func:`accelerometer_channels`).
+    path_mass : float or None
+        Accelerometer: effective mass m_path [kg] of the transmission-path term; ``None``: the
+        ring mass of the lateral model.
+    terms : tuple of str
+        Accelerometer: the terms summed into the ``total`` channel, of ``("motion", "path")``.
     """
 
     angle: float = 0.0
@@ -75,6 +88,9 @@ class Sensor:
     noise_snr_db: float | None = None
     seed: int = 0
     fs: float | None = None
+    kind: str = "mesh-force"
+    path_mass: float | None = None
+    terms: tuple = ("motion", "path")
 
     def __post_init__(self):
         check_range("sensor.angle_deg", math.degrees(self.angle), -3600, 3600, unit="deg")
@@ -86,6 +102,13 @@ class Sensor:
             check_range("sensor.fs_hz", self.fs, 1, 1e8, unit="Hz")
         if self.weight is not None and not callable(self.weight):
             raise ConfigError("sensor.weight: expected a function of the angular distance [rad]")
+        if self.kind not in SENSOR_KINDS:
+            raise ConfigError(f"sensor.kind = {self.kind!r}: not known (accepted: {', '.join(map(repr, SENSOR_KINDS))})")
+        if self.path_mass is not None:
+            check_range("sensor.path_mass_kg", self.path_mass, 0, 1e6, lo_open=True, unit="kg")
+        if not self.terms or any(t not in ACCELEROMETER_TERMS for t in self.terms) or len(set(self.terms)) != len(self.terms):
+            raise ConfigError(f"sensor.terms = {list(self.terms)!r}: expected distinct terms of "
+                              f"{list(ACCELEROMETER_TERMS)!r}")
 
     def weights(self, delta, n_planets):
         if self.weight is not None:
@@ -97,6 +120,36 @@ def planet_angles(t, f_c, n_planets):
     """Nominal angular position of each planet [rad], shape (len(t), N): 2 pi f_c t - 2 pi (i-1)/N."""
     t = np.asarray(t, dtype=float)[:, None]
     return 2 * np.pi * f_c * t - 2 * np.pi * np.arange(n_planets)[None, :] / n_planets
+
+
+def _path_mass(sim, sensor):
+    if sensor.path_mass is not None:
+        return float(sensor.path_mass)
+    return float(sim.config.lateral.ring_mass)
+
+
+def accelerometer_channels(sim, sensor: Sensor, w) -> dict:
+    """The housing accelerometer's two terms [m/s^2] for a lateral-model :class:`Simulation`.
+
+    * ``motion``: the ring's (housing's) fixed-frame acceleration projected on the sensor's radial
+      axis at the fixed angle psi: a_X cos psi + a_Y sin psi (``a_ring`` of the result, exact
+      kinematics of the carrier-frame coordinates, :func:`epicycle.lateral.ring_acceleration`);
+    * ``path``: sum_n w(phi_n(t) - psi) F_rn(t) / m_path, each planet's ring-mesh force reaching the
+      sensor through a path whose weight depends on the planet's distance from it (the window of
+      the mesh-force sensor), over an effective mass m_path (``sensor.path_mass_kg``, default the
+      ring mass).  A phenomenological term after McFadden & Smith (1985) and Inalpolat & Kahraman
+      (2009); the motion term is the model's own.
+
+    ``w`` (T, N): the window weights at the result's samples.
+    """
+    ds = sim.dataset
+    if "a_ring" not in ds:
+        raise ConfigError("sensor.kind = 'accelerometer': the result has no ring acceleration (needs model.type = "
+                          "'lateral')")
+    a = ds.a_ring.values
+    motion = a[:, 0] * math.cos(sensor.angle) + a[:, 1] * math.sin(sensor.angle)
+    path = np.sum(w * ds.F_rp.values, axis=1) / _path_mass(sim, sensor)
+    return {"motion": motion, "path": path}
 
 
 def tach_pulse_times(t0, t1, f_c):
@@ -129,20 +182,24 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
     if t.size < 2:
         raise ConfigError("sensor: the simulation has fewer than 2 samples")
     w = sensor.weights(_wrap(planet_angles(t, fr["f_c"], N) - sensor.angle), N)
-    sun = np.sum(w * dataset.F_sp.values, axis=1)
-    ring = np.sum(w * dataset.F_rp.values, axis=1)
+    if sensor.kind == "accelerometer":
+        parts, unit = accelerometer_channels(sim, sensor, w), "m/s^2"
+        names = ("motion", "path")
+    else:
+        parts, unit = {"sun": np.sum(w * dataset.F_sp.values, axis=1), "ring": np.sum(w * dataset.F_rp.values, axis=1)}, "N"
+        names = ("sun", "ring")
     fs = 1.0 / (t[1] - t[0])
     if sensor.fs is not None and not math.isclose(sensor.fs, fs, rel_tol=1e-9):
         ratio = Fraction(sensor.fs / fs).limit_denominator(1000)
-        sun = scipy.signal.resample_poly(sun, ratio.numerator, ratio.denominator)
-        ring = scipy.signal.resample_poly(ring, ratio.numerator, ratio.denominator)
+        parts = {k: scipy.signal.resample_poly(v, ratio.numerator, ratio.denominator) for k, v in parts.items()}
         fs = fs * ratio.numerator / ratio.denominator
-        t = t[0] + np.arange(sun.size) / fs
+        t = t[0] + np.arange(parts[names[0]].size) / fs
         w = sensor.weights(_wrap(planet_angles(t, fr["f_c"], N) - sensor.angle), N)
-    channels = {"sun": sun, "ring": ring, "total": sun + ring}
+    summed = names if sensor.kind != "accelerometer" else tuple(n for n in names if n in sensor.terms)
+    channels = dict(parts, total=sum(parts[k] for k in summed))
     if sensor.noise_snr_db is not None:
         rng = np.random.default_rng(sensor.seed)
-        for name in ("sun", "ring", "total"):
+        for name in (*names, "total"):
             x = channels[name]
             sigma = math.sqrt(np.var(x) / 10 ** (sensor.noise_snr_db / 10))
             channels[name] = x + rng.normal(0.0, sigma, x.size)
@@ -157,9 +214,15 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
         **{f"{k}_hz" if k.startswith("f_") else k: float(v) for k, v in fr.items()},
         "n_planets": N,
         "crack_post": int(sim.config.crack.post) if sim.config.crack.length_mm > 0 else 0,
+        "sensor_kind": sensor.kind, "units": unit, "side_channels": list(names),
     }
-    data = {k: ("time", v, {"units": "N", "long_name": f"{k}-side sensor channel" if k != "total" else "sun + ring"})
-            for k, v in channels.items()}
+    if sensor.kind == "accelerometer":
+        attrs["accelerometer_terms"] = list(sensor.terms)
+        attrs["path_mass_kg"] = _path_mass(sim, sensor)
+    long = {"sun": "sun-side sensor channel", "ring": "ring-side sensor channel",
+            "motion": "housing (ring) acceleration on the sensor axis", "path": "transmission-path term",
+            "total": " + ".join(summed)}
+    data = {k: ("time", v, {"units": unit, "long_name": long[k]}) for k, v in channels.items()}
     data["weight"] = (("time", "planet"), w, {"long_name": "transmission-path weight"})
     return SensorSignals(xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "planet": dataset.planet.values},
                                     attrs=attrs))

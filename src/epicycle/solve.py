@@ -64,7 +64,11 @@ def state_of(sim):
     if "u_post" in ds:
         raise ConfigError("initial state: a compliant-post result does not store its post velocities; "
                           "start it from 'zero', 'static' or 'random'")
-    y0 = np.concatenate([ds.theta.values[-1], ds.omega.values[-1]])
+    if "displacement" in ds:                    # lateral model: the rotations, then ring and translations
+        y0 = np.concatenate([ds.theta.values[-1], [ds.theta_ring.values[-1]], ds.displacement.values[-1],
+                             ds.omega.values[-1], [ds.omega_ring.values[-1]], ds.velocity.values[-1]])
+    else:
+        y0 = np.concatenate([ds.theta.values[-1], ds.omega.values[-1]])
     t0 = float(ds.time.values[-1])
     return y0, t0, f"the last sample (t = {t0:.6g} s) of a previous result"
 

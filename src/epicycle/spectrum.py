@@ -269,6 +269,7 @@ def sensor_spectrum(sim, sensor=None, channel="total", f_max=None) -> Spectrum:
     fr = sim.frequencies
     f_max = 2.2 * fr.f_m if f_max is None else f_max
     f, A = amplitude_spectrum(sig[channel].values, float(sig.attrs["fs_hz"]))
-    label = "sun + ring" if channel == "total" else f"{channel} side"
+    label = sig[channel].attrs.get("long_name", channel)
     return Spectrum(f, A, lines=characteristic_lines(fr, f_max, n_planets=sim.config.train.n_planets),
+                    unit=sig.attrs.get("units", "N"),
                     meta={"title": f"sensor channel ({label}), flat-top window", "f_max": f_max})
