@@ -472,7 +472,8 @@ def _cmd_modes(args):
     cfg = _load(args)
     res = modes(cfg)
     text = [f"{cfg.name}, {res.formulation} formulation: modes of the mean linear system (no backlash)"]
-    text += [f"{m.frequency:10.2f} Hz  {m.kind:40s} " + " ".join(f"{v:+.3f}" for v in m.shape) for m in res.modes]
+    text += [f"{m.frequency:10.2f} Hz  {m.kind + (f' x{m.multiplicity}' if m.multiplicity > 1 else ''):40s} "
+             + " ".join(f"{v:+.3f}" for v in m.shape) for m in res.modes]
     text.append("shape order: " + ", ".join(res.dof_names))
     from .references import references_of_config
     _print(dict(res.to_dict(), references=_refs(references_of_config(cfg))), args.json, "\n".join(text))

@@ -328,6 +328,11 @@ def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14)
     W = np.fft.fft(sensor.weights(d, N)) / n_window     # coefficients of exp(+i l phi)
     lw = np.fft.fftfreq(n_window, 1 / n_window).astype(int)
     Wd = dict(zip(lw.tolist(), W))
+    accelerometer = getattr(sensor, "kind", "mesh-force") == "accelerometer"
+    scale = 1.0
+    if accelerometer:
+        from .sensor import path_mass
+        scale = 1.0 / path_mass(system.config, sensor)
     out = {"sun": [], "ring": []}
     for o in np.atleast_1d(orders):
         l = int(o) - k * q
@@ -339,7 +344,39 @@ def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14)
                 c = c + np.sum(Fk[:, cols][:, i] * Wl * np.exp(-1j * l * beta))
             out[name].append(c)
     sun, ring = np.array(out["sun"]), np.array(out["ring"])
-    return {"sun": 2 * np.abs(sun), "ring": 2 * np.abs(ring), "total": 2 * np.abs(sun + ring)}
+    if not accelerometer:
+        return {"sun": 2 * np.abs(sun), "ring": 2 * np.abs(ring), "total": 2 * np.abs(sun + ring)}
+    path = ring * scale
+    motion = _motion_order_coefficients(system, orbit, traj, t, F, np.atleast_1d(orders), q, sensor.angle)
+    total = (motion if "motion" in sensor.terms else 0.0) + (path if "path" in sensor.terms else 0.0)
+    return {"motion": 2 * np.abs(motion), "path": 2 * np.abs(path), "total": 2 * np.abs(total)}
+
+
+def _motion_order_coefficients(system, orbit, traj, t, F, orders, q, psi):
+    """Carrier-order coefficients of the accelerometer's motion term over a periodic orbit.
+
+    The ring's carrier-frame acceleration z(t) = a_x + i a_y (r'' + 2 W J r' - W^2 r, r'' from the
+    equations of motion) has the orbit's Fourier series z = sum_k Z_k exp(i k w_o t); the fixed-frame
+    projection Re(z exp(i (W t - psi))) puts Z_k exp(-i psi)/2 at order k q + 1 and conj(Z_k) exp(i psi)/2
+    at order -(k q + 1) (q = carrier orders per orbit harmonic)."""
+    n = system.n_dof
+    p = system.params
+    cos = np.cos(system.omega_m * t)
+    qdd = (p.torque[None, :] + cos[:, None] * p.fcos[None, :] - F @ system.H.T) @ np.linalg.inv(system.M).T
+    names = system.dof_names
+    ix, iy = names.index("ring_x"), names.index("ring_y")
+    W = system.omega_m / system.train.teeth_ring                  # carrier speed (f_m = z_r f_c)
+    Q, V = traj[:, :n], traj[:, n:]
+    ax = qdd[:, ix] - 2 * W * V[:, iy] - W ** 2 * Q[:, ix]
+    ay = qdd[:, iy] + 2 * W * V[:, ix] - W ** 2 * Q[:, iy]
+    M = traj.shape[0]
+    Z = np.fft.fft(ax + 1j * ay) / M
+    kk = np.fft.fftfreq(M, 1 / M).astype(int)
+    out = []
+    for o in orders:
+        c = 0.5 * np.exp(-1j * psi) * np.sum(Z[kk * q + 1 == o]) + 0.5 * np.exp(1j * psi) * np.conj(np.sum(Z[-(kk * q + 1) == o]))
+        out.append(c)
+    return np.array(out)
 
 
 def periodic_crack_feature(model, n=1, sensor=None, options: PeriodicOptions | None = None):
@@ -352,5 +389,6 @@ def periodic_crack_feature(model, n=1, sensor=None, options: PeriodicOptions | N
         return None
     N = system.train.n_planets
     a = orbit_order_amplitudes(system, orbit, [N, 1], sensor or system.config.sensor)
-    return CrackFeature(float(a["sun"][0]), float(a["ring"][0]), float(a["sun"][0] + a["ring"][0]),
+    first, second = [k for k in a if k != "total"]
+    return CrackFeature(float(a[first][0]), float(a[second][0]), float(a[first][0] + a[second][0]),
                         float(a["total"][0]), float(a["total"][1]), math.nan, math.nan, N, 0)

@@ -122,10 +122,11 @@ def planet_angles(t, f_c, n_planets):
     return 2 * np.pi * f_c * t - 2 * np.pi * np.arange(n_planets)[None, :] / n_planets
 
 
-def _path_mass(sim, sensor):
+def path_mass(config, sensor):
+    """m_path [kg] of the accelerometer's path term: ``sensor.path_mass``, else the lateral model's ring mass."""
     if sensor.path_mass is not None:
         return float(sensor.path_mass)
-    return float(sim.config.lateral.ring_mass)
+    return float(config.lateral.ring_mass)
 
 
 def accelerometer_channels(sim, sensor: Sensor, w) -> dict:
@@ -148,7 +149,7 @@ def accelerometer_channels(sim, sensor: Sensor, w) -> dict:
                           "'lateral')")
     a = ds.a_ring.values
     motion = a[:, 0] * math.cos(sensor.angle) + a[:, 1] * math.sin(sensor.angle)
-    path = np.sum(w * ds.F_rp.values, axis=1) / _path_mass(sim, sensor)
+    path = np.sum(w * ds.F_rp.values, axis=1) / path_mass(sim.config, sensor)
     return {"motion": motion, "path": path}
 
 
@@ -218,7 +219,7 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
     }
     if sensor.kind == "accelerometer":
         attrs["accelerometer_terms"] = list(sensor.terms)
-        attrs["path_mass_kg"] = _path_mass(sim, sensor)
+        attrs["path_mass_kg"] = path_mass(sim.config, sensor)
     long = {"sun": "sun-side sensor channel", "ring": "ring-side sensor channel",
             "motion": "housing (ring) acceleration on the sensor axis", "path": "transmission-path term",
             "total": " + ".join(summed)}
