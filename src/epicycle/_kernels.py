@@ -16,11 +16,11 @@ torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carr
 fcos       (n,)    amplitudes of generalised forces ~ cos(omega t) (the post's inertial load, Eq. 16)
 nharm      int     number of odd harmonics of Eq. (9)
 omega      float   mesh angular frequency [rad/s]
-Bptr       (r, 3)  sparse acceleration operator, row k: entries Bptr[k,0]..Bptr[k,1]-1 act on the
-                   generalised forces (M^-1), Bptr[k,1]..Bptr[k,2]-1 on the state y (a constant
-                   linear part A y: the lateral model's supports, A = -M^-1 [K_s, C_s]);
-                   r = 0: none, the dense Minv is used (the torsional model)
-Bidx, Bval (nnz,)  its column indices (into the forces, or into y) and values
+DG         (m, n)  dense model form (the lateral model; (0, 0): none): the elements' G rows, so
+                   that x = DG q and v = DG qdot are small dense products
+DS         (n, m+2n) [M^-1 H, A]: qdd = DC[0] + DC[1] cos(omega t) - M^-1 H F + A y, A y the
+                   constant linear part (the lateral model's supports, A = -M^-1 [K_s, C_s])
+DC         (2, n)  M^-1 torque and M^-1 fcos
 ========== ======= ==============================================================================
 
 Columns of P: GVAL..GVAL+w-1 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t) + offset); HVAL.. =
@@ -98,6 +98,12 @@ def _element(j, y, n, width, gidx, P, work, s, c, omega):
     for k in range(width):
         x += P[j, GVAL + k] * y[gidx[j, k]]
         v += P[j, GVAL + k] * y[n + gidx[j, k]]
+    return _element_terms(j, x, v, width, gidx, P, work, s, c, omega)
+
+
+@njit(cache=True, inline="always")
+def _element_terms(j, x, v, width, gidx, P, work, s, c, omega):
+    """Element j's deflection and rate with its imposed terms added (from G q, G qdot), and k(t)."""
     g3 = 3 * gidx[j, width]
     # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
     x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
@@ -130,7 +136,7 @@ def _elastic(x, b, state):
 
 
 @njit(cache=True)
-def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, dy, work, qdd, Kt=None, state=None, xv=None):
+def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd, Kt=None, state=None, xv=None):
     """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
 
     ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
@@ -142,6 +148,9 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, d
     floats) receives the deflections x and rates v.  Omitted (None) arguments are compiled out
     (numba prunes the dead branches).
     """
+    if DG.shape[0] > 0:
+        _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv)
+        return
     m = gidx.shape[0]
     width = gidx.shape[1] - 1
     n = Minv.shape[0]
@@ -174,20 +183,59 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, d
         f = kt * fe + P[j, DAMP] * v
         for k in range(width):
             qdd[gidx[j, k]] -= P[j, HVAL + k] * f
-    if Bptr.shape[0] > 0:                  # sparse operator with a linear part (lateral model)
-        for k in range(n):
-            acc = 0.0
-            for e in range(Bptr[k, 0], Bptr[k, 1]):
-                acc += Bval[e] * qdd[Bidx[e]]
-            for e in range(Bptr[k, 1], Bptr[k, 2]):
-                acc += Bval[e] * y[Bidx[e]]
-            dy[k] = y[n + k]
-            dy[n + k] = acc
-        return
     for k in range(n):
         acc = 0.0
         for i in range(n):
             acc += Minv[k, i] * qdd[i]
+        dy[k] = y[n + k]
+        dy[n + k] = acc
+
+
+@njit(cache=True)
+def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv):
+    """:func:`rhs` of a model in dense form (DG, DS, DC; the lateral model): the element loop gathers
+    x = DG q, v = DG qdot as dense products, keeps the element forces in ``qdd`` (m <= n) and
+    applies qdd = DC[0] + DC[1] cos - M^-1 H F + A y as one dense product (small dense products
+    vectorise; the index gathers of the sparse rows do not)."""
+    m = gidx.shape[0]
+    width = gidx.shape[1] - 1
+    n = DG.shape[1]
+    s = np.sin(omega * t)
+    c = np.cos(omega * t)
+    _phase_groups(s, c, PG, nharm, work)
+    if Kt is not None:
+        for a in range(n):
+            for b in range(n):
+                Kt[a, b] = 0.0
+    for j in range(m):
+        x = 0.0
+        v = 0.0
+        for i in range(n):
+            x += DG[j, i] * y[i]
+            v += DG[j, i] * y[n + i]
+        x, v, kt = _element_terms(j, x, v, width, gidx, P, work, s, c, omega)
+        b = P[j, BLASH]
+        if xv is not None:
+            xv[j] = x
+            xv[m + j] = v
+        if state is not None and state[j] != FREE:
+            st = state[j]
+        elif b != 0.0:
+            st = _contact(x, b)
+        else:
+            st = 1
+        fe = _elastic(x, b, st)
+        if Kt is not None and st != 0:
+            for a in range(width):
+                for c_ in range(width):
+                    Kt[gidx[j, a], gidx[j, c_]] += P[j, HVAL + a] * kt * P[j, GVAL + c_]
+        qdd[j] = kt * fe + P[j, DAMP] * v
+    for k in range(n):
+        acc = DC[0, k] + DC[1, k] * c
+        for j in range(m):
+            acc -= DS[k, j] * qdd[j]
+        for i in range(2 * n):
+            acc += DS[k, m + i] * y[i]
         dy[k] = y[n + k]
         dy[n + k] = acc
 
@@ -311,7 +359,7 @@ def _dense(out, y, ynew, k1, k7, r5, h, th):
 
 @njit(cache=True)
 def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events,
-                 gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval):
+                 gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC):
     """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
 
     Error norm: RMS of err_i / (atol + rtol max(|y_i|, |y_new_i|)).  With ``fixed_step``
@@ -352,7 +400,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     use_events = events and not fixed_step
     t = t0
     h = min(h0, t_end - t0)
-    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k1, work, qdd, None, state, xv0)
+    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k1, work, qdd, None, state, xv0)
     stats[2] += 1
     if use_events:
         for e in range(m):
@@ -380,22 +428,22 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         # one Dormand-Prince step from (t, y) with k1 = f(t, y) (inlined: a call costs ~25 %)
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
-        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k2, work, qdd, None, state)
+        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k2, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k3, work, qdd, None, state)
+        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k3, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k4, work, qdd, None, state)
+        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k4, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k5, work, qdd, None, state)
+        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k5, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-        rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k6, work, qdd, None, state)
+        rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k6, work, qdd, None, state)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
-        rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k7, work, qdd, None, state, xv1)
+        rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k7, work, qdd, None, state, xv1)
         for i in range(nn):
             err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
@@ -441,7 +489,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                     if th_e[e] <= th_ev + 1e-6:
                         state[e] = ns_e[e]
                         stats[3] += 1
-                rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k1, work, qdd, None, state, xv0)
+                rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k1, work, qdd, None, state, xv0)
                 stats[2] += 1
             else:
                 t = t_new
@@ -459,7 +507,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                             state[e] = ce
                             changed = True
                     if changed:
-                        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k1, work, qdd, None, state, xv0)
+                        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k1, work, qdd, None, state, xv0)
                         stats[2] += 1
             where, code = _check_state(y, n, max_dev)
             if where >= 0:
@@ -485,7 +533,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
 
 @njit(cache=True)
 def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
-              gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval):
+              gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC):
     """Classical fixed-step RK4 with cubic Hermite output at ``t_out``; same returns as dopri5_solve."""
     nn = y0.size
     n = nn // 2
@@ -502,7 +550,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
-    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, f0, work, qdd)
+    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, f0, work, qdd)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -519,16 +567,16 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         hh = min(h, t_end - t)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k2, work, qdd, None)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k2, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k3, work, qdd, None)
+        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k3, work, qdd, None)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
-        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, k4, work, qdd, None)
+        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k4, work, qdd, None)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, f1, work, qdd, None)
+        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, f1, work, qdd, None)
         stats[2] += 4
         stats[0] += 1
         t_new = t + hh
@@ -555,7 +603,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
 
 
 @njit(cache=True)
-def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval):
+def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC):
     """State and monodromy matrix over [t0, t0 + T] by classical RK4 on the variational equations.
 
     Integrates y' = f(t, y) and Phi' = J(t, y) Phi, Phi(t0) = I, with J = [[0, I], [-Minv Kt, Cd]]
@@ -591,7 +639,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     ys[i] = y[i] + fac * h * ky[stage - 1, i]
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
-            rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, Bptr, Bidx, Bval, dy, work, qdd, Kt)
+            rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd, Kt)
             for i in range(nn):
                 ky[stage, i] = dy[i]
             for a in range(n):
@@ -600,11 +648,11 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     for c in range(n):
                         acc -= Minv[a, c] * Kt[c, b]
                     A[a, b] = acc
-            if Bptr.shape[0] > 0:          # the linear part's stiffness block (its damping is in Cd)
+            if DG.shape[0] > 0:            # the linear part's stiffness block (its damping is in Cd)
+                mm = gidx.shape[0]
                 for a in range(n):
-                    for e in range(Bptr[a, 1], Bptr[a, 2]):
-                        if Bidx[e] < n:
-                            A[a, Bidx[e]] += Bval[e]
+                    for b in range(n):
+                        A[a, b] += DS[a, mm + b]
             for i in range(n):
                 for j in range(nn):
                     kP[stage, i, j] = Ps[n + i, j]

@@ -215,8 +215,10 @@ def _cmd_features(args):
            "references": _refs(dict.fromkeys(r for c in curves for r in c.references))}
     text = [f"wrote {f}" for f in files]
     for m, c in zip(models, curves):
-        text.append(f"{m}: A_total (= A_sun + A_ring at N f_c) against crack length, linear fit per torque:")
-        text += [f"  {k:>5s} %: slope {v['slope']:.4g} N/mm, R^2 = {v['r2']:.3f}" for k, v in c.fits["against_length"].items()]
+        terms = "motion + path terms" if c.dataset.attrs.get("sensor_kind") == "accelerometer" else "A_sun + A_ring"
+        text.append(f"{m}: A_total (= {terms} at N f_c) against crack length, linear fit per torque:")
+        unit = c.dataset.attrs.get("units", "N")
+        text += [f"  {k:>5s} %: slope {v['slope']:.4g} {unit}/mm, R^2 = {v['r2']:.3f}" for k, v in c.fits["against_length"].items()]
         share = c.dataset.mean_F_sp_cracked / c.dataset.mean_F_sp_others
         text.append("  load of the cracked planet / the others' mean, at the longest crack: " + ", ".join(
             f"{tq:g} %: {float(v):.3g}" for tq, v in zip(c.dataset.torque_percent.values, share.values[:, -1])))

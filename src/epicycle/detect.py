@@ -204,20 +204,22 @@ class DetectionCase:
         from .equations import System
         from .features import feature_options
         from .io import Signal
-        from .sensor import Sensor, speed_fluctuation
+        from .sensor import Sensor, sensor_unit, speed_fluctuation
         from .solve import simulate
         cfg = self.config()
         sim = simulate(System.from_config(cfg, warn=False), feature_options(cfg, self.revolutions + 1, self.fs))
         if not sim.status.ok or sim.dataset.sizes["time"] < 2:
             return None, sim
-        sig = sim.sensor(Sensor(angle=cfg.sensor.angle))
+        sensor = Sensor(angle=cfg.sensor.angle, kind=cfg.sensor.kind, path_mass=cfg.sensor.path_mass,
+                        terms=cfg.sensor.terms)
+        sig = sim.sensor(sensor)
         x, t0, tach = sig.total.values, float(sig.time.values[0]), np.asarray(sig.attrs["tach_times_s"])
         if self.fluctuation > 0:
             x, tach = speed_fluctuation(x, self.fs, t0, tach, self.fluctuation, self.fluctuation_hz, self.phase)
         if self.snr_db is not None:
             rng = np.random.default_rng(self.noise_seed)
             x = x + rng.normal(0.0, math.sqrt(np.var(x) / 10 ** (self.snr_db / 10)), x.size)
-        return Signal(x, self.fs, t0, tach, "detection case", "total", units="N"), sim
+        return Signal(x, self.fs, t0, tach, "detection case", "total", units=sensor_unit(sensor)), sim
 
     def run(self) -> dict:
         """The detectors' values (:data:`DETECTORS`), ``status``, ``periodicity``."""

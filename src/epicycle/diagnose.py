@@ -49,7 +49,7 @@ def cache_dir() -> Path:
 
 @dataclass(frozen=True)
 class Calibration:
-    """Model feature values [N] at crack lengths [mm] for one train and operating point."""
+    """Model feature values [the sensor's unit: N or m/s^2] at crack lengths [mm] for one train and operating point."""
 
     lengths_mm: tuple
     values: tuple
@@ -79,7 +79,7 @@ def calibration(config, feature="fc", lengths=None, sensor=None, revolutions=10,
 
     lengths = np.linspace(0.0, 145.0, 30) if lengths is None else np.asarray(lengths, dtype=float)
     sensor = sensor or config.sensor
-    sensor_key = (sensor.angle, sensor.width)
+    sensor_key = (sensor.angle, sensor.width, sensor.kind, list(sensor.terms), sensor.path_mass)
     blob = dumps([config.to_toml(), feature, list(map(float, lengths)), sensor_key, revolutions, __version__])
     key = hashlib.sha256(blob.encode()).hexdigest()[:20]
     path = cache_dir() / f"calibration-{key}.json"
@@ -121,6 +121,7 @@ class Diagnosis:
     calibration_key: str = ""
     extra: dict = field(default_factory=dict)
     calibration: Calibration | None = None
+    unit: str = "N"
 
     def plot(self, ax=None):
         """The calibration curve, the measured feature and the estimate; returns the figure
@@ -144,7 +145,7 @@ class Diagnosis:
         lines.append(f"cracked post: {self.post}" + (f" (anomaly {self.post_confidence:.1f}x the next planet's)"
                                                     if self.post_confidence else "") if self.post else
                      "cracked post: unknown (no tach channel)")
-        lines.append(f"feature {self.feature} ({FEATURES[self.feature]}): {self.value:.4g} +/- {self.sigma:.2g} N over "
+        lines.append(f"feature {self.feature} ({FEATURES[self.feature]}): {self.value:.4g} +/- {self.sigma:.2g} {self.unit} over "
                      f"{self.revolutions} carrier revolutions")
         lines += list(self.messages)
         return "\n".join(lines)
@@ -184,12 +185,16 @@ def diagnose(sig: Signal, config, feature="fc", calib: Calibration | None = None
              workers=None, progress=True) -> Diagnosis:
     """Estimate the crack from a measured signal for the train and operating point of ``config``.
 
-    The signal must be in newtons (the model's unit): a WAV file's samples need a ``scale``
+    The signal must be in the model sensor's unit (N for the mesh-force sensor, m/s^2 for the
+    accelerometer, :func:`epicycle.sensor.sensor_unit`): a WAV file's samples need a ``scale``
     (:func:`epicycle.io.read_signal`), else this refuses with one line.
     """
-    if not str(sig.units).startswith("N"):
-        raise SignalError(f"signal {sig.source!r}: its samples are in {sig.units}, the model's features in N; "
-                          "give the scale (newtons per unit of the file: --scale on the command line)")
+    from .sensor import sensor_unit
+    unit = sensor_unit(config.sensor)
+    if str(sig.units) != unit and not str(sig.units).startswith("scaled"):
+        raise SignalError(f"signal {sig.source!r}: its samples are in {sig.units}, the model's features in {unit} "
+                          f"(sensor.kind = {config.sensor.kind!r}); give the scale ({unit} per unit of the file: "
+                          "--scale on the command line) or the matching sensor")
     fr = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     f_c = fr.f_c
     msgs = []
@@ -228,8 +233,8 @@ def diagnose(sig: Signal, config, feature="fc", calib: Calibration | None = None
     if not candidates:
         j = int(np.argmin(np.abs(vf - value)))
         candidates.append((float(fine[j]), float(fine[j]), float(fine[j])))
-        msgs.append(f"warning: the feature {value:.4g} N lies outside the calibrated range "
-                    f"[{vf.min():.4g}, {vf.max():.4g}] N; the nearest length is reported")
+        msgs.append(f"warning: the feature {value:.4g} {unit} lies outside the calibrated range "
+                    f"[{vf.min():.4g}, {vf.max():.4g}] {unit}; the nearest length is reported")
     if len(candidates) > 1:
         msgs.append("warning: the calibration curve is not monotonic here; candidate lengths: " +
                     ", ".join(f"{c[0]:.1f} mm [{c[1]:.1f}, {c[2]:.1f}]" for c in candidates))
@@ -243,4 +248,4 @@ def diagnose(sig: Signal, config, feature="fc", calib: Calibration | None = None
             post, conf = None, None
     sev = severity(max(best[0], 0.0)) if best[0] > 0.5 * (L[1] - L[0]) else "crack-free"
     return Diagnosis(best[0], (best[1], best[2]), sev, post, conf, feature, value, sigma, K,
-                     tuple(candidates), tuple(msgs), calib.key, calibration=calib)
+                     tuple(candidates), tuple(msgs), calib.key, calibration=calib, unit=unit)

@@ -48,9 +48,9 @@ class KernelParams(NamedTuple):
     fcos: np.ndarray
     nharm: int
     omega: float
-    Bptr: np.ndarray
-    Bidx: np.ndarray
-    Bval: np.ndarray
+    DG: np.ndarray
+    DS: np.ndarray
+    DC: np.ndarray
 
 
 class MeshArrays(NamedTuple):
@@ -157,7 +157,7 @@ class System:
             P[:, col] = v[rows]
         return KernelParams(np.ascontiguousarray(gidx), P, np.ascontiguousarray(PG), np.linalg.inv(self.M),
                             self.torque, self.inertial_forcing, int(self.mesh.n_harmonics), self.omega_m,
-                            *self.acceleration_operator())
+                            *self.dense_form())
 
     @property
     def kernel_rows(self) -> np.ndarray:
@@ -165,10 +165,10 @@ class System:
         supports out of the loop, in the constant part of :meth:`kernel_inverse_mass`)."""
         return np.arange(self.G.shape[0])
 
-    def acceleration_operator(self):
-        """(Bptr, Bidx, Bval): the kernels' sparse acceleration operator; empty here (the dense M^-1
-        is used), see :mod:`epicycle._kernels` and the lateral model."""
-        return np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
+    def dense_form(self):
+        """(DG, DS, DC): the kernels' dense model form; empty here (the element rows and M^-1 are
+        used), see :mod:`epicycle._kernels` and the lateral model."""
+        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0))
 
     @property
     def inertial_forcing(self) -> np.ndarray:

@@ -199,7 +199,7 @@ class FeatureCurves:
         return path
 
 
-def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 100), sensor=Sensor(),
+def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 100), sensor=None,
                    revolutions=10, fs=20000.0, workers=None, progress=True, scheduler=None) -> FeatureCurves:
     """Simulate every (torque, crack length) case and compute the N f_c feature.
 
@@ -217,9 +217,12 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
         Address of an existing Dask scheduler instead of a local cluster.
     progress : bool
         Show a tqdm progress bar on stderr.
+    sensor : Sensor or None
+        The sensor (default: the configuration's); the amplitudes are in its unit (N or m/s^2).
     """
     from .runner import run_cases
 
+    sensor = config.sensor if sensor is None else sensor
     lengths = np.asarray(lengths, dtype=float)
     own_torque = torques_percent is None
     if own_torque:
@@ -244,10 +247,12 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
     outcomes = run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="feature curves")
     results = [o.value if o.ok else {"status": o.error, "periodicity": "unknown"} for o in outcomes]
     shape = (torques.size, lengths.size)
+    from .sensor import sensor_unit
+    unit = sensor_unit(sensor)
     data = {}
     for var in CASE_OUTPUTS:
-        data[var] = (("torque_percent", "length_mm"),
-                     np.array([r.get(var, math.nan) for r in results]).reshape(shape), {"units": "N"})
+        data[var] = (("torque_percent", "length_mm"), np.array([r.get(var, math.nan) for r in results]).reshape(shape),
+                     {"units": "N" if var.startswith("mean_F") else unit})
     for var in ("status", "periodicity"):
         data[var] = (("torque_percent", "length_mm"), np.array([r[var] for r in results], dtype=object).reshape(shape).astype(str))
     A = data["A_total"][1]
@@ -257,7 +262,8 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
              "estimator": "amplitude at N f_c over whole carrier revolutions (epicycle.features)",
              "revolutions": revolutions, "fs_hz": fs, "sensor_angle_rad": sensor.angle,
              "sensor_width_rad": sensor.width if sensor.width is not None else 2 * math.pi / config.train.n_planets,
-             "crack_post": config.crack.post, "crack_model": config.crack.model, "formulation": config.formulation}
+             "crack_post": config.crack.post, "crack_model": config.crack.model, "formulation": config.formulation,
+             "model_type": config.model_type, "sensor_kind": sensor.kind, "units": unit}
     ds = xr.Dataset(data, coords={"torque_percent": torques, "length_mm": lengths}, attrs=attrs)
     from .references import references_of_config
     refs = references_of_config(config.replace({"crack.length_mm": float(np.max(lengths))}), sensor=True)

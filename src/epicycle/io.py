@@ -160,8 +160,9 @@ def read_signal(path, fs=None, channel=None, tach_channel=None, scale=None) -> S
     * ``.mat`` (MATLAB v5 through scipy, v7.3 through h5py) and ``.h5``: variables by name, ``fs``
       from a variable ``fs`` (or a ``t``/``time`` vector), a ``tach`` variable if present.
 
-    ``scale`` multiplies the samples (e.g. newtons per unit of the file).  An epicycle netCDF file is
-    in newtons; CSV, MAT and HDF5 samples are taken as newtons unless scaled; a WAV file's samples
+    ``scale`` multiplies the samples (e.g. newtons, or m/s^2 for the accelerometer, per unit of the
+    file; the result's units then read "scaled to the model's unit").  An epicycle netCDF file carries
+    its channel's unit (N, or m/s^2 for the accelerometer); CSV, MAT and HDF5 samples are taken as newtons unless scaled; a WAV file's samples
     have no physical unit (``Signal.units`` says so) and need ``scale`` wherever amplitudes are
     compared with the model (:func:`epicycle.diagnose.diagnose`).  Every malformed input gives a
     one-line :class:`~epicycle.errors.SignalError`.
@@ -179,7 +180,7 @@ def read_signal(path, fs=None, channel=None, tach_channel=None, scale=None) -> S
     if scale is not None:
         from .errors import check_range
         k = check_range("signal scale", scale, 0, 1e30, lo_open=True)
-        sig = replace(sig, x=sig.x * k, units="N (scaled)")
+        sig = replace(sig, x=sig.x * k, units="scaled to the model's unit")
     return sig
 
 
@@ -218,7 +219,7 @@ def _read(path, fs, channel, tach_channel) -> Signal:
                if k in ds.attrs and isinstance(ds.attrs[k], (int, float, np.number))}
         if isinstance(ds.attrs.get("config_toml"), str):
             rec["config_toml"] = ds.attrs["config_toml"]
-        return replace(sig, recorded=rec, units="N")
+        return replace(sig, recorded=rec, units=str(ds[name].attrs.get("units", "N")))
     if suffix == ".wav":
         import scipy.io.wavfile
         try:

@@ -73,31 +73,20 @@ class LateralSystem(System):
     def linear_rows(self):
         return np.setdiff1d(np.arange(self.G.shape[0]), self.kernel_rows)
 
-    def acceleration_operator(self):
-        """[M^-1 | A] in sparse rows: qdd = M^-1 Q + A y, A = -M^-1 [K_s, C_s] of the linear supports
-        (exact zeros dropped; the block structure of M makes both sparse)."""
+    def dense_form(self):
+        """(DG, DS, DC) of :mod:`epicycle._kernels`: the loop elements' rows of G, [M^-1 H, A] with
+        A = -M^-1 [K_s, C_s] of the linear supports, and M^-1 times the constant and cos(omega t)
+        forces: q'' = DC[0] + DC[1] cos - M^-1 H F + A y."""
         Minv = np.linalg.inv(self.M)
         r = self.linear_rows
         K = self.H[:, r] @ (self.arrays.kmean[r, None] * self.G[r])
         C = self.H[:, r] @ (self.arrays.damp[r, None] * self.G[r])
-        A = -Minv @ np.concatenate([K, C], axis=1)
-        scale = np.abs(A).max(axis=1, keepdims=True)
-        A[np.abs(A) < 1e-14 * np.where(scale > 0, scale, 1.0)] = 0.0       # rounding residue of exact zeros
-        Minv[np.abs(Minv) < 1e-14 * np.abs(Minv).max()] = 0.0
-        n = self.n_dof
-        ptr = np.zeros((n, 3), dtype=np.int64)
-        idx, val = [], []
-        for k in range(n):
-            ptr[k, 0] = len(idx)
-            nz = np.flatnonzero(Minv[k])
-            idx += nz.tolist()
-            val += Minv[k, nz].tolist()
-            ptr[k, 1] = len(idx)
-            nz = np.flatnonzero(A[k])
-            idx += nz.tolist()
-            val += A[k, nz].tolist()
-            ptr[k, 2] = len(idx)
-        return ptr, np.array(idx, dtype=np.int64), np.array(val, dtype=float)
+        rows = self.kernel_rows
+        if rows.size > self.n_dof:
+            raise ValueError("dense form: more loop elements than DOFs")
+        DS = np.concatenate([Minv @ self.H[:, rows], -Minv @ K, -Minv @ C], axis=1)
+        DC = np.stack([Minv @ self.torque, Minv @ self.inertial_forcing])
+        return np.ascontiguousarray(self.G[rows]), np.ascontiguousarray(DS), np.ascontiguousarray(DC)
 
     def element_response(self, t, Y):
         """Deflection, elastic and damping force of every element (meshes by the compiled pass,

@@ -149,13 +149,13 @@ def plot_feature_curves(curves, others=()):
     return figs
 
 
-def _fit_panel(ax, x, series, style, mfc, tag, title, xlabel):
+def _fit_panel(ax, x, series, style, mfc, tag, title, xlabel, unit="N"):
     """Points and their linear fit, one colour per (values, fit, label) in ``series``."""
     for k, (y, f, label) in enumerate(series):
         p = ax.plot(x, y, "o", ms=3, mfc=mfc, color=f"C{k}")[0]
         ax.plot(x, f["slope"] * np.asarray(x) + f["intercept"], style, color=p.get_color(), lw=0.8,
                 label=f"{label}{tag}: R^2 = {f['r2']:.3f}")
-    ax.set(title=title, xlabel=xlabel, ylabel="amplitude at N f_c [N]")
+    ax.set(title=title, xlabel=xlabel, ylabel=f"amplitude at N f_c [{unit}]")
     ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2)
 
 
@@ -175,6 +175,9 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
     L = ds.length_mm.values
     torques = ds.torque_percent.values
     post = ds.attrs.get("crack_post", 1)
+    unit = ds.attrs.get("units", "N")
+    sides = (("housing motion", "transmission path") if ds.attrs.get("sensor_kind") == "accelerometer"
+             else ("sun side", "ring side"))
     n = len(torques)
     if figs is None:
         fig13, axes13 = _axes(None, (2, n), (3.2 * n, 6))
@@ -186,28 +189,28 @@ def _feature_figures(curves, figs=None, style="-", mfc=None):
         axes13 = np.array(fig13.axes).reshape(2, n)
         axes14, axes15 = fig14.axes, fig15.axes
     for j, tq in enumerate(torques):
-        for i, (var, pvar, label) in enumerate((("A_sun", "A_sun_planet", "sun"), ("A_ring", "A_ring_planet", "ring"))):
+        for i, (var, pvar, label) in enumerate(zip(("A_sun", "A_ring"), ("A_sun_planet", "A_ring_planet"), sides)):
             ax = axes13[i, j]
             ax.plot(L, ds[var].sel(torque_percent=tq), "o" + style, ms=3, mfc=mfc, label=f"sensor channel{tag}")
             ax.plot(L, ds[pvar].sel(torque_percent=tq), "s" + (style if figs is not None else "--"), ms=3, mfc=mfc,
                     label=f"planet {post} alone{tag}")
-            ax.set(title=f"{label} side, {tq:g} % torque", xlabel="crack length [mm]", ylabel="amplitude at N f_c [N]")
+            ax.set(title=f"{label}, {tq:g} % torque", xlabel="crack length [mm]", ylabel=f"amplitude at N f_c [{unit}]")
             ax.set_yscale("log")
     _figure_legend(fig13, axes13[0, 0])
     fig13.suptitle("Fig. 13 analogue: amplitude at N f_c against crack length", fontsize=10)
     for ax, var, title in zip(axes14, ("A_sun", "A_ring", "A_fc"),
-                              ("sun side at N f_c", "ring side at N f_c", "summed channel at 1 x f_c")):
+                              (f"{sides[0]} at N f_c", f"{sides[1]} at N f_c", "summed channel at 1 x f_c")):
         for k, tq in enumerate(torques):
             ax.plot(L, ds[var].sel(torque_percent=tq), "o" + style, ms=3, mfc=mfc, color=f"C{k}", label=f"{tq:g} %{tag}")
-        ax.set(title=title, xlabel="crack length [mm]", ylabel="amplitude [N]", yscale="log" if var == "A_fc" else "linear")
+        ax.set(title=title, xlabel="crack length [mm]", ylabel=f"amplitude [{unit}]", yscale="log" if var == "A_fc" else "linear")
     _figure_legend(fig14, axes14[0])
     fig14.suptitle("Fig. 14 analogue: feature curves for all torques", fontsize=10)
     fits = curves.fits
     by_torque = [(ds.A_total.sel(torque_percent=tq), fits["against_length"][f"{tq:g}"], f"{tq:g} %") for tq in torques]
-    _fit_panel(axes15[0], L, by_torque, style, mfc, tag, "A_sun + A_ring against crack length", "crack length [mm]")
+    _fit_panel(axes15[0], L, by_torque, style, mfc, tag, "A_sun + A_ring against crack length", "crack length [mm]", unit)
     by_length = [(ds.A_total.sel(length_mm=l), fits["against_torque"][f"{l:g}"], f"{l:g} mm")
                  for l in L[:: max(1, len(L) // 5)]]
-    _fit_panel(axes15[1], torques, by_length, style, mfc, tag, "A_sun + A_ring against torque", "torque [%]")
+    _fit_panel(axes15[1], torques, by_length, style, mfc, tag, "A_sun + A_ring against torque", "torque [%]", unit)
     fig15.suptitle("Fig. 15 analogue: total response with linear fits", fontsize=10)
     return [fig13, fig14, fig15]
 
@@ -320,7 +323,7 @@ def plot_diagnosis(diagnosis, ax=None):
     lo, hi = diagnosis.interval_mm
     ax.axvspan(lo, hi, color="C2", alpha=0.15, label="length interval")
     ax.axvline(diagnosis.length_mm, color="C2", lw=1.0, label=f"estimate {diagnosis.length_mm:.1f} mm")
-    ax.set(xlabel="crack length [mm]", ylabel="feature amplitude [N]",
+    ax.set(xlabel="crack length [mm]", ylabel=f"feature amplitude [{diagnosis.unit}]",
            title=f"diagnosis: {diagnosis.severity}, feature {diagnosis.feature}")
     ax.legend(fontsize=7)
     return fig

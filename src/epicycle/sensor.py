@@ -35,7 +35,7 @@ import numpy as np
 
 from .errors import ConfigError, check_range
 
-__all__ = ["Sensor", "SensorSignals", "accelerometer_channels", "SENSOR_KINDS", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times",
+__all__ = ["Sensor", "SensorSignals", "sensor_unit", "accelerometer_channels", "SENSOR_KINDS", "planet_angles", "hann_weight", "sensor_signals", "tach_pulse_times",
            "speed_fluctuation"]
 
 
@@ -120,6 +120,11 @@ def planet_angles(t, f_c, n_planets):
     """Nominal angular position of each planet [rad], shape (len(t), N): 2 pi f_c t - 2 pi (i-1)/N."""
     t = np.asarray(t, dtype=float)[:, None]
     return 2 * np.pi * f_c * t - 2 * np.pi * np.arange(n_planets)[None, :] / n_planets
+
+
+def sensor_unit(sensor) -> str:
+    """The unit of a sensor's channels: "m/s^2" for the accelerometer, "N" for the mesh-force sensor."""
+    return "m/s^2" if sensor.kind == "accelerometer" else "N"
 
 
 def path_mass(config, sensor):
