@@ -191,7 +191,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, wor
         dy[n + k] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv):
     """:func:`rhs` of a model in dense form (DG, DS, DC; the lateral model): the element loop gathers
     x = DG q, v = DG qdot as dense products, keeps the element forces in ``qdd`` (m <= n) and
@@ -207,13 +207,9 @@ def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, s
         for a in range(n):
             for b in range(n):
                 Kt[a, b] = 0.0
+    _dense_rows(DG, y, dy, m, n)             # dy as scratch: x_j = dy[j], v_j = dy[m + j] (2m <= 2n)
     for j in range(m):
-        x = 0.0
-        v = 0.0
-        for i in range(n):
-            x += DG[j, i] * y[i]
-            v += DG[j, i] * y[n + i]
-        x, v, kt = _element_terms(j, x, v, width, gidx, P, work, s, c, omega)
+        x, v, kt = _element_terms(j, dy[j], dy[m + j], width, gidx, P, work, s, c, omega)
         b = P[j, BLASH]
         if xv is not None:
             xv[j] = x
@@ -230,10 +226,31 @@ def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, s
                 for c_ in range(width):
                     Kt[gidx[j, a], gidx[j, c_]] += P[j, HVAL + a] * kt * P[j, GVAL + c_]
         qdd[j] = kt * fe + P[j, DAMP] * v
+    _dense_apply(DS, DC, qdd, y, dy, m, n, c)
+
+
+# The two dense products are functions of their own: compiled apart, LLVM vectorises their
+# reductions (inlined into the element loop it did not: 2.5x slower, benchmarks/RESULTS.md).
+@njit(cache=True)
+def _dense_rows(DG, y, out, m, n):
+    """out[j] = DG[j] . q, out[m + j] = DG[j] . qdot of the state y = (q, qdot), j < m."""
+    for j in range(m):
+        x = 0.0
+        v = 0.0
+        for i in range(n):
+            x += DG[j, i] * y[i]
+            v += DG[j, i] * y[n + i]
+        out[j] = x
+        out[m + j] = v
+
+
+@njit(cache=True)
+def _dense_apply(DS, DC, f, y, dy, m, n, c):
+    """dy = (qdot, DC[0] + DC[1] c - DS[:, :m] f + DS[:, m:] y)."""
     for k in range(n):
         acc = DC[0, k] + DC[1, k] * c
         for j in range(m):
-            acc -= DS[k, j] * qdd[j]
+            acc -= DS[k, j] * f[j]
         for i in range(2 * n):
             acc += DS[k, m + i] * y[i]
         dy[k] = y[n + k]

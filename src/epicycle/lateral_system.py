@@ -86,7 +86,8 @@ class LateralSystem(System):
             raise ValueError("dense form: more loop elements than DOFs")
         DS = np.concatenate([Minv @ self.H[:, rows], -Minv @ K, -Minv @ C], axis=1)
         DC = np.stack([Minv @ self.torque, Minv @ self.inertial_forcing])
-        return np.ascontiguousarray(self.G[rows]), np.ascontiguousarray(DS), np.ascontiguousarray(DC)
+        DG = self.G[rows]
+        return np.ascontiguousarray(DG), np.ascontiguousarray(DS), np.ascontiguousarray(DC)
 
     def element_response(self, t, Y):
         """Deflection, elastic and damping force of every element (meshes by the compiled pass,

@@ -1,0 +1,90 @@
+"""Benchmark: the lateral model's 2 s paper run against the torsional one, in this process.
+
+    python benchmarks/bench_lateral.py                 # 2 s runs, best of 3, interleaved
+    python benchmarks/bench_lateral.py --duration 0.5  # quicker
+
+Both runs: the paper's case (60 mm crack on post 1, imposed shift, 50 % torque, rtol 1e-6, 20 kHz
+output; the torsional fan2016 preset with its defaults, and fan2016_lateral, its train in the
+lateral model with the ASSUMED supports).  Prints the wall time of ``simulate()`` (best of
+--repeat, the two models interleaved), steps, right-hand-side calls, the time per call, the
+right-hand side alone per call (a compiled loop over one random state), and the ratios lateral /
+torsional.  Issue 14's target: the lateral run at most 3x the torsional one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+from numba import njit
+
+import epicycle
+from epicycle import _kernels as K
+from epicycle.equations import System
+
+
+@njit
+def _rhs_loop(reps, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd):
+    t = 0.0
+    for _ in range(reps):
+        t += 1e-7
+        K.rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd)
+    return dy[0]
+
+
+def rhs_ns(system, reps=200_000):
+    p = system.params
+    n = system.n_dof
+    y = np.random.default_rng(0).normal(0.0, 1e-6, 2 * n)
+    dy, work, qdd = np.empty(2 * n), np.empty(3 * p.PG.shape[0]), np.empty(n)
+    _rhs_loop(10, y, *p, dy, work, qdd)
+    best = np.inf
+    for _ in range(3):
+        t = time.perf_counter()
+        _rhs_loop(reps, y, *p, dy, work, qdd)
+        best = min(best, (time.perf_counter() - t) / reps)
+    return best * 1e9
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=2.0)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    systems = {}
+    for name in ("fan2016", "fan2016_lateral"):
+        cfg = epicycle.load_preset(name).replace({"crack.length_mm": 60.0, "solver.duration_s": args.duration})
+        systems[name] = System.from_config(cfg, warn=False)
+        epicycle.simulate(System.from_config(cfg.replace({"solver.duration_s": 0.01}), warn=False))   # compile
+    best = {k: np.inf for k in systems}
+    sims = {}
+    for _ in range(args.repeat):                     # interleaved
+        for name, s in systems.items():
+            t = time.perf_counter()
+            sims[name] = epicycle.simulate(s)
+            best[name] = min(best[name], time.perf_counter() - t)
+    rows = {}
+    for name, s in systems.items():
+        info = sims[name].status.info
+        rows[name] = {"simulate_s": best[name], "accepted": info["accepted_steps"], "rhs_calls": info["rhs_calls"],
+                      "ns_per_call_in_run": best[name] / info["rhs_calls"] * 1e9, "rhs_alone_ns": rhs_ns(s),
+                      "dofs": s.n_dof, "periodicity": sims[name].periodicity.verdict}
+    t, lat = rows["fan2016"], rows["fan2016_lateral"]
+    ratios = {k: lat[k] / t[k] for k in ("simulate_s", "rhs_calls", "ns_per_call_in_run", "rhs_alone_ns")}
+    if args.json:
+        print(json.dumps({"rows": rows, "ratios": ratios}, indent=2))
+        return
+    print(f"{args.duration:g} s paper run (60 mm, 50 %), best of {args.repeat}, interleaved")
+    print(f"{'':18s}{'torsional':>14s}{'lateral':>14s}{'ratio':>9s}")
+    for k, label in (("simulate_s", "simulate() [s]"), ("rhs_calls", "RHS calls"),
+                     ("ns_per_call_in_run", "ns per call (run)"), ("rhs_alone_ns", "RHS alone [ns]")):
+        print(f"{label:18s}{t[k]:14.4g}{lat[k]:14.4g}{ratios[k]:9.2f}")
+    print(f"{'DOFs':18s}{t['dofs']:14d}{lat['dofs']:14d}")
+    print(f"{'periodicity':18s}{t['periodicity']:>14s}{lat['periodicity']:>14s}")
+
+
+if __name__ == "__main__":
+    main()
