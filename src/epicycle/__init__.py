@@ -1,7 +1,8 @@
 """epicycle: nonlinear dynamics of planetary gear trains and carrier-plate crack diagnosis.
 
 Implements the torsional (2+N)-DOF model of Fan et al. (Chin. J. Aeronaut. 2016) in a
-consistent Lagrangian form (and as printed, for comparison), compiled with numba.
+consistent Lagrangian form (and as printed, for comparison), and a translational-rotational
+3(N+3)-DOF model with a housing accelerometer (``model.type = "lateral"``), compiled with numba.
 
 ======================== ========================================================================
 module                   owns
@@ -13,13 +14,15 @@ module                   owns
 ``config``               TOML configurations and presets, validation with one-line errors
 ``options``              solver methods (:class:`Dopri5`, :class:`RK4`) and :class:`SolverOptions`
 ``equations``            model -> flat arrays (G, H, M); readable right-hand side (the kernels' twin)
+``lateral``              the lateral model's coordinates, meshes, supports, carrier-speed terms (numpy)
+``lateral_system``       the lateral model assembled: crack, pin errors, the kernels' dense form
 ``_kernels``             every ``@njit`` function: right-hand side, DOPRI5, RK4, RK4 monodromy
 ``stepping``             readable pure-Python twins of the compiled steppers
 ``solve``                :func:`simulate`: lead time, sampling, periodicity verdict, status
 ``attractors``           do other initial states end on the same steady state? (``solver.attractor_starts``)
 ``result``               :class:`Simulation` (xarray Dataset + status), netCDF I/O
-``modal``                natural frequencies and mode shapes of the mean linear system
-``sensor``               the virtual ring sensor (transmission-path windows, noise, tach)
+``modal``                natural frequencies and mode shapes of the mean linear system (lateral: Lin-Parker classes)
+``sensor``               the virtual ring sensor (transmission-path windows, noise, tach); the housing accelerometer
 ``features``             the N f_c crack feature and its curves over crack length and torque
 ``diagnose``             the inverse problem: crack length, interval, severity, cracked post
 ``io``                   signal files in (netCDF, CSV, WAV), tach pulses
@@ -76,6 +79,7 @@ _LAZY = {
     "diagnose": ("diagnose", "diagnose"),
     "read_signal": ("io", "read_signal"),
     "Sensor": ("sensor", "Sensor"),
+    "LateralParameters": ("lateral", "LateralParameters"),
     "ConfigError": ("errors", "ConfigError"),
     "EpicycleWarning": ("errors", "EpicycleWarning"),
 }

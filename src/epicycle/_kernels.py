@@ -230,7 +230,7 @@ def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, s
 
 
 # The two dense products are functions of their own: compiled apart, LLVM vectorises their
-# reductions (inlined into the element loop it did not: 2.5x slower, benchmarks/RESULTS.md).
+# reductions (inlined into the element loop it did not: the right-hand side ran 2-3x slower).
 @njit(cache=True)
 def _dense_rows(DG, y, out, m, n):
     """out[j] = DG[j] . q, out[m + j] = DG[j] . qdot of the state y = (q, qdot), j < m."""

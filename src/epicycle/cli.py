@@ -473,7 +473,8 @@ def _cmd_modes(args):
     from .modal import modes
     cfg = _load(args)
     res = modes(cfg)
-    text = [f"{cfg.name}, {res.formulation} formulation: modes of the mean linear system (no backlash)"]
+    family = ", lateral model (non-rotating system; classes after Lin & Parker 1999)" if cfg.model_type == "lateral" else ""
+    text = [f"{cfg.name}{family}, {res.formulation} formulation: modes of the mean linear system (no backlash)"]
     text += [f"{m.frequency:10.2f} Hz  {m.kind + (f' x{m.multiplicity}' if m.multiplicity > 1 else ''):40s} "
              + " ".join(f"{v:+.3f}" for v in m.shape) for m in res.modes]
     text.append("shape order: " + ", ".join(res.dof_names))

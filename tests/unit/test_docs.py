@@ -73,6 +73,22 @@ def test_results_crack_numbers_match_the_script():
     assert subprocess.run([sys.executable, str(script), "--check"], timeout=900).returncode == 0
 
 
+@pytest.mark.slow
+def test_results_lateral_section_matches_the_script():
+    """The lateral model's section of docs/results.md (Figs. 11-15 on the accelerometer, both models)."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "lateral_results.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=1200).returncode == 0
+
+
+def test_results_lateral_block_exists():
+    """Quick tier: the block the script writes is in the document, filled."""
+    text = (SCRIPT.parents[1] / "results.md").read_text()
+    block = text.split("<!-- lateral:begin -->")[1].split("<!-- lateral:end -->")[0]
+    assert "| lateral | compliant-post |" in block and "tracks length" in block
+
+
 def test_results_number_markers_are_all_known():
     """Quick tier: the document's markers and the script's names are checked by substitute()."""
     spec = importlib.util.spec_from_file_location("results_numbers", SCRIPT.parent / "results_numbers.py")

@@ -1,0 +1,167 @@
+"""The lateral-model section of docs/results.md: Figs. 11-15 on the housing accelerometer.
+
+    python docs/scripts/lateral_results.py           # run, rewrite the section and the figures
+    python docs/scripts/lateral_results.py --check   # exit 1 if the section differs from a fresh run
+
+Runs, for the fan2016 train in the torsional model (mesh-force sensor, N) and in the lateral model
+(fan2016_lateral: housing accelerometer, m/s^2), both crack models, crack lengths 0-145 mm at four
+torques (feature curves, 10 carrier revolutions each, on the case runner), and the 60 mm / 50 %
+case's time signal and spectrum (Figs. 11-12 analogues).  The section between
+``<!-- lateral:begin -->`` and ``<!-- lateral:end -->`` is generated, every verdict with its
+criterion: a feature *tracks the crack length* when at every torque its rank correlation with the
+length is at least 0.9 in size (one sign) and it changes from 0 to 145 mm by more than 10 % of the
+larger end value; it *depends on the torque* when, at 60 mm, 25 % and 100 % torque differ by more
+than 10 %.  Without ``--check`` the
+figures docs/figures/lateral_*.png are rewritten.  The slow test tier runs ``--check``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+DOCS = Path(__file__).resolve().parents[1]
+RESULTS = DOCS / "results.md"
+FIGURES = DOCS / "figures"
+BLOCK = re.compile(r"<!-- lateral:begin -->.*?<!-- lateral:end -->", re.S)
+LENGTHS = (0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0, 145.0)
+TORQUES = (25.0, 50.0, 75.0, 100.0)
+FEATURES = (("A_channel", "N f_c of the measured channel"), ("A_fc", "1 x f_c of the measured channel"))
+
+
+def _verdicts(ds, var):
+    """(tracks length at every torque, Spearman rho per torque, relative torque dependence at 60 mm)."""
+    from scipy.stats import spearmanr
+    L = ds.length_mm.values
+    rho, big = [], []
+    for tq in ds.torque_percent.values:
+        y = ds[var].sel(torque_percent=tq).values
+        rho.append(float(spearmanr(L, y).statistic))
+        big.append(abs(y[-1] - y[0]) > 0.1 * max(abs(y[0]), abs(y[-1])))
+    tracks = all(abs(r) >= 0.9 for r in rho) and len(set(np.sign(rho))) == 1 and all(big)
+    at60 = ds[var].sel(length_mm=60.0).values
+    torque_dep = (at60[-1] - at60[0]) / abs(at60[0]) if at60[0] != 0 else np.inf
+    return tracks, rho, torque_dep
+
+
+def run(workers=None):
+    import epicycle
+    from epicycle.features import feature_curves
+    out = {}
+    for family, preset in (("torsional", "fan2016"), ("lateral", "fan2016_lateral")):
+        base = epicycle.load_preset(preset)
+        for model in ("imposed-shift", "compliant-post"):
+            cfg = base.replace({"crack.model": model})
+            out[(family, model)] = feature_curves(cfg, LENGTHS, TORQUES, revolutions=10, workers=workers,
+                                                  progress=False)
+    from epicycle.features import feature_options
+    cfg = epicycle.load_preset("fan2016_lateral").replace({"crack.length_mm": 60.0})
+    opts = feature_options(cfg, 10)
+    sims = {m: epicycle.simulate(cfg.replace({"crack.model": m}), opts) for m in ("imposed-shift", "compliant-post")}
+    return out, sims
+
+
+def _figures(curves, sims):
+    import matplotlib
+    matplotlib.use("Agg")
+    from epicycle.spectrum import sensor_spectrum
+    FIGURES.mkdir(exist_ok=True)
+    for m, sim in sims.items():
+        fig = sim.sensor().plot(revolutions=2)
+        fig.suptitle(f"lateral model, housing accelerometer, 60 mm crack ({m}), 50 % torque", fontsize=10)
+        fig.savefig(FIGURES / f"lateral_fig11_{m}.png", dpi=100)
+        spec = sensor_spectrum(sim)
+        spec.plot(f_max=spec.meta["f_max"]).savefig(FIGURES / f"lateral_fig12_{m}.png", dpi=100)
+    from epicycle.plotting import plot_feature_curves
+    figs = plot_feature_curves(curves[("lateral", "imposed-shift")], others=[curves[("lateral", "compliant-post")]])
+    for fig, name in zip(figs, ("lateral_fig13.png", "lateral_fig14.png", "lateral_fig15.png")):
+        fig.savefig(FIGURES / name, dpi=100)
+
+
+def section(curves, sims) -> str:
+    from epicycle.spectrum import order_amplitudes
+    lines = ["<!-- lateral:begin -->"]
+    # Figs. 11-12: the 60 mm / 50 % accelerometer record
+    lines += ["| 60 mm, 50 % torque, accelerometer at 0° | imposed shift | compliant post |", "|---|---|---|"]
+    rows = {}
+    for m, sim in sims.items():
+        sig = sim.sensor()
+        f_c = sim.frequencies.f_c
+        t0 = float(sig.time.values[0])
+        z = sim.config.train.teeth_ring
+        N = sim.config.train.n_planets
+        vals = {}
+        for name in ("motion", "path", "total"):
+            a, _ = order_amplitudes(sig[name].values, float(sig.attrs["fs_hz"]), f_c, [1, N, z], t0=t0)
+            vals[name] = a
+        vals["rms"] = float(np.sqrt(np.mean((sig.total.values - sig.total.values.mean()) ** 2)))
+        vals["periodicity"] = sim.periodicity.verdict
+        rows[m] = vals
+    for label, key, i in (("total: 1 × f_c [m/s²]", "total", 0), ("total: N f_c [m/s²]", "total", 1),
+                          ("total: f_m (z_r orders) [m/s²]", "total", 2), ("motion term: N f_c [m/s²]", "motion", 1),
+                          ("path term: N f_c [m/s²]", "path", 1), ("motion term: f_m [m/s²]", "motion", 2)):
+        lines.append(f"| {label} | " + " | ".join(f"{rows[m][key][i]:.4g}" for m in sims) + " |")
+    lines.append("| total: rms [m/s²] | " + " | ".join(f"{rows[m]['rms']:.4g}" for m in sims) + " |")
+    lines.append("| periodicity | " + " | ".join(rows[m]["periodicity"] for m in sims) + " |")
+    lines += ["", "Figures: `docs/figures/lateral_fig11_*.png` (time signal, two revolutions, planet passes "
+              "marked), `lateral_fig12_*.png` (spectrum), `lateral_fig13-15.png` (feature curves, imposed shift "
+              "filled, compliant post hollow).", ""]
+    # Figs. 13-15: which features track length and torque
+    lines += ["| model | crack model | feature | 0 → 145 mm at 50 % | Spearman ρ over length (25/50/75/100 %) | "
+              "tracks length | torque dependence at 60 mm (25 → 100 %) |", "|---|---|---|---|---|---|---|"]
+    verdict = {}
+    for (family, model), c in curves.items():
+        ds = c.dataset
+        unit = ds.attrs.get("units", "N").replace("m/s^2", "m/s²")
+        for var, label in FEATURES:
+            tracks, rho, tdep = _verdicts(ds, var)
+            verdict[(family, model, var)] = (tracks, tdep)
+            y = ds[var].sel(torque_percent=50.0).values
+            lines.append(f"| {family} | {model} | {label} [{unit}] | {y[0]:.4g} → {y[-1]:.4g} | "
+                         + " / ".join(f"{r:+.2f}" for r in rho) + f" | {'yes' if tracks else 'no'} | "
+                         f"{100 * tdep:+.0f} % ({'depends' if abs(tdep) > 0.1 else 'within 10 %'}) |")
+    lines.append("")
+    lines.append("Criteria: tracks the length = |Spearman ρ| ≥ 0.9 with one sign at every torque and a change from "
+                 "0 to 145 mm of more than 10 % of the larger end value; depends on the torque = more than 10 % "
+                 "between 25 % and 100 % at 60 mm.")
+    lines.append("")
+    for var, label in FEATURES:
+        for model in ("imposed-shift", "compliant-post"):
+            t, lat = verdict[("torsional", model, var)], verdict[("lateral", model, var)]
+            same = t[0] == lat[0]
+            lines.append(f"* {label}, {model}: torsional {'tracks' if t[0] else 'does not track'} the length, lateral "
+                         f"{'tracks' if lat[0] else 'does not track'} it ({'same verdict' if same else 'the verdicts differ'}); "
+                         f"torque dependence at 60 mm {100 * t[1]:+.0f} % (torsional) and {100 * lat[1]:+.0f} % (lateral).")
+    lines.append("<!-- lateral:end -->")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true")
+    ap.add_argument("--workers", type=int)
+    args = ap.parse_args(argv)
+    curves, sims = run(args.workers)
+    new = section(curves, sims)
+    text = RESULTS.read_text()
+    if not BLOCK.search(text):
+        raise SystemExit("docs/results.md has no <!-- lateral:begin --> ... <!-- lateral:end --> block")
+    if args.check:
+        old = BLOCK.search(text).group(0)
+        if old != new:
+            print("docs/results.md's lateral section differs from a fresh run:\n" + new)
+            return 1
+        print("docs/results.md's lateral section matches a fresh run")
+        return 0
+    RESULTS.write_text(BLOCK.sub(lambda _: new, text))
+    _figures(curves, sims)
+    print(f"rewrote the lateral section of {RESULTS} and docs/figures/lateral_*.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
