@@ -16,8 +16,9 @@ torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carr
 fcos       (n,)    amplitudes of generalised forces ~ cos(omega t) (the post's inertial load, Eq. 16)
 nharm      int     number of odd harmonics of Eq. (9)
 omega      float   mesh angular frequency [rad/s]
-DG         (m, n)  dense model form (the lateral model; (0, 0): none): the elements' G rows, so
-                   that x = DG q and v = DG qdot are small dense products
+DG         (m, n)  dense model form (the lateral model; None for the torsional model, whose
+                   specialisation then has no trace of it): the elements' G rows, so that
+                   x = DG q and v = DG qdot are small dense products
 DS         (n, m+2n) [M^-1 H, A]: qdd = DC[0] + DC[1] cos(omega t) - M^-1 H F + A y, A y the
                    constant linear part (the lateral model's supports, A = -M^-1 [K_s, C_s])
 DC         (2, n)  M^-1 torque and M^-1 fcos
@@ -148,7 +149,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, wor
     floats) receives the deflections x and rates v.  Omitted (None) arguments are compiled out
     (numba prunes the dead branches).
     """
-    if DG.shape[0] > 0:
+    if DG is not None:       # None (torsional): numba compiles this branch out of that specialisation
         _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv)
         return
     m = gidx.shape[0]
@@ -191,7 +192,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, wor
         dy[n + k] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv):
     """:func:`rhs` of a model in dense form (DG, DS, DC; the lateral model): the element loop gathers
     x = DG q, v = DG qdot as dense products, keeps the element forces in ``qdd`` (m <= n) and
@@ -665,7 +666,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     for c in range(n):
                         acc -= Minv[a, c] * Kt[c, b]
                     A[a, b] = acc
-            if DG.shape[0] > 0:            # the linear part's stiffness block (its damping is in Cd)
+            if DG is not None:             # the linear part's stiffness block (its damping is in Cd)
                 mm = gidx.shape[0]
                 for a in range(n):
                     for b in range(n):

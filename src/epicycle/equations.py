@@ -48,9 +48,9 @@ class KernelParams(NamedTuple):
     fcos: np.ndarray
     nharm: int
     omega: float
-    DG: np.ndarray
-    DS: np.ndarray
-    DC: np.ndarray
+    DG: np.ndarray | None
+    DS: np.ndarray | None
+    DC: np.ndarray | None
 
 
 class MeshArrays(NamedTuple):
@@ -166,9 +166,9 @@ class System:
         return np.arange(self.G.shape[0])
 
     def dense_form(self):
-        """(DG, DS, DC): the kernels' dense model form; empty here (the element rows and M^-1 are
-        used), see :mod:`epicycle._kernels` and the lateral model."""
-        return np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 0))
+        """(DG, DS, DC): the kernels' dense model form; None here (the element rows and M^-1 are
+        used, and the kernels are compiled without the dense path), see :mod:`epicycle._kernels`."""
+        return None, None, None
 
     @property
     def inertial_forcing(self) -> np.ndarray:
