@@ -192,7 +192,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, wor
         dy[n + k] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv):
     """:func:`rhs` of a model in dense form (DG, DS, DC; the lateral model): the element loop gathers
     x = DG q, v = DG qdot as dense products, keeps the element forces in ``qdd`` (m <= n) and
