@@ -376,7 +376,7 @@ def _cmd_reproduce(args):
     from .report import write_report
     from .reproduce import reproduce
     _check_out(args.out, "dir", "--out")
-    rep = reproduce(quick=args.quick, workers=args.workers, progress=not args.no_progress)
+    rep = reproduce(quick=args.quick, workers=args.workers, progress=not args.no_progress, model=args.model)
     path = write_report(rep, args.out)
     counts = {}
     for c in rep.claims:

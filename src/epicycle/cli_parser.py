@@ -162,6 +162,8 @@ def build_parser():
     p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("reproduce", help="everything the paper shows: figures, data, an HTML report with verdicts")
+    p.add_argument("--model", choices=["torsional", "lateral"], default="torsional",
+                   help="the paper's torsional model (default) or the same steps on fan2016_lateral (accelerometer)")
     p.add_argument("--out", default="epicycle-report", metavar="DIR")
     p.add_argument("--quick", action="store_true", help="coarse grids (a smoke test, not results)")
     p.add_argument("--workers", type=int)

@@ -40,6 +40,7 @@ class Reproduction:
     timings: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)    # the models' warnings met on the way
     references: list = field(default_factory=list)  # epicycle.references.Reference of every model used
+    model: str = "torsional"                        # the model family the steps ran on
 
 
 def _pct(a, b):
@@ -76,7 +77,8 @@ def diagnosis_round_trip(fan, quick=False, workers=None, truth_mm=60.0, torque_p
                                "sensor.seed": post})
         sim = simulate(System.from_config(cfg, warn=False), feature_options(cfg, revolutions))
         s = sim.sensor()
-        sig = Signal(s.total.values, float(s.attrs["fs_hz"]), float(s.time.values[0]), np.asarray(s.attrs["tach_times_s"]))
+        sig = Signal(s.total.values, float(s.attrs["fs_hz"]), float(s.time.values[0]), np.asarray(s.attrs["tach_times_s"]),
+                     units=str(s.attrs["units"]))
         for f, cal in cals.items():
             d = diagnose(sig, cal_cfg, feature=f, calib=cal, progress=False)
             rows.append({"feature": f, "post": post, "truth_mm": truth_mm, "length_mm": d.length_mm,
@@ -93,8 +95,13 @@ def diagnosis_round_trip(fan, quick=False, workers=None, truth_mm=60.0, torque_p
     return {"rows": rows, "verdicts": verdicts, "setting": setting, "max_width_mm": max_width_mm}
 
 
-def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
+def reproduce(quick=False, workers=None, progress=True, model="torsional") -> Reproduction:
     """Run everything the paper shows.  ``quick`` uses coarser grids (for tests), not for results.
+
+    ``model = "lateral"`` runs the same steps on the ``fan2016_lateral`` preset (the lateral model read
+    by the housing accelerometer, m/s^2; Fig. 10 on alshyyab2007 in the lateral model), with the
+    same criteria applied to the accelerometer's two terms where the paper speaks of the sun and
+    ring sides; the printed equations are the torsional model's in both.
 
     The models' warnings raised on the way (e.g. the imposed shift far past the backlash) are
     recorded, not printed, and listed in ``Reproduction.warnings``; the caller's warning filters
@@ -102,12 +109,15 @@ def reproduce(quick=False, workers=None, progress=True) -> Reproduction:
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", EpicycleWarning)
-        rep = _reproduce(quick, workers, progress)
+        rep = _reproduce(quick, workers, progress, model)
     rep.warnings = sorted({str(w.message) for w in caught if issubclass(w.category, EpicycleWarning)})
     return rep
 
 
-def _reproduce(quick, workers, progress) -> Reproduction:
+SIDE_LABELS = {"sun": "sun side", "ring": "ring side", "motion": "housing-motion term", "path": "transmission-path term"}
+
+
+def _reproduce(quick, workers, progress, model="torsional") -> Reproduction:
     import time
 
     from tqdm import tqdm
@@ -120,11 +130,16 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     from .solve import simulate
     from .spectrum import Spectrum, amplitude_spectrum, characteristic_lines, order_amplitudes
 
-    rep = Reproduction()
+    rep = Reproduction(model=model)
     steps = ["Tables 1, 7, 8", "Table 4 / Fig. 8", "printed equations", "Fig. 10 sweep", "Figs. 11-12",
              "Figs. 13-15 (imposed shift)", "Figs. 13-15 (compliant post)", "diagnosis"]
     bar = tqdm(total=len(steps), desc="reproduce", unit="step", disable=not progress)
-    fan = load_preset("fan2016")
+    if model not in ("torsional", "lateral"):
+        from .errors import ConfigError
+        raise ConfigError(f"reproduce: model {model!r} not known (accepted: 'torsional', 'lateral')")
+    lateral = model == "lateral"
+    fan = load_preset("fan2016_lateral" if lateral else "fan2016")
+    tors = load_preset("fan2016")                     # the printed equations are the torsional model's
 
     def done(name, t0):
         rep.timings[name] = time.perf_counter() - t0
@@ -176,9 +191,9 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     # ---- the printed equations ------------------------------------------------------------
     t0 = time.perf_counter()
     from .options import SolverOptions
-    paper = simulate(fan.replace({"model.formulation": "paper"}), SolverOptions(duration=0.1))
-    lag = simulate(fan, SolverOptions(duration=0.1))
-    mp = modes(fan.replace({"model.formulation": "paper"}))
+    paper = simulate(tors.replace({"model.formulation": "paper"}), SolverOptions(duration=0.1))
+    lag = simulate(tors, SolverOptions(duration=0.1))
+    mp = modes(tors.replace({"model.formulation": "paper"}))
     neg = [m.frequency for m in mp.modes if m.frequency < 0]
     rep.claims.append(Claim("Eq. (5), (7), (18): the dynamic model", "solved numerically for Figs. 10-16",
                             f"as printed: {paper.status.message}; imaginary modes at {', '.join(f'{-f:.0f}' for f in sorted(set(np.round(neg, 1))))} Hz. "
@@ -192,6 +207,8 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     # ---- Fig. 10 --------------------------------------------------------------------------
     t0 = time.perf_counter()
     al = load_preset("alshyyab2007")
+    if lateral:
+        al = al.replace({"model.type": "lateral"})
     speeds = np.linspace(FIG10_SPEEDS[0], FIG10_SPEEDS[1], 60 if quick else 300)
     sw = sweep_speed(al, speeds, workers=workers, progress=False)
     rep.figures["fig10_speed_sweep"] = ("Fig. 10 analogue: RMS dimensionless mesh forces, swept up and down "
@@ -223,26 +240,34 @@ def _reproduce(quick, workers, progress) -> Reproduction:
                                                      meta={"title": "60 mm crack, 50 % torque"}).plot(f_max=2.2 * frq.f_m))
     t = sig.time.values
     N = fan.train.n_planets
+    sa, sb = sig.attrs["side_channels"]
+    unit = str(sig.attrs["units"])
+    scale, ulabel = (1e-3, "kN") if unit == "N" else (1.0, unit)
     pass_mean = {}
-    for side in ("sun", "ring"):
+    for side in (sa, sb):
         pass_mean[side] = [float(np.mean(sig[side].values[sig.weight.values[:, k] > 0.5])) for k in range(N)]
     others = {side: float(np.mean(v[1:])) for side, v in pass_mean.items()}
-    dec = pass_mean["sun"][0] < others["sun"] and np.sign(pass_mean["sun"][0]) == np.sign(others["sun"])
-    inc = pass_mean["ring"][0] > others["ring"] and np.sign(pass_mean["ring"][0]) == np.sign(others["ring"])
+    dec = pass_mean[sa][0] < others[sa] and np.sign(pass_mean[sa][0]) == np.sign(others[sa])
+    inc = pass_mean[sb][0] > others[sb] and np.sign(pass_mean[sb][0]) == np.sign(others[sb])
     s60 = System.from_config(c60, warn=False)
-    past = 2 * float(np.max(np.abs(s60.arrays.crack))) / c60.mesh.B_nominal
+    shift = 2 * float(np.max(np.abs(s60.arrays.crack)))
+    if lateral:
+        cause = f"the imposed shift moves planet 1's bearing anchor by up to {shift * 1e6:.0f} um"
+    else:
+        cause = f"the imposed shift drives its meshes {shift / c60.mesh.B_nominal:.0f}x past the half backlash"
     rep.claims.append(Claim("Fig. 11: five peaks per revolution, a sharp change when planet 1 passes",
                             "an apparent decrease (sun side) and an increase (ring side) at planet 1's pass",
-                            "mean signal during each planet's pass [kN], sun side: "
-                            f"{', '.join(f'{v / 1e3:.1f}' for v in pass_mean['sun'])}; ring side: "
-                            f"{', '.join(f'{v / 1e3:.1f}' for v in pass_mean['ring'])}",
+                            f"mean signal during each planet's pass [{ulabel}], {SIDE_LABELS[sa]}: "
+                            f"{', '.join(f'{v * scale:.1f}' for v in pass_mean[sa])}; {SIDE_LABELS[sb]}: "
+                            f"{', '.join(f'{v * scale:.1f}' for v in pass_mean[sb])}",
                             "agrees" if dec and inc else "differs",
-                            "criterion: agrees if planet 1's pass mean is below the other planets' on the sun side and "
-                            "above theirs on the ring side, with the same sign (a decrease and an increase, not a "
-                            f"reversal). Here the sun side {'decreases' if dec else 'does not decrease'} and the ring "
-                            f"side {'increases' if inc else 'does not increase'}: planet 1's pass swings to "
-                            f"{pass_mean['sun'][0] / others['sun']:.2g}x the others' mean (sun side); the imposed "
-                            f"shift drives its meshes {past:.0f}x past the half backlash"))
+                            f"criterion: agrees if planet 1's pass mean is below the other planets' on the {SIDE_LABELS[sa]} and "
+                            f"above theirs on the {SIDE_LABELS[sb]}, with the same sign (a decrease and an increase, not a "
+                            f"reversal). Here the {SIDE_LABELS[sa]} {'decreases' if dec else 'does not decrease'} and the "
+                            f"{SIDE_LABELS[sb]} {'increases' if inc else 'does not increase'}: planet 1's pass swings to "
+                            f"{pass_mean[sa][0] / others[sa]:.2g}x the others' mean ({SIDE_LABELS[sa]}); {cause}"
+                            + ("; the accelerometer has no sun and ring sides, so the criterion is applied to its "
+                               "two terms" if lateral else "")))
     z_r = fan.train.teeth_ring
     sb_orders = [z_r - k for k in range(1, N + 1)] + [z_r + k for k in range(1, N + 1)]
     amps, _ = order_amplitudes(sig.total.values, sig.attrs["fs_hz"], frq.f_c, [1, N, z_r] + sb_orders, t0=float(t[0]))
@@ -252,8 +277,8 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     floor = float(np.median(A[(f > 0) & (f <= 2.2 * frq.f_m)]))
     prominent = min(a_fc, a_fm) >= 10 * floor
     rep.claims.append(Claim("Fig. 12: f_c and f_m prominent, asymmetric sidebands", "visible in both gear pairs",
-                            f"1 x f_c: {a_fc:.3g} N, N f_c: {a_nfc:.3g} N, f_m: {a_fm:.3g} N (median spectrum level "
-                            f"{floor:.3g} N); sidebands f_m -/+ k f_c, k = 1..{N} [N]: "
+                            f"1 x f_c: {a_fc:.3g} {unit}, N f_c: {a_nfc:.3g} {unit}, f_m: {a_fm:.3g} {unit} (median spectrum level "
+                            f"{floor:.3g} {unit}); sidebands f_m -/+ k f_c, k = 1..{N} [{unit}]: "
                             + ", ".join(f"{a:.3g}/{b:.3g}" for a, b in zip(lo, hi)),
                             "agrees" if prominent and asym > 0.1 else "differs",
                             "criterion: agrees if the f_c and f_m lines are at least 10x the median spectrum level and "
@@ -283,9 +308,11 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     spi = ci.A_sun_planet.sel(torque_percent=tq_mid).values
     spc = cc.A_sun_planet.sel(torque_percent=tq_mid).values
     rep.claims.append(Claim("Fig. 13: sun-side amplitude falls sharply once cracked", "decrease, whatever the torque",
-                            f"imposed shift: sensor channel {si[0]:.1f} -> {si[-1]:.1f} N, planet 1 alone {spi[0]:.1f} -> "
-                            f"{spi[-1]:.1f} N; compliant post: planet 1 alone {spc[0]:.1f} -> {spc[-1]:.1f} N "
-                            f"(0 -> {lengths[-1]:g} mm, {tq_mid} %)",
+                            f"imposed shift: sensor channel ({SIDE_LABELS[sa]}) {si[0]:.1f} -> {si[-1]:.1f} {unit}"
+                            + (f", planet 1 alone {spi[0]:.1f} -> {spi[-1]:.1f} {unit}; compliant post: planet 1 alone "
+                               f"{spc[0]:.1f} -> {spc[-1]:.1f} {unit}" if np.all(np.isfinite(spi)) else
+                               " (the accelerometer has no sun side of planet 1 alone)")
+                            + f" (0 -> {lengths[-1]:g} mm, {tq_mid} %)",
                             "agrees" if si[-1] < 0.8 * si[0] else "differs",
                             "the paper's model (imposed shift) does not give it; the compliant-post model does, for planet "
                             "1's own contribution" if spc[-1] < spc[0] else ""))
@@ -296,7 +323,7 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     ss_ring = float(np.sum((ri - ri.mean()) ** 2))
     r2_ring = 1 - float(np.sum(res_ring ** 2)) / ss_ring if ss_ring > 0 else 1.0
     rep.claims.append(Claim("Fig. 13-14: ring-side amplitude rises about linearly", "increase, linear",
-                            f"imposed shift: sensor channel {ri[0]:.1f} -> {ri[-1]:.1f} N ({rise:+.1f} %), linear fit "
+                            f"imposed shift: sensor channel ({SIDE_LABELS[sb]}) {ri[0]:.1f} -> {ri[-1]:.1f} {unit} ({rise:+.1f} %), linear fit "
                             f"R^2 = {r2_ring:.3f} ({tq_mid} % torque)",
                             "agrees" if rise > 10 and r2_ring >= 0.9 else "differs",
                             "criterion: agrees if the ring-side amplitude at N f_c rises by more than 10 % from 0 mm to "
@@ -308,7 +335,7 @@ def _reproduce(quick, workers, progress) -> Reproduction:
     r2_tq = [v["r2"] for v in fits["against_torque"].values()]
     rep.claims.append(Claim("Fig. 15: total response linear in crack length", "good linearity",
                             f"R^2 = {min(r2_len):.3f} to {max(r2_len):.3f} per torque, slope "
-                            f"{np.mean([v['slope'] for v in fits['against_length'].values()]):.3g} N/mm",
+                            f"{np.mean([v['slope'] for v in fits['against_length'].values()]):.3g} {unit}/mm",
                             "agrees" if min(r2_len) > 0.95 else "differs", "the N f_c total barely moves with crack length"))
     rep.claims.append(Claim("Fig. 15: total response linear in torque", "good linearity",
                             f"R^2 >= {min(r2_tq):.6f} at every crack length",

@@ -63,3 +63,16 @@ def test_report_in_headless_chromium(report, tmp_path):
     assert shot.stat().st_size > 10_000
     keep = path.parent / "screenshot.png"
     shutil.copy(shot, keep)
+
+
+@pytest.mark.slow
+def test_reproduce_lateral_model(tmp_path):
+    """`epicycle reproduce --model lateral`: the same steps on fan2016_lateral, every claim with a
+    verdict, the accelerometer's unit in the measured values, the report saying which model ran."""
+    rep = reproduce(quick=True, workers=2, progress=False, model="lateral")
+    path = write_report(rep, tmp_path)
+    by_item = {c.item: c for c in rep.claims}
+    assert {c.verdict for c in rep.claims} <= {"agrees", "differs", "cannot be reproduced"}
+    assert "m/s^2" in by_item["Fig. 12: f_c and f_m prominent, asymmetric sidebands"].epicycle
+    assert "housing-motion term" in by_item["Fig. 11: five peaks per revolution, a sharp change when planet 1 passes"].epicycle
+    assert "lateral model" in path.read_text()
