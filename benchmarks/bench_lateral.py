@@ -8,7 +8,7 @@ output; the torsional fan2016 preset with its defaults, and fan2016_lateral, its
 lateral model with the ASSUMED supports).  Prints the wall time of ``simulate()`` (best of
 --repeat, the two models interleaved), steps, right-hand-side calls, the time per call, the
 right-hand side alone per call (a compiled loop over one random state), and the ratios lateral /
-torsional.  Issue 14's target: the lateral run at most 3x the torsional one.
+torsional.  Issue 14's target: the lateral run at most 3x the torsional one (not met: RESULTS.md).
 """
 
 from __future__ import annotations
@@ -81,7 +81,8 @@ def main(argv=None):
     print(f"{'':18s}{'torsional':>14s}{'lateral':>14s}{'ratio':>9s}")
     for k, label in (("simulate_s", "simulate() [s]"), ("rhs_calls", "RHS calls"),
                      ("ns_per_call_in_run", "ns per call (run)"), ("rhs_alone_ns", "RHS alone [ns]")):
-        print(f"{label:18s}{t[k]:14.4g}{lat[k]:14.4g}{ratios[k]:9.2f}")
+        fmt = (lambda v: f"{v:14,d}") if k == "rhs_calls" else (lambda v: f"{v:14.4g}")
+        print(f"{label:18s}{fmt(t[k])}{fmt(lat[k])}{ratios[k]:9.2f}")
     print(f"{'DOFs':18s}{t['dofs']:14d}{lat['dofs']:14d}")
     print(f"{'periodicity':18s}{t['periodicity']:>14s}{lat['periodicity']:>14s}")
 
