@@ -240,3 +240,20 @@ def test_a_truncated_chunk_is_found_and_its_cases_recomputed(tmp_path):
     other = load_study(_spec(tmp_path, SMALL.replace("seed = 3", "seed = 4"), "other.toml"))
     with pytest.raises(ConfigError, match="another study spec"):
         run_study(other, store, workers=1, progress=False, resume=True)
+
+
+def test_a_lateral_study_records_the_accelerometer(tmp_path):
+    """A study on the lateral model (`preset = "fan2016_lateral"`): every case runs, its records are
+    the housing accelerometer's (m/s^2, the user detector sees that unit), pin errors and per-mesh
+    scatter included."""
+    seen = []
+
+    def unit(sig, config):
+        seen.append(sig.units)
+        return float(np.std(sig.x))
+    text = SMALL.replace('preset = "fan2016"', 'preset = "fan2016_lateral"').replace("healthy = 4", "healthy = 2")
+    spec = load_study(_spec(tmp_path, text))
+    detect(spec, tmp_path / "out", workers=1, progress=False, detectors={"spread": unit})
+    ds = open_study(tmp_path / "out" / "study.zarr")
+    assert (ds.done.values == 1).all() and np.all(np.isfinite(ds.spread.values))
+    assert set(seen) == {"m/s^2"}
