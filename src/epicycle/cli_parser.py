@@ -115,7 +115,8 @@ def build_parser():
     p.add_argument("--channel", help="signal column / variable / WAV channel")
     p.add_argument("--tach", metavar="COLUMN", help="tach column (CSV name or index, WAV index)")
     p.add_argument("--feature", choices=["fc", "nfc"], default="fc", help="calibrated feature (default fc; nfc = the paper's)")
-    p.add_argument("--scale", type=float, metavar="N_PER_UNIT", help="newtons per unit of the file (required for WAV)")
+    p.add_argument("--scale", type=float, metavar="N_PER_UNIT",
+                   help="the model's unit (N; m/s^2 for the accelerometer) per unit of the file (required for WAV)")
     p.add_argument("--sensor-angle", type=float, metavar="DEG", help="sensor position [deg] (default: the configuration's)")
     p.add_argument("--workers", type=int, help="processes for the calibration runs")
     p.add_argument("--no-progress", action="store_true")

@@ -54,7 +54,7 @@ from .errors import ConfigError, check_range
 __all__ = ["LateralParameters", "lateral_dof_names", "lateral_elements", "pressure_angles", "planet_positions",
            "ring_acceleration"]
 
-#: carrier-frame translational pairs: (name, index of x in q relative to the first translation)
+#: the central members, in the order of their translations in q
 CENTRAL = ("sun", "ring", "carrier")
 
 
@@ -204,7 +204,7 @@ def lateral_elements(train, lat: LateralParameters, omega_c: float, post_stiffne
     def row(**entries):
         g = np.zeros(n)
         for key, v in entries.items():
-            g[ix[key.replace("__", "_")]] += v
+            g[ix[key]] += v
         return g
 
     for i in range(N):                                     # sun meshes
@@ -267,17 +267,21 @@ def lateral_elements(train, lat: LateralParameters, omega_c: float, post_stiffne
             "force": force, "tangential": np.array(tangential), "alpha": (a_s, a_r)}
 
 
-def ring_acceleration(t, qdd, qdot, q, n_planets, omega_c):
-    """Acceleration of the ring centre in the fixed frame [m/s^2], shape (T, 2).
-
-    The carrier-frame coordinates r = (x_r, y_r) rotate with angle Omega_c t; the fixed-frame
-    acceleration is R(Omega_c t) (r'' + 2 Omega_c J r' - Omega_c^2 r), J the rotation by +90 deg
-    (exact kinematics, whether or not the carrier-speed terms are in the dynamics).
-    """
+def ring_acceleration_carrier_axes(qdd, qdot, q, n_planets, omega_c):
+    """The ring centre's inertial acceleration in carrier-frame components [m/s^2], (a_x, a_y):
+    r'' + 2 Omega_c J r' - Omega_c^2 r of the carrier-frame coordinates r = (x_r, y_r), J the
+    rotation by +90 deg (exact kinematics, whether or not the carrier-speed terms are in the dynamics)."""
     ix = _index(n_planets)
     i, j = ix["ring_x"], ix["ring_y"]
     W = omega_c
     ax = qdd[:, i] - 2 * W * qdot[:, j] - W ** 2 * q[:, i]
     ay = qdd[:, j] + 2 * W * qdot[:, i] - W ** 2 * q[:, j]
-    ct, st = np.cos(W * t), np.sin(W * t)
+    return ax, ay
+
+
+def ring_acceleration(t, qdd, qdot, q, n_planets, omega_c):
+    """Acceleration of the ring centre in the fixed frame [m/s^2], shape (T, 2): the components of
+    :func:`ring_acceleration_carrier_axes` rotated by the carrier angle Omega_c t."""
+    ax, ay = ring_acceleration_carrier_axes(qdd, qdot, q, n_planets, omega_c)
+    ct, st = np.cos(omega_c * t), np.sin(omega_c * t)
     return np.stack([ct * ax - st * ay, st * ax + ct * ay], axis=1)

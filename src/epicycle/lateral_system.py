@@ -108,6 +108,18 @@ class LateralSystem(System):
         return x, fe, fd
 
     @property
+    def omega_c(self) -> float:
+        """The nominal carrier speed Omega_c = omega_m / z_r [rad/s] (f_m = z_r f_c, Eq. (3))."""
+        return self.omega_m / self.train.teeth_ring
+
+    def accelerations(self, t, F):
+        """q'' [SI] at times ``t`` (T,) from the element forces ``F`` (T, m) (the equations of motion:
+        M q'' = T + Q_c cos(omega_m t) - H F)."""
+        p = self.params
+        c = np.cos(self.omega_m * np.asarray(t))
+        return (p.torque[None, :] + c[:, None] * p.fcos[None, :] - F @ self.H.T) @ np.linalg.inv(self.M).T
+
+    @property
     def support_names(self):
         return self.element_names[self.n_meshes:self.stationary_rows]
 

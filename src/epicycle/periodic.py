@@ -347,28 +347,22 @@ def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14)
     if not accelerometer:
         return {"sun": 2 * np.abs(sun), "ring": 2 * np.abs(ring), "total": 2 * np.abs(sun + ring)}
     path = ring * scale
-    motion = _motion_order_coefficients(system, orbit, traj, t, F, np.atleast_1d(orders), q, sensor.angle)
+    motion = _motion_order_coefficients(system, traj, t, F, np.atleast_1d(orders), q, sensor.angle)
     total = (motion if "motion" in sensor.terms else 0.0) + (path if "path" in sensor.terms else 0.0)
     return {"motion": 2 * np.abs(motion), "path": 2 * np.abs(path), "total": 2 * np.abs(total)}
 
 
-def _motion_order_coefficients(system, orbit, traj, t, F, orders, q, psi):
+def _motion_order_coefficients(system, traj, t, F, orders, q, psi):
     """Carrier-order coefficients of the accelerometer's motion term over a periodic orbit.
 
     The ring's carrier-frame acceleration z(t) = a_x + i a_y (r'' + 2 W J r' - W^2 r, r'' from the
     equations of motion) has the orbit's Fourier series z = sum_k Z_k exp(i k w_o t); the fixed-frame
     projection Re(z exp(i (W t - psi))) puts Z_k exp(-i psi)/2 at order k q + 1 and conj(Z_k) exp(i psi)/2
     at order -(k q + 1) (q = carrier orders per orbit harmonic)."""
+    from .lateral import ring_acceleration_carrier_axes
     n = system.n_dof
-    p = system.params
-    cos = np.cos(system.omega_m * t)
-    qdd = (p.torque[None, :] + cos[:, None] * p.fcos[None, :] - F @ system.H.T) @ np.linalg.inv(system.M).T
-    names = system.dof_names
-    ix, iy = names.index("ring_x"), names.index("ring_y")
-    W = system.omega_m / system.train.teeth_ring                  # carrier speed (f_m = z_r f_c)
-    Q, V = traj[:, :n], traj[:, n:]
-    ax = qdd[:, ix] - 2 * W * V[:, iy] - W ** 2 * Q[:, ix]
-    ay = qdd[:, iy] + 2 * W * V[:, ix] - W ** 2 * Q[:, iy]
+    ax, ay = ring_acceleration_carrier_axes(system.accelerations(t, F), traj[:, n:], traj[:, :n],
+                                            system.train.n_planets, system.omega_c)
     M = traj.shape[0]
     Z = np.fft.fft(ax + 1j * ay) / M
     kk = np.fft.fftfreq(M, 1 / M).astype(int)

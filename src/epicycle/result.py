@@ -98,17 +98,14 @@ def _lateral_variables(system, t, q, qdot, F, data, coords):
     N = system.train.n_planets
     nr = 2 + N
     names = system.dof_names
-    p = system.params
-    c = np.cos(system.omega_m * np.asarray(t))
-    qdd = (p.torque[None, :] + c[:, None] * p.fcos[None, :] - F @ system.H.T) @ np.linalg.inv(system.M).T
-    omega_c = 2 * np.pi * system.operating.sun_speed_rpm / 60 / system.train.ratio_sun_carrier
+    qdd = system.accelerations(t, F)
     ms = system.stationary_rows
     data["theta_ring"] = ("time", q[:, nr], {"units": "rad", "long_name": "ring rotation (torsional support)"})
     data["omega_ring"] = ("time", qdot[:, nr], {"units": "rad/s"})
     data["displacement"] = (("time", "tdof"), q[:, nr + 1:], {"units": "m", "long_name": "translations in the carrier frame"})
     data["velocity"] = (("time", "tdof"), qdot[:, nr + 1:], {"units": "m/s"})
     data["F_support"] = (("time", "support"), F[:, 2 * N:ms], {"units": "N", "long_name": "support forces (elastic + damping)"})
-    data["a_ring"] = (("time", "axis"), ring_acceleration(np.asarray(t), qdd, qdot, q, N, omega_c),
+    data["a_ring"] = (("time", "axis"), ring_acceleration(np.asarray(t), qdd, qdot, q, N, system.omega_c),
                       {"units": "m/s^2", "long_name": "ring centre acceleration, fixed frame"})
     coords["tdof"] = list(names[nr + 1:])
     coords["support"] = list(system.element_names[2 * N:ms])
