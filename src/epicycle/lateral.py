@@ -38,7 +38,7 @@ Ambarisha VK, Parker RG. Nonlinear dynamics of planetary gears using analytical 
 models. J Sound Vib 2007;302:577-595.
 Fan et al. 2016, Eq. (8)-(17) (mesh and crack models).
 
-The assembled model (crack, mesh arrays, the kernels' sparse operator) is
+The assembled model (crack, mesh arrays, the kernels' dense form) is
 :mod:`epicycle.lateral_system`; this module is numpy only.
 """
 

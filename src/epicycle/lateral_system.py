@@ -2,7 +2,7 @@
 
 The model's coordinates, elements and parameters are :mod:`epicycle.lateral`; here they become a
 :class:`~epicycle.equations.System` (the one interface every analysis takes): the mesh arrays
-with the crack and pin errors, and the kernels' sparse acceleration operator that keeps the linear
+with the crack and pin errors, and the kernels' dense form (DG, DS, DC) that keeps the linear
 supports out of the element loop.
 """
 
