@@ -38,6 +38,9 @@ def _load(args, base=None):
         changes["crack.post"] = args.crack_post
     if getattr(args, "crack_model", None) in ("imposed-shift", "compliant-post"):
         changes["crack.model"] = args.crack_model
+    if getattr(args, "shift_table", None):
+        changes["crack.shift_table"] = str(Path(args.shift_table).resolve())
+        changes["crack.coefficients_deg"] = None          # the table's fit replaces the preset's law
     if getattr(args, "formulation", None):
         changes["model.formulation"] = args.formulation
     if getattr(args, "model", None):
@@ -441,6 +444,11 @@ def _cmd_stability_map(args):
     return 0
 
 
+def _cmd_carrier_fe(args):
+    from .carrier.command import run_carrier_fe
+    return run_carrier_fe(args, _load, _grid, _print, _check_out)
+
+
 def _cmd_frequencies(args):
     from .references import cite
     from .train import characteristic_frequencies
@@ -530,7 +538,9 @@ _FLAGS = {"operating.sun_speed_rpm": "--sun-speed", "operating.input_torque_Nm":
           "sensor.noise_snr_db": "--noise-snr", "periodic.n_periods": "--period", "diagnose.feature": "--feature",
           "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers",
           "operating.input_torque": "--torque", "crack.model": "--crack-model", "model.formulation": "--formulation",
-          "solver.method": "--method", "sensor.seed": "--seed", "solver.attractor_starts": "--attractor-starts"}
+          "solver.method": "--method", "sensor.seed": "--seed", "solver.attractor_starts": "--attractor-starts",
+          "crack.shift_table": "--shift-table", "carrier.crack_post": "--crack-post",
+          "carrier.mesh_size_mm": "--mesh-size", "carrier.tip_size_mm": "--tip-size"}
 
 
 def _with_flag(message: str) -> str:
@@ -567,7 +577,8 @@ def main(argv=None) -> int:
                "preset": _cmd_preset, "demo": _cmd_demo, "features": _cmd_features,
                "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,
                "reproduce": _cmd_reproduce, "indicators": _cmd_indicators,
-               "sweep": _cmd_sweep, "stability-map": _cmd_stability_map, "detect": _cmd_detect}[args.command]
+               "sweep": _cmd_sweep, "stability-map": _cmd_stability_map, "detect": _cmd_detect,
+               "carrier-fe": _cmd_carrier_fe}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

@@ -31,6 +31,8 @@ def _crack_args(p):
     p.add_argument("--crack-model", choices=["imposed-shift", "compliant-post"],
                    help="crack model (default imposed-shift, the paper's)")
     p.add_argument("--formulation", choices=["lagrange", "paper"], help="equations of motion (default lagrange)")
+    p.add_argument("--shift-table", metavar="CSV", help="finite-element shift table (Table 4 format, e.g. "
+                   "'epicycle carrier-fe' output): the crack models' shift law and load case")
 
 
 def _store_run_args(p, what):
@@ -148,6 +150,27 @@ def build_parser():
     p.add_argument("spec", metavar="SPEC", help="study spec TOML (docs/detection.md)")
     p.add_argument("--out", metavar="DIR", required=True, help="directory for study.zarr, detection.nc, figures, tables")
     _store_run_args(p, "study")
+
+    p = sub.add_parser("carrier-fe", help="static finite-element analysis of the cracked carrier plate: "
+                       "Table 4 (post shifts) for any carrier")
+    p.add_argument("config_file", nargs="?", metavar="CONFIG",
+                   help="TOML configuration; its [carrier] section describes the plate (absent keys: the fan2016 carrier)")
+    p.add_argument("--preset", default=None, help="built-in preset for the gears and load (default fan2016)")
+    p.add_argument("--config", default=None, metavar="FILE", help="the configuration, as a flag")
+    p.add_argument("--lengths", default="0:145:14", metavar="FROM:TO:N",
+                   help="crack lengths [mm], FROM:TO:N or MM,MM,... (default 0:145:14, Table 4's)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the table, fit, stiffnesses and figures")
+    p.add_argument("--crack-post", type=int, metavar="K", help="cracked post 1..N (default carrier.crack_post, 1)")
+    p.add_argument("--post-model", choices=["rigid", "elastic"], help="posts as rigid (default) or elastic inserts")
+    p.add_argument("--mesh-size", type=float, metavar="MM", help="element size away from the crack [mm]")
+    p.add_argument("--tip-size", type=float, metavar="MM", help="element size at the crack tips [mm]")
+    p.add_argument("--cache", metavar="DIR", help="result cache (default ~/.cache/epicycle/carrier-fe, or $EPICYCLE_CACHE)")
+    p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
+    p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("indicators", help="gear condition indicators of a signal (TSA on the carrier, planetary methods)")
     p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV, WAV, MATLAB .mat (v5, v7.3) or HDF5")

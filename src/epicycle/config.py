@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from .crack import PUBLISHED_COEFFICIENTS_DEG, CarrierCrack, ShiftLaw, fit_shift_law, read_shift_table
+from .crack import (PUBLISHED_COEFFICIENTS_DEG, CarrierCrack, ShiftLaw, fit_shift_law, read_shift_table,
+                    shift_table_load_case)
 from .errors import ConfigError, check_int, check_range
 from .mesh import MeshParameters, mean_mesh_stiffness, mesh_damping, parker_lin_phases
 from .sensor import Sensor
@@ -93,6 +94,20 @@ SCHEMA = {
         "sun_shaft_N_m_per_rad": (_NUM, 0, 1e14, "N m/rad"), "carrier_shaft_N_m_per_rad": (_NUM, 0, 1e14, "N m/rad"),
         "support_damping_ratio": (_NUM, 0, 1), "carrier_speed_terms": (_BOOL,), "post_compliance_radial": (_BOOL,),
     },
+    "carrier": {      # the carrier plate of `epicycle carrier-fe` (epicycle.carrier; absent keys: fan2016's)
+        "post_circle_radius_mm": (_NUM, 1, 1e5, "mm"), "post_radius_mm": (_NUM, 0.1, 1e4, "mm"),
+        "hub_radius_mm": (_NUM, 0.1, 1e5, "mm"), "outer_radius_mm": (_NUM, 1, 1e5, "mm"),
+        "thickness_mm": (_NUM, 1e-3, 1e4, "mm"), "youngs_modulus_GPa": (_NUM, 1e-3, 1e4, "GPa"),
+        "poisson_ratio": (_NUM, 0, 0.499), "post_model": (_STR,), "post_youngs_modulus_GPa": (_NUM, 1e-3, 1e4, "GPa"),
+        "hub_constraint": (_STR,), "hub_torsional_stiffness_N_m_per_rad": (_NUM, 1.0, 1e14, "N m/rad"),
+        "post_load": (_STR,), "post_load_N": (_NUM, 1e-3, 1e9, "N"),
+        "lightening_holes": (_INT, 0, 48), "lightening_hole_radius_mm": (_NUM, 0.1, 1e4, "mm"),
+        "lightening_hole_circle_mm": (_NUM, 0.1, 1e5, "mm"),
+        "crack_post": (_INT, 1, 24), "crack_side": (_STR,), "crack_inward_fraction": (_NUM, 0, 1),
+        "crack_path": (_STR,), "crack_polyline_mm": ("list of points",),
+        "mesh_size_mm": (_NUM, 0.01, 1e4, "mm"), "tip_size_mm": (_NUM, 1e-3, 1e3, "mm"),
+        "min_ligament_mm": (_NUM, 0.01, 1e3, "mm"),
+    },
     "solver": {
         "method": (_STR,), "rtol": (_NUM, 1e-14, 0.1), "atol": (_NUM, 1e-20, 1e-2),
         "first_step_s": (_NUM, 1e-15, 1, "s"), "max_step_s": (_NUM, 1e-12, 1, "s"),
@@ -125,6 +140,11 @@ def _check_value(path, spec, value):
         if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
             raise ConfigError(f"{path}: expected a list of strings")
         return value
+    if kind == "list of points":
+        if not (isinstance(value, list) and len(value) >= 2
+                and all(isinstance(pt, list) and len(pt) == 2 for pt in value)):
+            raise ConfigError(f"{path}: expected a list of at least 2 points [[x, y], ...] (mm)")
+        return [[check_range(path, v, -1e5, 1e5, unit="mm") for v in pt] for pt in value]
     if kind == "list of 3 numbers":
         if not (isinstance(value, list) and len(value) == 3):
             raise ConfigError(f"{path} = {value!r}: expected a list of 3 numbers [a1, a2, a3] (Eq. (14), degrees)")
@@ -154,7 +174,8 @@ def validate_dict(data: dict) -> dict:
             if key not in SCHEMA[section]:
                 raise ConfigError(f"{section}.{key}: unknown key (accepted: {', '.join(SCHEMA[section])})")
             spec = SCHEMA[section][key]
-            if section == "crack" and key in ("post", "shift_table_post") and n_planets is not None:
+            if ((section == "crack" and key in ("post", "shift_table_post")) or (section, key) == ("carrier", "crack_post")) \
+                    and n_planets is not None:
                 spec = (_INT, 1, n_planets)                   # a post of this train
             table[key] = _check_value(f"{section}.{key}", spec, value)
         if section == "gears" and "n_planets" in table:
@@ -341,13 +362,18 @@ class Config:
             if post > shifts.shape[1]:
                 raise ConfigError(f"crack.shift_table_post = {post}: the table has {shifts.shape[1]} posts")
             law = fit_shift_law(lengths, shifts, post, source=str(c["shift_table"]))
+            # the table's own load case: its uncracked shift and (if recorded) its post force
+            table_force = shift_table_load_case(path).get("post_force_N")
+            table_shift0 = float(shifts[int(np.argmin(np.abs(lengths))), post - 1])
         else:
+            table_force = table_shift0 = None
             coef = tuple(c.get("coefficients_deg", PUBLISHED_COEFFICIENTS_DEG))
             src = "Fan et al. 2016, Eq. (14)" if coef == PUBLISHED_COEFFICIENTS_DEG else "crack.coefficients_deg"
             law = ShiftLaw(coef, source=src)
         crack = CarrierCrack(length_mm=float(c.get("length_mm", 0.0)), post=c.get("post", 1), law=law,
-                             model=c.get("model", "imposed-shift"), post_force=c.get("post_force_N", 5290.0),
-                             post_shift0_deg=c.get("post_shift0_deg", 0.17),
+                             model=c.get("model", "imposed-shift"),
+                             post_force=c.get("post_force_N", table_force or 5290.0),
+                             post_shift0_deg=c.get("post_shift0_deg", table_shift0 or 0.17),
                              post_damping_ratio=c.get("post_damping_ratio", 0.03),
                              post_stiffness=c.get("post_stiffness_N_per_m"), post_inertia=c.get("post_inertia", True))
         crack.validate(train.n_planets)

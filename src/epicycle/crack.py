@@ -24,7 +24,7 @@ import numpy as np
 from .errors import ConfigError, check_int, check_range
 
 __all__ = [
-    "PUBLISHED_COEFFICIENTS_DEG", "ShiftLaw", "read_shift_table", "fit_shift_law", "breathing_shift", "breathing_shift_rate",
+    "PUBLISHED_COEFFICIENTS_DEG", "ShiftLaw", "read_shift_table", "shift_table_load_case", "fit_shift_law", "breathing_shift", "breathing_shift_rate",
     "severity", "SEVERITY_CLASSES", "CarrierCrack", "table4", "post_stiffness", "CRACK_MODELS",
 ]
 
@@ -97,6 +97,21 @@ def read_shift_table(path=None):
     if data.shape[0] < 4:
         raise ConfigError(f"crack.shift_table = {name!r}: {data.shape[0]} rows, a cubic fit needs at least 4")
     return data[:, 0], data[:, 1:]
+
+
+def shift_table_load_case(path) -> dict:
+    """The load case a shift table records in ``# key = value`` comment lines (``epicycle carrier-fe``
+    writes ``post_force_N`` and ``post_circle_radius_mm``); numbers only, unknown keys kept."""
+    out = {}
+    for line in Path(path).read_text().splitlines():
+        body = line.strip()
+        if body.startswith("#") and "=" in body:
+            key, _, value = body[1:].partition("=")
+            try:
+                out[key.strip()] = float(value)
+            except ValueError:
+                continue
+    return out
 
 
 def table4():

@@ -69,7 +69,8 @@ def _warm_worker():
 
 def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, desc: str = "cases", on_result: Callable[[CaseOutcome], None] | None = None,
-              threads: bool = False, retries: int = 2, initial: int = 0, total: int | None = None) -> list:
+              threads: bool = False, retries: int = 2, initial: int = 0, total: int | None = None,
+              warm: bool = True) -> list:
     """Run every case's ``run()``; returns the :class:`CaseOutcome` list in the order of ``cases``.
 
     Parameters
@@ -87,6 +88,8 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
         A local cluster of threads in one process (debugging).
     retries : int
         Resubmissions of a case whose worker died (Dask ``retries``).
+    warm : bool
+        Load the compiled kernels on each worker first (cases that never simulate skip it).
     """
     from tqdm import tqdm
 
@@ -110,13 +113,13 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
             for i, case in enumerate(cases):
                 finish(_execute(i, case))
             return outcomes
-        _run_dask(cases, min(workers, len(cases)), scheduler, threads, retries, finish)
+        _run_dask(cases, min(workers, len(cases)), scheduler, threads, retries, finish, warm)
         return outcomes
     finally:
         bar.close()
 
 
-def _run_dask(cases, workers, scheduler, threads, retries, finish):
+def _run_dask(cases, workers, scheduler, threads, retries, finish, warm=True):
     from dask.distributed import Client, LocalCluster, as_completed
     cluster = None
     if scheduler:
@@ -126,7 +129,8 @@ def _run_dask(cases, workers, scheduler, threads, retries, finish):
                                processes=not threads, dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
-        client.run(_warm_worker)
+        if warm:
+            client.run(_warm_worker)
         futures = [client.submit(_execute, i, case, pure=False, retries=retries) for i, case in enumerate(cases)]
         for fut in as_completed(futures):
             finish(fut.result())

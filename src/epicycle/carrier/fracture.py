@@ -1,0 +1,110 @@
+"""Crack-tip stress intensity factors by the interaction integral, and handbook references.
+
+The interaction (M-) integral superposes the finite-element field and Williams' near-tip field of a
+unit K_I or K_II, and integrates over a ring of elements around the tip with a weight q (1 at the tip,
+0 at ``radius``):
+
+    I = integral_A [ sigma_ij du^aux_i/dx_1 + sigma^aux_ij du_i/dx_1 - sigma^aux_ik eps_ik delta_1j ] dq/dx_j dA
+
+in the tip's frame (x_1 along the crack, ahead of the tip); K = E' I / 2 with E' = E in plane stress.
+
+References
+----------
+Yau JF, Wang SS, Corten HT. A mixed-mode crack analysis of isotropic solids using conservation
+laws of elasticity. J Appl Mech 1980;47:335-341.
+Tada H, Paris PC, Irwin GR. The Stress Analysis of Cracks Handbook, 3rd ed. ASME 2000, p. 2.1.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["williams_field", "stress_intensity", "tada_center_crack"]
+
+
+def tada_center_crack(sigma, a, b):
+    """K_I [Pa m^0.5] of a centre crack 2a in a strip of width 2b under remote tension sigma.
+
+    K_I = sigma sqrt(pi a) (1 - 0.025 l^2 + 0.06 l^4) sqrt(sec(pi l / 2)), l = a / b; accurate to
+    0.1 % for any l (Tada, Paris & Irwin, p. 2.1, Feddersen's secant with Tada's correction).
+    """
+    lam = a / b
+    return sigma * math.sqrt(math.pi * a) * (1 - 0.025 * lam ** 2 + 0.06 * lam ** 4) / math.sqrt(math.cos(math.pi * lam / 2))
+
+
+def williams_field(r, theta, mode, E, nu):
+    """Williams' near-tip field of a unit K (plane stress) in the tip frame.
+
+    Returns ``(sigma, du_dx1)``: sigma (3, ...) = (s11, s22, s12) [Pa per Pa m^0.5] and the
+    derivative of the displacement along the crack (2, ...) = (du1/dx1, du2/dx1).
+    """
+    mu = E / (2 * (1 + nu))
+    kappa = (3 - nu) / (1 + nu)
+    c, s = np.cos(theta / 2), np.sin(theta / 2)
+    c3, s3 = np.cos(3 * theta / 2), np.sin(3 * theta / 2)
+    ct, st = np.cos(theta), np.sin(theta)
+    f = 1.0 / np.sqrt(2 * math.pi * r)
+    if mode == 1:
+        sig = f * np.stack([c * (1 - s * s3), c * (1 + s * s3), c * s * c3])
+        g = np.stack([c * (kappa - ct), s * (kappa - ct)])
+        dg = np.stack([-0.5 * s * (kappa - ct) + c * st, 0.5 * c * (kappa - ct) + s * st])
+    else:
+        sig = f * np.stack([-s * (2 + c * c3), s * c * c3, c * (1 - s * s3)])
+        g = np.stack([s * (kappa + 2 + ct), -c * (kappa - 2 + ct)])
+        dg = np.stack([0.5 * c * (kappa + 2 + ct) - s * st, 0.5 * s * (kappa - 2 + ct) + c * st])
+    # u = sqrt(r / 2 pi) g(theta) / (2 mu): du/dx1 = cos(theta) du/dr - sin(theta)/r du/dtheta
+    du = f / (2 * mu) * (0.5 * ct * g - st * dg)
+    return sig, du
+
+
+def stress_intensity(solution, tip, direction, radius):
+    """(K_I, K_II) [Pa m^0.5] at a crack tip by the interaction integral.
+
+    Parameters
+    ----------
+    solution : PlaneStressSolution
+    tip : (2,) array
+        Tip position [m].
+    direction : (2,) array
+        Unit vector along the crack, pointing ahead of the tip.
+    radius : float
+        Radius of the integration domain [m]; it must hold only straight crack faces and no
+        other boundary.
+    """
+    basis = solution.basis
+    x = basis.global_coordinates().value                        # (2, ne, nq)
+    e1 = np.asarray(direction, float) / np.hypot(*direction)
+    e2 = np.array([-e1[1], e1[0]])
+    Q = np.stack([e1, e2])                                       # rows: local axes
+    dx = x - np.asarray(tip, float)[:, None, None]
+    x1 = e1[0] * dx[0] + e1[1] * dx[1]
+    x2 = e2[0] * dx[0] + e2[1] * dx[1]
+    r = np.hypot(x1, x2)
+    near = np.any(r < radius, axis=1)
+    r, x1, x2 = r[near], x1[near], x2[near]
+    theta = np.arctan2(x2, x1)
+    w = basis.dx[near]
+    inside = r < radius
+    dq = np.where(inside, -1.0 / radius, 0.0)                   # q = 1 - r / radius
+    dq1, dq2 = dq * x1 / r, dq * x2 / r
+    g = basis.interpolate(solution.u).grad[:, :, near]          # global du_i/dx_j
+    gl = np.einsum("ai,ijeq,bj->abeq", Q, g, Q)                  # local
+    s = solution.stress_at_quadrature()[:, near]
+    S = np.array([[s[0], s[2]], [s[2], s[1]]])
+    Sl = np.einsum("ai,ijeq,bj->abeq", Q, S, Q)
+    s11, s22, s12 = Sl[0, 0], Sl[1, 1], Sl[0, 1]
+    e11, e22, e12 = gl[0, 0], gl[1, 1], 0.5 * (gl[0, 1] + gl[1, 0])
+    E = solution.E_elem[near][:, None]
+    out = []
+    for mode in (1, 2):
+        sa, dua = williams_field(r, theta, mode, E, solution.nu)
+        a11, a22, a12 = sa
+        w_int = a11 * e11 + a22 * e22 + 2 * a12 * e12
+        # sigma_ij du^aux_i/dx1 q_,j + sigma^aux_ij du_i/dx1 q_,j - W_int q_,1
+        t1 = (s11 * dua[0] + s12 * dua[1]) * dq1 + (s12 * dua[0] + s22 * dua[1]) * dq2
+        t2 = (a11 * gl[0, 0] + a12 * gl[1, 0]) * dq1 + (a12 * gl[0, 0] + a22 * gl[1, 0]) * dq2
+        integral = float(np.sum((t1 + t2 - w_int * dq1) * w))
+        out.append(0.5 * float(np.median(E)) * integral)
+    return tuple(out)
