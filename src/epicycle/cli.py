@@ -40,7 +40,8 @@ def _load(args, base=None):
         changes["crack.model"] = args.crack_model
     if getattr(args, "shift_table", None):
         changes["crack.shift_table"] = str(Path(args.shift_table).resolve())
-        changes["crack.coefficients_deg"] = None          # the table's fit replaces the preset's law
+        # the table's fit and load case replace the preset's law and Table 3-4 load case
+        changes.update({"crack.coefficients_deg": None, "crack.post_force_N": None, "crack.post_shift0_deg": None})
     if getattr(args, "formulation", None):
         changes["model.formulation"] = args.formulation
     if getattr(args, "model", None):

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+import zipfile
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -82,7 +83,6 @@ def plate_mesh(plate: CarrierPlate, crack=None):
     size = SizeField(plate.mesh_size, plate.tip_size, np.asarray(tips).reshape(-1, 2))
     outer = circle_loop((0.0, 0.0), plate.outer_radius, size, RIM)
     loops = [circle_loop((0.0, 0.0), plate.hub_radius, size, HUB, hole=True)]
-    regions = []
     rigid = plate.post_model == "rigid"
     for k, c in enumerate(plate.post_centers(), start=1):
         start = 0.0
@@ -90,22 +90,24 @@ def plate_mesh(plate: CarrierPlate, crack=None):
             for q in crack.points:
                 if abs(np.hypot(*(q - c)) - plate.post_radius) < 1e-9 * plate.outer_radius:
                     start = math.atan2(q[1] - c[1], q[0] - c[0])
-        loops.append(circle_loop(c, plate.post_radius, size, POST0 + k, hole=rigid, start_angle=start))
-        if not rigid:
-            regions.append((tuple(c), k))
+        loops.append(circle_loop(c, plate.post_radius, size, POST0 + k, hole=rigid, start_angle=start, regular=True))
     for i, c in enumerate(plate.hole_centers(), start=1):
         loops.append(circle_loop(c, plate.hole_radius, size, HOLE0 + i, hole=True))
-    if regions:
-        regions.append(((0.5 * (plate.hub_radius + plate.post_circle_radius - plate.post_radius), 0.0), 0))
     cracks = [] if crack is None else [CrackLine(crack.points, crack.free_start, crack.free_end)]
-    return mesh_domain(outer, loops, cracks, size, regions=regions)
+    mesh = mesh_domain(outer, loops, cracks, size)
+    if not rigid:                 # elastic posts: region k = the triangles inside post k's circle
+        cen = mesh.p[mesh.t].mean(axis=1)
+        region = np.zeros(len(mesh.t), dtype=int)
+        for k, c in enumerate(plate.post_centers(), start=1):
+            region[np.hypot(*(cen - c).T) < plate.post_radius] = k
+        mesh = replace(mesh, region=region)
+    return mesh
 
 
 def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
     """Solve the plate with a crack of ``length`` [m] at ``plate.crack_post`` (0: uncracked)."""
     from .elasticity import RigidInsert, solve_plane_stress
-    from .fracture import stress_intensity
-    from .meshing import CRACK_MARKER
+    from .fracture import tip_stress_intensities
 
     crack = plate.crack_path(length)
     mesh = plate_mesh(plate, crack)
@@ -124,22 +126,13 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
         region_loads = [(k, tuple(F * plate.tangential(k))) for k in range(1, plate.n_posts + 1)]
     sol = solve_plane_stress(mesh, plate.youngs_modulus, plate.poisson_ratio, plate.thickness, inserts,
                              region_E=region_E, region_loads=region_loads)
-    if plate.post_model == "rigid":
-        post_u = sol.insert_motion[1:, :2]
+    if plate.post_model == "rigid":             # the centre's tangential displacement over r_c
+        tang = np.array([sol.insert_motion[k, :2] @ plate.tangential(k) for k in range(1, plate.n_posts + 1)])
+        shift = np.rad2deg(tang / plate.post_circle_radius)
     else:
-        post_u = _region_mean_displacement(sol, plate.n_posts)
-    tang = np.array([post_u[k - 1] @ plate.tangential(k) for k in range(1, plate.n_posts + 1)])
-    shift = np.rad2deg(tang / plate.post_circle_radius)
-    # stress intensity at each free tip, on a disc clear of every other boundary
-    other = np.unique(mesh.boundary_edges[mesh.boundary_markers < CRACK_MARKER])
-    sif, radii, tips = [], [], []
-    for tip, direction in mesh.tips:
-        clear = float(np.min(np.hypot(*(mesh.p[other] - tip).T)))
-        seg = float(np.min(np.hypot(*np.diff(crack.points, axis=0).T)))
-        radius = min(6 * plate.tip_size, 0.9 * clear, 0.9 * seg)
-        sif.append(stress_intensity(sol, tip, direction, radius))
-        radii.append(radius)
-        tips.append(tip)
+        shift = np.rad2deg(_region_mean_rotation(sol, plate.n_posts))
+    sif, radii = tip_stress_intensities(sol, mesh, crack.points if crack is not None else None, plate.tip_size)
+    tips = [tip for tip, _ in mesh.tips]
     _, vm = sol.element_stress()
     return PlateSolution(length=float(length), shift_deg=shift,
                          hub_rotation_deg=float(np.rad2deg(sol.insert_motion[0, 2])),
@@ -149,15 +142,18 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
                          crack_points=np.zeros((0, 2)) if crack is None else crack.points)
 
 
-def _region_mean_displacement(sol, n_posts):
+def _region_mean_rotation(sol, n_posts):
+    """Each elastic post's rotation about the carrier axis [rad]: the area mean of (x u_y - y u_x) / |x|^2
+    over its disc (exactly theta for a rigid rotation theta, whatever the disc's discretised shape)."""
     from skfem import Basis
-    out = np.zeros((n_posts, 2))
+    out = np.zeros(n_posts)
     for k in range(1, n_posts + 1):
         elems = np.flatnonzero(sol.mesh.region == k)
         rb = Basis(sol.basis.mesh, sol.basis.elem, elements=elems, intorder=4)
-        ui = rb.interpolate(sol.u).value                        # (2, ne, nq)
+        u = np.asarray(rb.interpolate(sol.u))                   # (2, ne, nq)
+        x = np.asarray(rb.global_coordinates())
         w = rb.dx
-        out[k - 1] = (ui * w[None]).sum(axis=(1, 2)) / w.sum()
+        out[k - 1] = float(np.sum((x[0] * u[1] - x[1] * u[0]) / (x[0] ** 2 + x[1] ** 2) * w) / w.sum())
     return out
 
 
@@ -346,7 +342,7 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
             if f.is_file():
                 try:
                     sols[i] = PlateSolution.from_npz(f)
-                except (OSError, ValueError, KeyError):
+                except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
                     sols[i] = None                       # a damaged entry is recomputed
     n_cached = sum(s is not None for s in sols)
     todo = [i for i, s in enumerate(sols) if s is None]

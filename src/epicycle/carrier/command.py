@@ -23,11 +23,12 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
         raise ConfigError("carrier-fe: give the configuration as CONFIG or --config, not both")
     if args.config_file:
         args.config = args.config_file
+    post, args.crack_post = args.crack_post, None         # the plate's crack post, not the dynamic model's
     cfg = load(args) if not args.config else load_config(args.config)
     plate = carrier_from_config(cfg)
     changes = {}
-    if args.crack_post is not None:
-        changes["crack_post"] = check_int("carrier.crack_post", args.crack_post, 1, plate.n_posts)
+    if post is not None:
+        changes["crack_post"] = check_int("carrier.crack_post", post, 1, plate.n_posts)
     if args.post_model:
         changes["post_model"] = args.post_model
     for attr, name in (("mesh_size", "mesh_size"), ("tip_size", "tip_size")):

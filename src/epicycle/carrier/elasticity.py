@@ -140,7 +140,7 @@ def solve_plane_stress(mesh, E, nu, thickness, inserts=(), tractions=(), point_f
 
         @LinearForm
         def load(v, w):
-            return tx * v.value[0] + ty * v.value[1]
+            return tx * v[0] + ty * v[1]
 
         f += thickness * asm(load, fb)
     for attr, (Fx, Fy) in region_loads:
@@ -150,7 +150,7 @@ def solve_plane_stress(mesh, E, nu, thickness, inserts=(), tractions=(), point_f
 
         @LinearForm
         def body(v, w):
-            return (Fx * v.value[0] + Fy * v.value[1]) / area
+            return (Fx * v[0] + Fy * v[1]) / area
 
         f += asm(body, rb)
 

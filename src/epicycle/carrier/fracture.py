@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-__all__ = ["williams_field", "stress_intensity", "tada_center_crack"]
+__all__ = ["williams_field", "stress_intensity", "tip_stress_intensities", "tada_center_crack"]
 
 
 def tada_center_crack(sigma, a, b):
@@ -74,7 +74,7 @@ def stress_intensity(solution, tip, direction, radius):
         other boundary.
     """
     basis = solution.basis
-    x = basis.global_coordinates().value                        # (2, ne, nq)
+    x = np.asarray(basis.global_coordinates())                  # (2, ne, nq)
     e1 = np.asarray(direction, float) / np.hypot(*direction)
     e2 = np.array([-e1[1], e1[0]])
     Q = np.stack([e1, e2])                                       # rows: local axes
@@ -108,3 +108,23 @@ def stress_intensity(solution, tip, direction, radius):
         integral = float(np.sum((t1 + t2 - w_int * dq1) * w))
         out.append(0.5 * float(np.median(E)) * integral)
     return tuple(out)
+
+
+def tip_stress_intensities(solution, mesh, crack_points, tip_size):
+    """(K_I, K_II) at every free tip of ``mesh``, and the domain radius used for each.
+
+    The radius is 6 tip elements, cut to 0.9 x the distance to the nearest other boundary node and
+    0.9 x the shortest crack segment (the domain must hold straight faces only).
+    """
+    from .meshing import CRACK_MARKER
+    if not mesh.tips:
+        return np.zeros((0, 2)), np.zeros(0)
+    other = np.unique(mesh.boundary_edges[mesh.boundary_markers < CRACK_MARKER])
+    seg = float(np.min(np.hypot(*np.diff(np.asarray(crack_points, float), axis=0).T)))
+    sif, radii = [], []
+    for tip, direction in mesh.tips:
+        clear = float(np.min(np.hypot(*(mesh.p[other] - tip).T))) if len(other) else np.inf
+        radius = min(6 * tip_size, 0.9 * clear, 0.9 * seg)
+        sif.append(stress_intensity(solution, tip, direction, radius))
+        radii.append(radius)
+    return np.asarray(sif), np.asarray(radii)

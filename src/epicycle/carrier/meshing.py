@@ -77,8 +77,13 @@ def _march(length, size_at):
     return s * (length / s[-1]) if s[-1] > 0 else s
 
 
-def circle_loop(center, radius, size: SizeField, marker, hole=False, start_angle=0.0, min_points=12):
-    """A circle as a polygon with vertex spacing from ``size`` (a vertex at ``start_angle``)."""
+def circle_loop(center, radius, size: SizeField, marker, hole=False, start_angle=0.0, min_points=12,
+                regular=False):
+    """A circle as a polygon with vertex spacing from ``size`` (a vertex at ``start_angle``).
+
+    ``regular``: equal spacing, the finest the size field asks for on the circle (a regular polygon,
+    whose centroid is the circle's centre).
+    """
     c = np.asarray(center, dtype=float)
 
     def at(s):
@@ -86,6 +91,10 @@ def circle_loop(center, radius, size: SizeField, marker, hole=False, start_angle
         return size(c + radius * np.array([math.cos(a), math.sin(a)]))[0]
 
     s = _march(2 * math.pi * radius, at)
+    if regular:
+        a = start_angle + np.linspace(0.0, 2 * math.pi, 721)[:-1]
+        h = float(np.min(size(c + radius * np.stack([np.cos(a), np.sin(a)], axis=1))))
+        s = np.linspace(0.0, 2 * math.pi * radius, max(min_points, math.ceil(2 * math.pi * radius / h)) + 1)
     if len(s) - 1 < min_points:
         s = np.linspace(0.0, 2 * math.pi * radius, min_points + 1)
     a = start_angle + s[:-1] / radius
@@ -122,8 +131,8 @@ def polygon_loop(vertices, size: SizeField, marker, inside=None):
 class CrackedMesh:
     """A triangle mesh with its cracks cut open.
 
-    ``p`` (n, 2) node coordinates [m]; ``t`` (m, 3) triangles; ``region`` (m,) the region attribute
-    of each triangle (0 unless the domain has regions); ``boundary_edges`` (k, 2) with
+    ``p`` (n, 2) node coordinates [m]; ``t`` (m, 3) triangles; ``region`` (m,) a region number per
+    triangle (0 from :func:`mesh_domain`; callers label inserts); ``boundary_edges`` (k, 2) with
     ``boundary_markers`` (k,): the boundary segments and the marker of their loop (cracks have
     marker ``CRACK_MARKER + i``); ``tips``: (point, unit direction) of each free crack tip.
     """
@@ -151,7 +160,7 @@ CRACK_MARKER = 1000
 
 
 def mesh_domain(outer: Loop, holes=(), cracks=(), size: SizeField | None = None, min_angle=28.0,
-                regions=(), max_passes=12) -> CrackedMesh:
+                max_passes=12) -> CrackedMesh:
     """Mesh a domain with Triangle, grade it by ``size`` and cut its cracks open.
 
     Parameters
@@ -159,12 +168,11 @@ def mesh_domain(outer: Loop, holes=(), cracks=(), size: SizeField | None = None,
     outer : Loop
         Outer boundary.
     holes : sequence of Loop
-        Inner boundaries; a loop with ``inside`` is a hole, one without bounds a region.
+        Inner boundaries; a loop with ``inside`` is a hole, one without is an interface inside the
+        material (e.g. an elastic insert's edge; tell the regions apart by the triangles' centroids).
     cracks : sequence of CrackLine
         Cracks (their points must lie inside the material or on a loop's vertex).
     size : SizeField
-    regions : sequence of (point, attribute)
-        Region attributes (e.g. the elastic post inserts: attribute 1).
     """
     import triangle
 
@@ -198,9 +206,6 @@ def mesh_domain(outer: Loop, holes=(), cracks=(), size: SizeField | None = None,
     if hole_pts:
         data["holes"] = np.asarray(hole_pts)
     opts = f"pq{min_angle:g}"
-    if regions:
-        data["regions"] = np.asarray([[x, y, attr, 0.0] for (x, y), attr in regions])
-        opts += "A"
     tri = triangle.triangulate(data, opts + f"a{_SQRT3_4 * size.h_max ** 2:.6e}")
     for _ in range(max_passes):
         P, T = tri["vertices"], tri["triangles"]
@@ -212,8 +217,7 @@ def mesh_domain(outer: Loop, holes=(), cracks=(), size: SizeField | None = None,
         tri = triangle.triangulate(tri, "r" + opts + "a")
     P = np.asarray(tri["vertices"], dtype=float)
     T = np.asarray(tri["triangles"], dtype=np.int64)
-    region = (np.asarray(tri["triangle_attributes"]).ravel().astype(int) if regions
-              else np.zeros(len(T), dtype=int))
+    region = np.zeros(len(T), dtype=int)
     E = np.asarray(tri["segments"], dtype=np.int64)
     EM = np.asarray(tri["segment_markers"]).ravel().astype(int)
     tips = tuple(tip for c in cracks for tip in c.tips)
