@@ -90,7 +90,8 @@ def plate_mesh(plate: CarrierPlate, crack=None):
             for q in crack.points:
                 if abs(np.hypot(*(q - c)) - plate.post_radius) < 1e-9 * plate.outer_radius:
                     start = math.atan2(q[1] - c[1], q[0] - c[0])
-        loops.append(circle_loop(c, plate.post_radius, size, POST0 + k, hole=rigid, start_angle=start, regular=True))
+        loops.append(circle_loop(c, plate.post_radius, size, POST0 + k, hole=rigid, start_angle=start,
+                                 regular=not rigid))          # an elastic disc: its centroid on the centre
     for i, c in enumerate(plate.hole_centers(), start=1):
         loops.append(circle_loop(c, plate.hole_radius, size, HOLE0 + i, hole=True))
     cracks = [] if crack is None else [CrackLine(crack.points, crack.free_start, crack.free_end)]
