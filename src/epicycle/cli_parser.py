@@ -162,6 +162,9 @@ def build_parser():
     p.add_argument("--out", required=True, metavar="DIR", help="directory for the table, fit, stiffnesses and figures")
     p.add_argument("--crack-post", type=int, metavar="K", help="cracked post 1..N (default carrier.crack_post, 1)")
     p.add_argument("--post-model", choices=["rigid", "elastic"], help="posts as rigid (default) or elastic inserts")
+    p.add_argument("--analysis", choices=["plane-stress", "solid"],
+                   help="plane stress (default), or the plate as a 3-D solid with the post load above the mid-plane "
+                        "(its moment tilts the posts; slower, no stress intensity factors)")
     p.add_argument("--mesh-size", type=float, metavar="MM", help="element size away from the crack [mm]")
     p.add_argument("--tip-size", type=float, metavar="MM", help="element size at the crack tips [mm]")
     p.add_argument("--cache", metavar="DIR", help="result cache (default ~/.cache/epicycle/carrier-fe, or $EPICYCLE_CACHE)")

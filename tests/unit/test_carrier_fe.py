@@ -276,3 +276,37 @@ def test_plate_solution_npz_round_trip(tmp_path):
     np.testing.assert_array_equal(t.shift_deg, s.shift_deg)
     np.testing.assert_array_equal(t.sif, s.sif)
     assert t.length == s.length and t.n_dofs == s.n_dofs
+
+
+# ------------------------------------------------------------------ the solid (3-D) analysis
+SOLID = dict(analysis="solid", mesh_size=0.016, tip_size=0.003, layers=1)
+
+
+def test_solid_without_load_offset_or_poisson_equals_plane_stress():
+    """With nu = 0 and the load on the mid-plane, the extruded solid is the plane-stress plate: its
+    discrete space holds the extruded plane solution, so the two agree to the discretisation."""
+    for L in (0.0, 0.1):
+        kw = dict(hub_constraint="clamped", poisson_ratio=0.0, mesh_size=0.016, tip_size=0.003)
+        plane = analyse_plate(CarrierPlate(**kw), L).shift_deg
+        solid = analyse_plate(CarrierPlate(**dict(kw, **SOLID, post_load_height=0.0)), L).shift_deg
+        np.testing.assert_allclose(solid, plane, rtol=2e-3)
+
+
+def test_solid_load_above_the_midplane_tilts_the_posts_in_torque_balance():
+    plate = CarrierPlate(**SOLID)
+    low = analyse_plate(plate.replace(post_load_height=0.0), 0.0)
+    high = analyse_plate(plate, 0.0)
+    assert np.all(high.shift_deg > low.shift_deg + 1e-3)          # the moment F h tilts every post
+    own = high.shift_deg - high.hub_rotation_deg                  # N-fold symmetry, to this coarse mesh's
+    np.testing.assert_allclose(own, own.mean(), rtol=1e-2)          # asymmetry (one 16 mm mesh for all posts)
+    # the moments h e_z x F have no axial part: the hub still carries N F r_c
+    assert math.radians(high.hub_rotation_deg) == pytest.approx(
+        plate.n_posts * plate.post_load * plate.post_circle_radius / plate.hub_torsional_stiffness, rel=1e-7)
+    assert high.sif.shape == (0, 2)
+
+
+def test_solid_refuses_elastic_posts(tmp_path, capsys):
+    code = main(["carrier-fe", "--analysis", "solid", "--post-model", "elastic", "--out", str(tmp_path / "o"),
+                 "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "the solid analysis takes rigid posts" in err[0]

@@ -74,13 +74,16 @@ def plate_mesh(plate: CarrierPlate, crack=None):
     """The plate's mesh (a :class:`~epicycle.carrier.meshing.CrackedMesh`) with ``crack`` cut open."""
     from .meshing import CrackLine, SizeField, circle_loop, mesh_domain
 
-    tips = []
+    fine = []                      # refined like a tip: the free tips, and where the crack meets a post
     if crack is not None:
         if crack.free_start:
-            tips.append(crack.points[0])
+            fine.append(crack.points[0])
         if crack.free_end:
-            tips.append(crack.points[-1])
-    size = SizeField(plate.mesh_size, plate.tip_size, np.asarray(tips).reshape(-1, 2))
+            fine.append(crack.points[-1])
+        for q in crack.points:
+            if np.any(np.abs(np.hypot(*(plate.post_centers() - q).T) - plate.post_radius) < 1e-9 * plate.outer_radius):
+                fine.append(q)
+    size = SizeField(plate.mesh_size, plate.tip_size, np.asarray(fine).reshape(-1, 2))
     outer = circle_loop((0.0, 0.0), plate.outer_radius, size, RIM)
     loops = [circle_loop((0.0, 0.0), plate.hub_radius, size, HUB, hole=True)]
     rigid = plate.post_model == "rigid"
@@ -112,6 +115,8 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
 
     crack = plate.crack_path(length)
     mesh = plate_mesh(plate, crack)
+    if plate.analysis == "solid":
+        return _analyse_solid(plate, length, mesh, crack)
     clamped = plate.hub_constraint == "clamped"
     inserts = [RigidInsert(HUB, (0.0, 0.0), spring=(0.0, 0.0, 0.0 if clamped else plate.hub_torsional_stiffness),
                            fixed=(True, True, clamped))]
@@ -140,6 +145,29 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
                          sif=np.asarray(sif).reshape(-1, 2), tips=np.asarray(tips).reshape(-1, 2),
                          sif_radius=np.asarray(radii), max_von_mises=float(vm.max()), p=mesh.p, t=mesh.t,
                          u=sol.nodal_displacement(), von_mises=vm, n_dofs=int(sol.basis.N),
+                         crack_points=np.zeros((0, 2)) if crack is None else crack.points)
+
+
+def _analyse_solid(plate, length, mesh, crack):
+    """The plate as an extruded 3-D solid: posts loaded at their load height (force and moment)."""
+    from .solid import RigidInsert3D, solve_solid
+    clamped = plate.hub_constraint == "clamped"
+    inserts = [RigidInsert3D(HUB, (0.0, 0.0, 0.0), spring=(0.0,) * 5 + (0.0 if clamped else plate.hub_torsional_stiffness,),
+                             fixed=(True,) * 5 + (clamped,))]
+    h = plate.post_load_height
+    for k, c in enumerate(plate.post_centers(), start=1):
+        F = plate.post_load * np.array([*plate.tangential(k), 0.0])
+        inserts.append(RigidInsert3D(POST0 + k, (c[0], c[1], 0.0), load=tuple(F) + tuple(np.cross([0.0, 0.0, h], F))))
+    sol = solve_solid(mesh, plate.thickness, plate.layers, plate.youngs_modulus, plate.poisson_ratio, inserts)
+    shift = np.array([sol.point_motion(k, (c[0], c[1], h))[:2] @ plate.tangential(k)
+                      for k, c in enumerate(plate.post_centers(), start=1)]) / plate.post_circle_radius
+    vm = sol.column_von_mises(plate.youngs_modulus, plate.poisson_ratio, len(mesh.t), plate.layers)
+    return PlateSolution(length=float(length), shift_deg=np.rad2deg(shift),
+                         hub_rotation_deg=float(np.rad2deg(sol.insert_motion[0, 5])),
+                         sif=np.zeros((0, 2)), tips=np.zeros((0, 2)), sif_radius=np.zeros(0),
+                         max_von_mises=float(vm.max()), p=mesh.p, t=mesh.t, u=sol.midplane_displacement(len(mesh.p),
+                                                                                                       plate.layers),
+                         von_mises=vm, n_dofs=sol.n_dofs,
                          crack_points=np.zeros((0, 2)) if crack is None else crack.points)
 
 

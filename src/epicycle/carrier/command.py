@@ -31,6 +31,15 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
         changes["crack_post"] = check_int("carrier.crack_post", post, 1, plate.n_posts)
     if args.post_model:
         changes["post_model"] = args.post_model
+    if args.analysis:
+        changes["analysis"] = args.analysis
+        section = cfg.data.get("carrier", {})
+        if args.analysis == "solid" and plate.analysis != "solid":    # the solid's own default sizes
+            from .geometry import SOLID_MESH_SIZE, SOLID_TIP_SIZE
+            if "mesh_size_mm" not in section:
+                changes["mesh_size"] = SOLID_MESH_SIZE
+            if "tip_size_mm" not in section:
+                changes["tip_size"] = SOLID_TIP_SIZE
     for attr, name in (("mesh_size", "mesh_size"), ("tip_size", "tip_size")):
         if getattr(args, attr) is not None:
             from ..errors import check_range
@@ -45,7 +54,10 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
     k = plate.crack_post - 1
     lines = [f"carrier plate {plate.digest()}: {plate.n_posts} posts on {plate.post_circle_radius * 1e3:g} mm, "
              f"{plate.thickness * 1e3:g} mm thick, {plate.post_model} posts, {plate.post_load:g} N per post, "
-             f"crack at post {plate.crack_post} ({plate.crack_side} side); plane stress, P2 triangles",
+             f"crack at post {plate.crack_post} ({plate.crack_side} side); " + (
+                 "plane stress, P2 triangles" if plate.analysis == "plane-stress" else
+                 f"3-D solid, P2 tetrahedra in {plate.layers} layers, load {plate.post_load_height * 1e3:g} mm above "
+                 "the mid-plane (no stress intensity factors)"),
              f"{'length [mm]':>11s} " + " ".join(f"{'post ' + str(i + 1):>9s}" for i in range(plate.n_posts))
              + f" {'K_I start':>10s} {'K_I end':>10s} [MPa m^0.5]"]
     for l, s, kk in zip(res.lengths_mm, res.shift_deg, res.sif):

@@ -24,9 +24,10 @@ import numpy as np
 from ..errors import ConfigError
 
 __all__ = ["CarrierPlate", "CrackPath", "carrier_from_config", "POST_MODELS", "CRACK_SIDES", "HUB_CONSTRAINTS",
-           "FAN2016_HUB_STIFFNESS"]
+           "ANALYSES", "FAN2016_HUB_STIFFNESS", "SOLID_MESH_SIZE", "SOLID_TIP_SIZE"]
 
 POST_MODELS = ("rigid", "elastic")
+ANALYSES = ("plane-stress", "solid")
 CRACK_SIDES = ("trailing", "leading")
 HUB_CONSTRAINTS = ("torsional-spring", "clamped")
 CRACK_PATHS = ("tangent", "polyline")
@@ -83,6 +84,10 @@ class CarrierPlate:
         so that both ends reach hub and rim together.
     crack_polyline : (k, 2) array or None
         A user crack path [m], carrier frame; a crack of length l is its first l metres.
+    analysis : {"plane-stress", "solid"}
+        Plane stress (P2 triangles), or the plate as a 3-D solid (the plane mesh extruded into
+        ``layers`` layers of P2 tetrahedra) with the post load at ``post_load_height`` [m] above the
+        mid-plane, so that its moment tilts the post with the plate's bending.
     mesh_size, tip_size : float
         Target element edge [m] far away and at the crack tips.
     min_ligament : float
@@ -109,6 +114,9 @@ class CarrierPlate:
     crack_side: str = "leading"
     crack_inward_fraction: float | None = None
     crack_polyline: tuple | None = None
+    analysis: str = "plane-stress"
+    layers: int = 2
+    post_load_height: float = 0.028
     mesh_size: float = 0.006
     tip_size: float = 0.0005
     min_ligament: float = 0.002
@@ -145,6 +153,11 @@ class CarrierPlate:
         if N > 1 and 2 * rp >= 2 * rc * math.sin(math.pi / N):
             raise ConfigError(f"carrier.post_radius_mm = {rp * mm:g}: neighbouring posts overlap (accepted: "
                               f"< {rc * math.sin(math.pi / N) * mm:.4g} mm for {N} posts on {rc * mm:g} mm)")
+        if self.analysis not in ANALYSES:
+            raise ConfigError(f"carrier.analysis = {self.analysis!r}: not known (accepted: {', '.join(ANALYSES)})")
+        if self.analysis == "solid" and self.post_model != "rigid":
+            raise ConfigError(f"carrier.post_model = {self.post_model!r}: the solid analysis takes rigid posts "
+                              "(accepted: 'rigid' with carrier.analysis = 'solid')")
         if self.post_model not in POST_MODELS:
             raise ConfigError(f"carrier.post_model = {self.post_model!r}: not known (accepted: {', '.join(POST_MODELS)})")
         if self.hub_constraint not in HUB_CONSTRAINTS:
@@ -285,7 +298,11 @@ _KEYS = {   # config key -> (field, scale to SI)
     "lightening_hole_circle_mm": ("hole_circle_radius", 1e-3), "crack_post": ("crack_post", None),
     "crack_side": ("crack_side", None), "crack_inward_fraction": ("crack_inward_fraction", 1.0),
     "mesh_size_mm": ("mesh_size", 1e-3), "tip_size_mm": ("tip_size", 1e-3), "min_ligament_mm": ("min_ligament", 1e-3),
+    "analysis": ("analysis", None), "layers": ("layers", None), "post_load_height_mm": ("post_load_height", 1e-3),
 }
+
+#: Element sizes [m] of the solid analysis when the configuration gives none (its DOFs grow with the layers).
+SOLID_MESH_SIZE, SOLID_TIP_SIZE = 0.012, 0.002
 
 
 def carrier_from_config(cfg) -> CarrierPlate:
@@ -299,6 +316,9 @@ def carrier_from_config(cfg) -> CarrierPlate:
     for key, (name, scale) in _KEYS.items():
         if key in c:
             kw[name] = c[key] * scale if scale is not None and not isinstance(c[key], str) else c[key]
+    if kw.get("analysis") == "solid":
+        kw.setdefault("mesh_size", SOLID_MESH_SIZE)
+        kw.setdefault("tip_size", SOLID_TIP_SIZE)
     load = c.get("post_load", "given")
     if load == "operating":
         if "post_load_N" in c:

@@ -60,6 +60,28 @@ class SolidSolution:
     n_dofs: int
     basis: object = None
 
+    def midplane_displacement(self, n_nodes2d, layers):
+        """(n, 2) in-plane displacement [m] of the plane mesh's nodes on the mid-plane (odd layers:
+        the mean of the two faces next to it)."""
+        u = self.u[self.basis.nodal_dofs[:2]].T                  # vertex DOFs, layer-major
+        lo, hi = (layers // 2) * n_nodes2d, ((layers + 1) // 2) * n_nodes2d
+        return 0.5 * (u[lo:lo + n_nodes2d] + u[hi:hi + n_nodes2d])
+
+    def column_von_mises(self, E, nu, n_tri, layers):
+        """(n_tri,) the largest element-mean von Mises stress [Pa] in each triangle's column."""
+        g = np.asarray(self.basis.interpolate(self.u).grad)        # (3, 3, ne, nq)
+        eps = 0.5 * (g + g.transpose(1, 0, 2, 3))
+        lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+        tr = eps[0, 0] + eps[1, 1] + eps[2, 2]
+        sig = 2 * mu * eps
+        for i in range(3):
+            sig[i, i] += lam * tr
+        w = self.basis.dx
+        s = (sig * w).sum(axis=3) / w.sum(axis=1)                   # (3, 3, ne)
+        dev = s - np.eye(3)[:, :, None] * (s[0, 0] + s[1, 1] + s[2, 2]) / 3
+        vm = np.sqrt(1.5 * (dev ** 2).sum(axis=(0, 1)))
+        return vm.reshape(layers * 3, n_tri).max(axis=0)
+
     def point_motion(self, k, point):
         """Displacement [m] of a point rigidly attached to insert ``k``."""
         m = self.insert_motion[k]
@@ -67,30 +89,35 @@ class SolidSolution:
         return m[:3] + np.cross(m[3:], c - self._centers[k])
 
 
-def _wall_dofs(basis, mesh2d, marker, tol):
-    """DOFs whose position lies on the extruded boundary segments with ``marker``."""
-    edges = mesh2d.edges_with_marker(marker)
-    A, B = mesh2d.p[edges[:, 0]], mesh2d.p[edges[:, 1]]
-    x = basis.doflocs[:2].T
-    lo, hi = np.minimum(A, B).min(axis=0) - tol, np.maximum(A, B).max(axis=0) + tol
-    cand = np.flatnonzero(np.all((x >= lo) & (x <= hi), axis=1))
-    xc = x[cand]
-    best = np.full(len(cand), np.inf)
-    for a, b in zip(A, B):
-        d = b - a
-        s = np.clip(((xc - a) @ d) / (d @ d), 0.0, 1.0)
-        best = np.minimum(best, np.hypot(*(xc - a - s[:, None] * d).T))
-    return cand[best < tol]
+def _wall_dofs(basis, mesh2d, base, marker):
+    """DOFs on the wall that the boundary edges with ``marker`` sweep through the thickness.
+
+    Chosen by topology (the boundary triangles whose base nodes are the two ends of a marked edge),
+    not position: where a crack meets the wall, the face whose copy of the node is not on the
+    plane mesh's loop stays free, as in plane stress.
+    """
+    m = basis.mesh
+    edges = {tuple(sorted(map(int, e))) for e in mesh2d.edges_with_marker(marker)}
+    bf = m.boundary_facets()
+    tri = np.sort(base[m.facets[:, bf]], axis=0)                     # (3, nbf) base nodes, sorted
+    two = (tri[0] == tri[1]) ^ (tri[1] == tri[2])                   # exactly two distinct base nodes
+    # (a, a, b) and (a, b, b) both name the edge (tri[0], tri[2])
+    on = np.array([bool(t) and (int(x), int(y)) in edges for t, x, y in zip(two, tri[0], tri[2])])
+    return basis.get_dofs(facets=bf[on]).all()
 
 
-def solve_solid(mesh2d, thickness, layers, E, nu, inserts):
-    """Solve the extruded plate with rigid inserts (P2 tetrahedra); returns :class:`SolidSolution`."""
+def solve_solid(mesh2d, thickness, layers, E, nu, inserts, solver="amg", rtol=1e-10):
+    """Solve the extruded plate with rigid inserts (P2 tetrahedra); returns :class:`SolidSolution`.
+
+    ``solver``: ``"amg"`` (conjugate gradients preconditioned by smoothed-aggregation multigrid with
+    the rigid-body modes as near-null space, to a relative residual ``rtol``) or ``"direct"``.
+    """
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
     from skfem import Basis, ElementTetP2, ElementVector, MeshTet, asm
     from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-    p, t, _ = extrude(mesh2d, thickness, layers)
+    p, t, base_node = extrude(mesh2d, thickness, layers)
     m = MeshTet(p.T.copy(), t.T.copy())
     basis = Basis(m, ElementVector(ElementTetP2()), intorder=2)
     K = asm(linear_elasticity(*lame_parameters(E, nu)), basis)
@@ -100,12 +127,11 @@ def solve_solid(mesh2d, thickness, layers, E, nu, inserts):
         comp[basis.nodal_dofs[c]] = c
         if basis.edge_dofs.size:
             comp[basis.edge_dofs[c]] = c
-    tol = 1e-9 * float(np.ptp(mesh2d.p, axis=0).max())
     slave = np.zeros(n, dtype=bool)
     rows, cols, vals = [], [], []
     master0 = n
     for k, ins in enumerate(inserts):
-        d = _wall_dofs(basis, mesh2d, ins.marker, tol)
+        d = _wall_dofs(basis, mesh2d, base_node, ins.marker)
         slave[d] = True
         r = basis.doflocs[:, d] - np.asarray(ins.center, float)[:, None]
         cd = comp[d]
@@ -141,7 +167,46 @@ def solve_solid(mesh2d, thickness, layers, E, nu, inserts):
     Kz = Kz + sp.diags(springs)
     idx = np.flatnonzero(keep)
     z = np.zeros_like(fz)
-    z[idx] = spsolve(Kz[idx][:, idx].tocsc(), fz[idx])
+    A = Kz[idx][:, idx].tocsr()
+    if solver == "direct":
+        z[idx] = spsolve(A.tocsc(), fz[idx])
+    else:
+        z[idx] = _amg_cg(A, fz[idx], _rigid_modes(basis, comp, inserts, n)[idx], rtol)
     sol = SolidSolution(P @ z, z[master0:].reshape(-1, 6), int(n), basis)
     sol._centers = np.array([ins.center for ins in inserts], float)
     return sol
+
+
+def _rigid_modes(basis, comp, inserts, n):
+    """The six rigid-body motions in the reduced coordinates (free DOFs, then 6 masters per insert)."""
+    x = basis.doflocs
+    B = np.zeros((n + 6 * len(inserts), 6))
+    for c in range(3):
+        B[:n, c] = comp == c
+    # omega = e_a: u = e_a x x
+    for a in range(3):
+        e = np.zeros(3)
+        e[a] = 1.0
+        u = np.cross(e, x.T)                                   # (n, 3)
+        B[:n, 3 + a] = u[np.arange(n), comp]
+    for k, ins in enumerate(inserts):
+        c0 = np.asarray(ins.center, float)
+        base = n + 6 * k
+        for c in range(3):
+            B[base + c, c] = 1.0
+        for a in range(3):
+            e = np.zeros(3)
+            e[a] = 1.0
+            B[base:base + 3, 3 + a] = np.cross(e, c0)
+            B[base + 3 + a, 3 + a] = 1.0
+    return B
+
+
+def _amg_cg(A, b, B, rtol):
+    import pyamg
+    from scipy.sparse.linalg import cg
+    ml = pyamg.smoothed_aggregation_solver(A, B=B, symmetry="symmetric", strength="symmetric", max_coarse=500)
+    x, code = cg(A, b, rtol=rtol, maxiter=2000, M=ml.aspreconditioner(cycle="V"))
+    if code != 0:
+        raise RuntimeError(f"the solid model's conjugate gradients did not converge to {rtol:g} in 2000 iterations")
+    return x
