@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from doc_blocks import write_or_check
 
 DOCS = Path(__file__).resolve().parents[1]
 RESULTS = DOCS / "results.md"
@@ -29,14 +30,17 @@ LENGTHS = np.linspace(0.0, 145.0, 14)
 
 
 def _variants():
-    from epicycle.carrier.geometry import CarrierPlate
+    from epicycle.carrier.geometry import SOLID_MESH_SIZE, SOLID_TIP_SIZE, CarrierPlate
     base = CarrierPlate()
+    solid = base.replace(analysis="solid", mesh_size=SOLID_MESH_SIZE, tip_size=SOLID_TIP_SIZE)
     return [("the fan2016 carrier (defaults)", base),
             ("crack on the trailing side", base.replace(crack_side="trailing")),
             ("elastic posts (steel)", base.replace(post_model="elastic")),
             ("plate 6 mm thick", base.replace(thickness=0.006)),
             ("5 lightening holes, 15 mm, on 100 mm", base.replace(hole_count=5)),
-            ("posts 30 mm in radius", base.replace(post_radius=0.030))]
+            ("posts 30 mm in radius", base.replace(post_radius=0.030)),
+            (f"3-D solid, load {solid.post_load_height * 1e3:g} mm above the mid-plane ({solid.layers} layers)", solid),
+            ("3-D solid, load on the mid-plane", solid.replace(post_load_height=0.0))]
 
 
 def run(workers=None):
@@ -137,8 +141,26 @@ def section(out) -> str:
         d = r.shift_deg[-1] - r.shift_deg[0]
         lines.append(f"| {name} | {r.lengths_mm[-1]:.4g} | {d[0]:.3g} | {d[1:][np.argmax(np.abs(d[1:]))]:+.3g} |")
     rises = [r.shift_deg[-1, 0] - r.shift_deg[0, 0] for _, _, r in out["variants"]] + [d_comp[0]]
+    solid_hi, solid_lo = out["variants"][-2][2], out["variants"][-1][2]
+    r_hi = solid_hi.shift_deg[-1, 0] - solid_hi.shift_deg[0, 0]
+    r_lo = solid_lo.shift_deg[-1, 0] - solid_lo.shift_deg[0, 0]
+    trailing = out["variants"][0][2]
+    ends = S[[0, -1]]                                   # both runs hold 0 and 145 mm
+    mirror = (np.allclose(trailing.shift_deg[[0, -1], 0], ends[:, 0], rtol=1e-4, atol=0)
+              and np.allclose(trailing.shift_deg[[0, -1], 1:], ends[:, :0:-1], rtol=1e-4, atol=0))
     lines += ["", f"Across these plates post 1's rise spans {min(rises):.2g}-{max(rises):.2g} deg, against Table 4's "
-              f"{d_tab[0]:.2f} deg.", ""]
+              f"{d_tab[0]:.2f} deg. "
+              + ("At 0 and 145 mm the trailing-side crack gives the leading-side shifts with posts 2-5 in mirror order "
+                 "(to 1e-4 of the shift): the "
+                 "analysis is linear and has no contact, and the plate is mirror-symmetric about post 1, so the side "
+                 "changes only which faces press together (the sign of K_I). " if mirror else
+                 "The trailing-side crack does not give the mirror image of the leading-side shifts. ")
+              + f"A 3-D model does change the answer: with the load at its height above the mid-plane, "
+              f"the uncracked plate's own shift grows from "
+              f"{solid_lo.shift_deg[0, 0] - solid_lo.hub_rotation_deg[0]:.4f} to "
+              f"{solid_hi.shift_deg[0, 0] - solid_hi.hub_rotation_deg[0]:.4f} deg and post 1's rise at the longest "
+              f"crack from {r_lo:.2g} to {r_hi:.2g} deg ({r_hi / r_lo:.1f} times), still {d_tab[0] / r_hi:.0f} times "
+              "less than Table 4's.", ""]
     conv = out["convergence"]
     d1, d2 = abs(conv[0][3] - conv[1][3]), abs(conv[1][3] - conv[2][3])
     lines.append("**Verification.** Mesh convergence of post 1's own shift (hub clamped, 72.5 mm crack): "
@@ -159,20 +181,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     out = run(args.workers)
     new = section(out)
-    text = RESULTS.read_text()
-    if not BLOCK.search(text):
-        raise SystemExit("docs/results.md has no <!-- carrier-fe:begin --> ... <!-- carrier-fe:end --> block")
-    if args.check:
-        old = BLOCK.search(text).group(0)
-        if old != new:
-            print("docs/results.md's carrier-fe section differs from a fresh run:\n" + new)
-            return 1
-        print("docs/results.md's carrier-fe section matches a fresh run")
-        return 0
-    RESULTS.write_text(BLOCK.sub(lambda _: new, text))
-    _figures(out)
-    print(f"rewrote the carrier-fe section of {RESULTS} and docs/figures/carrier_fe_*.png")
-    return 0
+    return write_or_check(RESULTS, BLOCK, new, "carrier-fe", args.check, lambda: _figures(out))
 
 
 if __name__ == "__main__":

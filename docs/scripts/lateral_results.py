@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from doc_blocks import write_or_check
 
 DOCS = Path(__file__).resolve().parents[1]
 RESULTS = DOCS / "results.md"
@@ -147,20 +148,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     curves, sims = run(args.workers)
     new = section(curves, sims)
-    text = RESULTS.read_text()
-    if not BLOCK.search(text):
-        raise SystemExit("docs/results.md has no <!-- lateral:begin --> ... <!-- lateral:end --> block")
-    if args.check:
-        old = BLOCK.search(text).group(0)
-        if old != new:
-            print("docs/results.md's lateral section differs from a fresh run:\n" + new)
-            return 1
-        print("docs/results.md's lateral section matches a fresh run")
-        return 0
-    RESULTS.write_text(BLOCK.sub(lambda _: new, text))
-    _figures(curves, sims)
-    print(f"rewrote the lateral section of {RESULTS} and docs/figures/lateral_*.png")
-    return 0
+    return write_or_check(RESULTS, BLOCK, new, "lateral", args.check, lambda: _figures(curves, sims))
 
 
 if __name__ == "__main__":

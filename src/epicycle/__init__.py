@@ -37,7 +37,8 @@ module                   owns
 ``indicators``           TSA, regular/residual/difference, condition indicators, planetary methods
 ``reproduce``            every table and figure of the paper with verdicts; ``report``: the HTML page
 ``spectrum``             amplitude and order spectra, characteristic lines
-``plotting``             figures (the only module that imports matplotlib)
+``carrier``              the carrier plate's static finite elements (Table 4 for any carrier; a package)
+``plotting``             figures (with ``carrier.plotting``, the only modules that import matplotlib)
 ``cli``                  the ``epicycle`` command (``cli_parser``: its subcommands and flags)
 ======================== ========================================================================
 

@@ -101,16 +101,18 @@ def read_shift_table(path=None):
 
 def shift_table_load_case(path) -> dict:
     """The load case a shift table records in ``# key = value`` comment lines (``epicycle carrier-fe``
-    writes ``post_force_N`` and ``post_circle_radius_mm``); numbers only, unknown keys kept."""
+    writes ``post_force_N`` and ``post_circle_radius_mm``); finite numbers only, unknown keys kept."""
     out = {}
     for line in Path(path).read_text().splitlines():
         body = line.strip()
         if body.startswith("#") and "=" in body:
             key, _, value = body[1:].partition("=")
             try:
-                out[key.strip()] = float(value)
+                v = float(value)
             except ValueError:
                 continue
+            if math.isfinite(v):
+                out[key.strip()] = v
     return out
 
 

@@ -310,3 +310,15 @@ def test_solid_refuses_elastic_posts(tmp_path, capsys):
                  "--no-progress"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "the solid analysis takes rigid posts" in err[0]
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.one_of(st.text(max_size=40), st.builds(lambda k, v: f"# {k} = {v}", st.text(max_size=12),
+                                                            st.one_of(st.floats(allow_nan=True), st.text(max_size=8)))),
+                max_size=12))
+def test_shift_table_load_case_reads_any_text(tmp_path, lines):
+    """The load-case reader takes any text: numbers from '# key = value' lines, nothing else, never raises."""
+    p = tmp_path / "t.csv"
+    p.write_text("\n".join(lines), encoding="utf-8")
+    out = shift_table_load_case(p)
+    assert all(isinstance(v, float) and math.isfinite(v) for v in out.values())

@@ -82,6 +82,22 @@ def test_results_lateral_section_matches_the_script():
     assert subprocess.run([sys.executable, str(script), "--check"], timeout=1200).returncode == 0
 
 
+@pytest.mark.slow
+def test_results_carrier_fe_section_matches_the_script():
+    """The carrier-plate section of docs/results.md (Table 4 computed, the geometry's variants, checks)."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "carrier_fe_results.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=1800).returncode == 0
+
+
+def test_results_carrier_fe_block_exists():
+    """Quick tier: the block the script writes is in the document, filled."""
+    text = (SCRIPT.parents[1] / "results.md").read_text()
+    block = text.split("<!-- carrier-fe:begin -->")[1].split("<!-- carrier-fe:end -->")[0]
+    assert "computed / Table 4" in block and "observed order" in block and "3-D solid" in block
+
+
 def test_results_lateral_block_exists():
     """Quick tier: the block the script writes is in the document, filled."""
     text = (SCRIPT.parents[1] / "results.md").read_text()

@@ -177,27 +177,37 @@ def solve_plane_stress(mesh, E, nu, thickness, inserts=(), tractions=(), point_f
     vals.append(np.ones(len(free)))
     P = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n, n + n_master))
-    Kz = (P.T @ K @ P).tocsr()
-    fz = P.T @ f
-    springs = np.zeros(n + n_master)
-    keep = np.ones(n + n_master, dtype=bool)
-    keep[np.flatnonzero(slave)] = False                   # slave DOFs have empty columns
-    for k, ins in enumerate(inserts):
-        for c in range(3):
-            j = master0 + 3 * k + c
-            fz[j] += ins.load[c]
-            springs[j] = ins.spring[c]
-            if ins.fixed[c]:
-                keep[j] = False
+    Kz, fz, keep = reduced_system(K, f, P, slave, inserts, 3)
     for node, comp in point_fixes:
         keep[basis.nodal_dofs[comp, node]] = False
-    Kz = Kz + sp.diags(springs)
     idx = np.flatnonzero(keep)
     z = np.zeros(n + n_master)
     z[idx] = spsolve(Kz[idx][:, idx].tocsc(), fz[idx])
     u = P @ z
     motion = z[master0:].reshape(-1, 3) if inserts else np.zeros((0, 3))
     return PlaneStressSolution(mesh, basis, u, motion, E_elem, float(nu), float(thickness))
+
+
+def reduced_system(K, f, P, slave, inserts, width):
+    """The system in the coordinates z of u = P z: (K_z, f_z, kept coordinates).
+
+    K_z = P^T K P plus each insert's springs on its ``width`` master coordinates (which follow the
+    DOFs), f_z = P^T f plus the inserts' loads; the slave DOFs' own (empty) coordinates and the
+    fixed masters are not kept.
+    """
+    import scipy.sparse as sp
+    n = len(slave)
+    Kz = (P.T @ K @ P).tocsr()
+    fz = P.T @ f
+    springs = np.zeros(len(fz))
+    keep = np.concatenate([~slave, np.ones(len(fz) - n, dtype=bool)])
+    for k, ins in enumerate(inserts):
+        for c in range(width):
+            j = n + width * k + c
+            fz[j] += ins.load[c]
+            springs[j] = ins.spring[c]
+            keep[j] = not ins.fixed[c]
+    return Kz + sp.diags(springs), fz, keep
 
 
 def _facet_lookup(m):

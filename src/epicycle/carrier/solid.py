@@ -117,6 +117,8 @@ def solve_solid(mesh2d, thickness, layers, E, nu, inserts, solver="amg", rtol=1e
     from skfem import Basis, ElementTetP2, ElementVector, MeshTet, asm
     from skfem.models.elasticity import lame_parameters, linear_elasticity
 
+    from .elasticity import reduced_system
+
     p, t, base_node = extrude(mesh2d, thickness, layers)
     m = MeshTet(p.T.copy(), t.T.copy())
     basis = Basis(m, ElementVector(ElementTetP2()), intorder=2)
@@ -153,18 +155,7 @@ def solve_solid(mesh2d, thickness, layers, E, nu, inserts, solver="amg", rtol=1e
     vals.append(np.ones(len(free)))
     P = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n, n + 6 * len(inserts)))
-    Kz = (P.T @ K @ P).tocsr()
-    fz = np.zeros(n + 6 * len(inserts))
-    springs = np.zeros_like(fz)
-    keep = ~np.concatenate([slave, np.zeros(6 * len(inserts), dtype=bool)])
-    for k, ins in enumerate(inserts):
-        for c in range(6):
-            j = master0 + 6 * k + c
-            fz[j] += ins.load[c]
-            springs[j] = ins.spring[c]
-            if ins.fixed[c]:
-                keep[j] = False
-    Kz = Kz + sp.diags(springs)
+    Kz, fz, keep = reduced_system(K, np.zeros(n), P, slave, inserts, 6)
     idx = np.flatnonzero(keep)
     z = np.zeros_like(fz)
     A = Kz[idx][:, idx].tocsr()
