@@ -197,6 +197,10 @@ def test_cli_writes_everything_and_simulate_takes_the_table(tmp_path, capsys):
     assert summary["lengths_mm"] == [0, 10, 20, 30] and summary["K_I_MPa_sqrt_m"][0] == [None, None]
     for name in ("shift_table", "shift_law", "post_stiffness", "sif", "mesh", "deformed", "stress", "shift_curves"):
         assert os.path.getsize(summary["files"][name]) > 0
+    import xarray as xr
+    with xr.open_dataset(summary["files"]["field_030.000mm"]) as ds:
+        assert ds.attrs["crack_length_mm"] == 30 and ds.von_mises.size == ds.triangles.shape[0]
+        np.testing.assert_allclose(ds.shift_deg.values, summary["shift_deg"][-1])
     code = main(["simulate", "--crack-model", "compliant-post", "--shift-table", str(out / "shift_table.csv"),
                  "--crack-length", "20", "--duration", "0.02", "--json"])
     assert code == 0

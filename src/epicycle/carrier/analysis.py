@@ -57,6 +57,24 @@ class PlateSolution:
     n_dofs: int
     crack_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
+    def to_netcdf(self, path, plate=None):
+        """The field as netCDF: nodes, triangles, displacement [m], von Mises stress [Pa] per triangle."""
+        import xarray as xr
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        ds = xr.Dataset(
+            {"x": ("node", self.p[:, 0], {"units": "m"}), "y": ("node", self.p[:, 1], {"units": "m"}),
+             "u_x": ("node", self.u[:, 0], {"units": "m"}), "u_y": ("node", self.u[:, 1], {"units": "m"}),
+             "triangles": (("triangle", "vertex"), self.t.astype("int32")),
+             "von_mises": ("triangle", self.von_mises, {"units": "Pa"}),
+             "shift_deg": ("post", self.shift_deg, {"units": "deg"})},
+            attrs={"crack_length_mm": self.length * 1e3, "hub_rotation_deg": self.hub_rotation_deg,
+                   "n_dofs": self.n_dofs, "geometry": plate.digest() if plate is not None else "",
+                   "analysis": plate.analysis if plate is not None else "",
+                   "title": "epicycle carrier-fe: one static solve (displacement of the mesh vertices; for the "
+                            "solid analysis, of the mid-plane)"})
+        ds.to_netcdf(path)
+        return Path(path)
+
     def to_npz(self, path):
         np.savez_compressed(path, **{k: np.asarray(v) for k, v in self.__dict__.items()})
 
@@ -320,6 +338,9 @@ class CarrierFEResult:
                 if np.isfinite(k1):
                     lines.append(f"{l:.6g},{name},{k1 / 1e6:.6g},{k2 / 1e6:.6g}")
         files["sif"].write_text("\n".join(lines) + "\n")
+        for sol in self.solutions:
+            name = f"field_{sol.length * 1e3:07.3f}mm"
+            files[name] = sol.to_netcdf(out / "fields" / f"{name}.nc", self.plate)
         if figures:
             from . import plotting
             for name, fig in plotting.carrier_figures(self).items():

@@ -72,6 +72,8 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
                      f"compliance there) at {len(contact)} tip(s): "
                      + ", ".join(f"{l:g} mm {t}" for l, t in contact))
     lines.append(f"{len(res.lengths_mm)} lengths in {res.seconds:.1f} s ({res.cached} from the cache)")
-    lines += [f"wrote {f}" for f in files.values()]
+    lines += [f"wrote {f}" for k, f in files.items() if not k.startswith("field_")]
+    lines.append(f"wrote {sum(k.startswith('field_') for k in files)} fields (mesh, displacement, stress) in "
+                 f"{out / 'fields'}")
     print_result(summary, args.json, "\n".join(lines))
     return 0
