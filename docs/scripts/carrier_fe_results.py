@@ -13,14 +13,13 @@ runs ``--check``.
 
 from __future__ import annotations
 
-import argparse
 import math
 import re
 import sys
 from pathlib import Path
 
 import numpy as np
-from doc_blocks import write_or_check
+from doc_blocks import script_args, write_or_check
 
 DOCS = Path(__file__).resolve().parents[1]
 RESULTS = DOCS / "results.md"
@@ -175,10 +174,7 @@ def section(out) -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true")
-    ap.add_argument("--workers", type=int)
-    args = ap.parse_args(argv)
+    args = script_args(__doc__, argv)
     out = run(args.workers)
     new = section(out)
     return write_or_check(RESULTS, BLOCK, new, "carrier-fe", args.check, lambda: _figures(out))

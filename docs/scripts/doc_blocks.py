@@ -23,3 +23,12 @@ def write_or_check(path, block, new, label, check, on_write=None) -> int:
         on_write()
     print(f"rewrote the {label} section of {path}")
     return 0
+
+
+def script_args(doc, argv=None):
+    """The arguments every results script takes: ``--check`` and ``--workers``."""
+    import argparse
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--check", action="store_true")
+    ap.add_argument("--workers", type=int)
+    return ap.parse_args(argv)

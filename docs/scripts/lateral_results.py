@@ -17,13 +17,12 @@ figures docs/figures/lateral_*.png are rewritten.  The slow test tier runs ``--c
 
 from __future__ import annotations
 
-import argparse
 import re
 import sys
 from pathlib import Path
 
 import numpy as np
-from doc_blocks import write_or_check
+from doc_blocks import script_args, write_or_check
 
 DOCS = Path(__file__).resolve().parents[1]
 RESULTS = DOCS / "results.md"
@@ -142,10 +141,7 @@ def section(curves, sims) -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true")
-    ap.add_argument("--workers", type=int)
-    args = ap.parse_args(argv)
+    args = script_args(__doc__, argv)
     curves, sims = run(args.workers)
     new = section(curves, sims)
     return write_or_check(RESULTS, BLOCK, new, "lateral", args.check, lambda: _figures(curves, sims))
