@@ -31,7 +31,7 @@ BLOCK = re.compile(r"(?P<pre>(?:<!-- output: head (?P<h>\d+), tail (?P<t>\d+) --
                    r"(?P<out>.*?)```", re.S)
 TIMING = re.compile(r"\d[\d,]*(\.\d+)?\s?(ms|s)\b")
 #: commands that take more than a few seconds: re-run only by the slow test tier
-SLOW = ("features", "diagnose", "sweep-speed", "reproduce", "stability-map")
+SLOW = ("features", "diagnose", "sweep-speed", "reproduce", "stability-map", "carrier-fe")
 
 
 def mask(text: str) -> str:
