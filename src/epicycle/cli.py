@@ -158,7 +158,8 @@ def _cmd_simulate(args, cfg=None):
         summ["figure"] = args.plot
     fr = sim.frequencies
     summ.update(config=cfg.name, crack_length_mm=cfg.crack.length_mm, crack_post=cfg.crack.post,
-                crack_severity=cfg.crack.severity, input_torque_Nm=cfg.operating.input_torque,
+                crack_severity=cfg.crack.severity, crack_model=cfg.crack.model,
+                shift_law_source=cfg.crack.law.source, input_torque_Nm=cfg.operating.input_torque,
                 sun_speed_rpm=cfg.operating.sun_speed_rpm, formulation=cfg.formulation,
                 f_c_hz=fr.f_c, f_m_hz=fr.f_m, periodicity_message=sim.periodicity.message,
                 initial_state=sim.dataset.attrs.get("initial_state", ""),
@@ -167,6 +168,8 @@ def _cmd_simulate(args, cfg=None):
         f"{cfg.name}: crack {cfg.crack.length_mm:g} mm on post {cfg.crack.post} ({cfg.crack.severity}), "
         f"T_D = {cfg.operating.input_torque:.1f} N m, sun {cfg.operating.sun_speed_rpm:g} r/min, {cfg.formulation}",
         f"solver: {sim.status.message}",
+        *([f"crack: {cfg.crack.model}, shift law: {cfg.crack.law.source}"]
+          if cfg.crack.law.source != "Fan et al. 2016, Eq. (14)" else []),
         f"initial state: {sim.dataset.attrs.get('initial_state', '')}",
         f"periodicity: {sim.periodicity.message}",
         f"f_c = {fr.f_c:.3f} Hz, f_m = {fr.f_m:.2f} Hz",

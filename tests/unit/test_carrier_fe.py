@@ -206,6 +206,7 @@ def test_cli_writes_everything_and_simulate_takes_the_table(tmp_path, capsys):
     assert code == 0
     out_sim = json.loads(capsys.readouterr().out)
     assert out_sim["status"] == "success" and out_sim["crack_length_mm"] == 20
+    assert out_sim["crack_model"] == "compliant-post" and "shift_table.csv" in out_sim["shift_law_source"]
 
 
 @pytest.mark.parametrize("argv,message", [
