@@ -216,6 +216,7 @@ def test_cli_writes_everything_and_simulate_takes_the_table(tmp_path, capsys):
     (["--crack-post", "6"], "carrier.crack_post = 6: out of range"),
     (["--tip-size", "0"], "carrier.tip_size_mm = 0"),
     (["--mesh-size", "100"], "carrier.mesh_size_mm = 100: too coarse"),
+    (["--preset", "alshyyab2007"], "the posts overlap the hub (post circle 39 mm"),      # fan2016's plate on a small train
 ])
 def test_cli_bad_input_one_line_exit_2(tmp_path, capsys, argv, message):
     code = main(["carrier-fe", "--out", str(tmp_path / "o"), "--no-progress", *argv])

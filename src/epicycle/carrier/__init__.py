@@ -2,7 +2,8 @@
 
 Plane stress on P2 triangles (scikit-fem), meshed by Triangle with the crack as a geometric cut
 (duplicated nodes) and refinement at its tips; posts and hub as rigid inserts (or elastic posts);
-stress intensity factors by the interaction integral.  ``epicycle carrier-fe`` writes the shift
+stress intensity factors by the interaction integral; or the plate as a 3-D solid (the cut mesh
+extruded into P2 tetrahedra, the post load at its height above the mid-plane).  ``epicycle carrier-fe`` writes the shift
 table that ``crack.shift_table`` reads, so both crack models serve any carrier.
 
 =================  ===========================================================================
@@ -11,13 +12,15 @@ module             owns
 ``geometry``       :class:`CarrierPlate` (posts, hub, rim, holes, the paper's tangent crack path), checks
 ``meshing``        domains of loops and crack lines, Triangle meshes graded to the tips, the cut
 ``elasticity``     plane-stress assembly and solve, rigid inserts, stresses
+``solid``          the extruded 3-D solid, six-coordinate rigid inserts, multigrid-preconditioned CG
 ``fracture``       K_I, K_II by the interaction integral; the handbook centre-crack K_I
 ``analysis``       one solve, a batch of lengths on the case runner, the cache, the result and its files
 ``plotting``       mesh, deformed shape, stress, shift curves beside Table 4 (matplotlib)
 ``command``        the ``epicycle carrier-fe`` command
 =================  ===========================================================================
 
-Only ``geometry`` is imported by the configuration; scikit-fem and Triangle load when a plate is solved.
+Nothing here is imported by the configuration or the CLI until ``carrier-fe`` runs; scikit-fem,
+Triangle and pyamg load when a plate is solved.
 """
 
 __all__ = ["CarrierPlate", "carrier_from_config", "analyse_plate", "analyse_carrier", "CarrierFEResult"]

@@ -335,7 +335,13 @@ def carrier_from_config(cfg) -> CarrierPlate:
         kw["crack_polyline"] = tuple(tuple(1e-3 * float(v) for v in pt) for pt in c["crack_polyline_mm"])
     elif "crack_polyline_mm" in c:
         raise ConfigError("carrier.crack_polyline_mm: given with crack_path = \"tangent\" (accepted: crack_path = \"polyline\")")
-    plate = CarrierPlate(**kw).validate()
+    try:
+        plate = CarrierPlate(**kw).validate()
+    except ConfigError as exc:
+        if c:
+            raise
+        raise ConfigError(f"{exc}; these are the fan2016 carrier's dimensions on this train's "
+                          f"{cfg.train.r_c * 1e3:g} mm post circle: give the plate a [carrier] section") from None
     if plate.crack_polyline is not None:
         _check_polyline(plate)
     return plate
