@@ -350,7 +350,7 @@ class CarrierFEResult:
         return files
 
 
-def _sif_by_end(sol: PlateSolution, plate: CarrierPlate) -> np.ndarray:
+def _sif_by_end(sol: PlateSolution) -> np.ndarray:
     out = np.full((2, 2), np.nan)
     pts = sol.crack_points
     for tip, k in zip(sol.tips, sol.sif):
@@ -411,5 +411,5 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
     shift = np.stack([s.shift_deg for s in sols])
     law = fit_shift_law(lengths, shift, plate.crack_post, source=f"epicycle carrier-fe {plate.digest()}")
     return CarrierFEResult(plate, lengths, shift, np.array([s.hub_rotation_deg for s in sols]),
-                           np.stack([_sif_by_end(s, plate) for s in sols]), np.array([s.max_von_mises for s in sols]),
+                           np.stack([_sif_by_end(s) for s in sols]), np.array([s.max_von_mises for s in sols]),
                            sols, law, n_cached, time.perf_counter() - t0)

@@ -15,7 +15,6 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
     """The command's body; ``load``, ``grid``, ``print_result``, ``check_out``: the CLI's helpers."""
     from dataclasses import replace
 
-    from ..config import load_config
     from ..errors import ConfigError, check_int
     from .analysis import analyse_carrier
     from .geometry import carrier_from_config
@@ -24,7 +23,7 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
     if args.config_file:
         args.config = args.config_file
     post, args.crack_post = args.crack_post, None         # the plate's crack post, not the dynamic model's
-    cfg = load(args) if not args.config else load_config(args.config)
+    cfg = load(args)
     plate = carrier_from_config(cfg)
     changes = {}
     if post is not None:

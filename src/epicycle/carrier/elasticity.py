@@ -12,7 +12,7 @@ J Open Source Softw 2020;5(52):2369.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,7 +58,6 @@ class PlaneStressSolution:
     E_elem: np.ndarray
     nu: float
     thickness: float
-    extra: dict = field(default_factory=dict)
 
     def nodal_displacement(self) -> np.ndarray:
         """(n_nodes, 2) displacement at the mesh vertices [m]."""

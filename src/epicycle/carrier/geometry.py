@@ -281,7 +281,7 @@ class CarrierPlate:
         d = asdict(self)
         if d["crack_polyline"] is not None:
             d["crack_polyline"] = np.asarray(d["crack_polyline"], float).round(12).tolist()
-        return hashlib.sha256(json.dumps(d, sort_keys=True, default=float).encode()).hexdigest()[:16]
+        return hashlib.sha256(json.dumps(d, sort_keys=True, default=float, allow_nan=False).encode()).hexdigest()[:16]
 
     def replace(self, **changes) -> "CarrierPlate":
         return replace(self, **changes)

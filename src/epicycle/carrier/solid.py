@@ -53,12 +53,14 @@ class RigidInsert3D:
 
 @dataclass
 class SolidSolution:
-    """Displacements of a solid solve: ``u`` (all DOFs [m]), ``insert_motion`` (k, 6), ``n_dofs``."""
+    """Displacements of a solid solve: ``u`` (all DOFs [m]), ``insert_motion`` (k, 6), ``n_dofs``,
+    ``centers`` (k, 3) the inserts' reference points [m]."""
 
     u: np.ndarray
     insert_motion: np.ndarray
     n_dofs: int
-    basis: object = None
+    basis: object
+    centers: np.ndarray
 
     def midplane_displacement(self, n_nodes2d, layers):
         """(n, 2) in-plane displacement [m] of the plane mesh's nodes on the mid-plane (odd layers:
@@ -86,7 +88,7 @@ class SolidSolution:
         """Displacement [m] of a point rigidly attached to insert ``k``."""
         m = self.insert_motion[k]
         c = np.asarray(point, float)
-        return m[:3] + np.cross(m[3:], c - self._centers[k])
+        return m[:3] + np.cross(m[3:], c - self.centers[k])
 
 
 def _wall_dofs(basis, mesh2d, base, marker):
@@ -163,9 +165,8 @@ def solve_solid(mesh2d, thickness, layers, E, nu, inserts, solver="amg", rtol=1e
         z[idx] = spsolve(A.tocsc(), fz[idx])
     else:
         z[idx] = _amg_cg(A, fz[idx], _rigid_modes(basis, comp, inserts, n)[idx], rtol)
-    sol = SolidSolution(P @ z, z[master0:].reshape(-1, 6), int(n), basis)
-    sol._centers = np.array([ins.center for ins in inserts], float)
-    return sol
+    return SolidSolution(P @ z, z[master0:].reshape(-1, 6), int(n), basis,
+                         np.array([ins.center for ins in inserts], float))
 
 
 def _rigid_modes(basis, comp, inserts, n):
