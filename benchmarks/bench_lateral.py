@@ -26,11 +26,11 @@ from epicycle.equations import System
 
 
 @njit
-def _rhs_loop(reps, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd):
+def _rhs_loop(reps, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd):
     t = 0.0
     for _ in range(reps):
         t += 1e-7
-        K.rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd)
+        K.rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd)
     return dy[0]
 
 

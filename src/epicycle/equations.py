@@ -51,6 +51,12 @@ class KernelParams(NamedTuple):
     DG: np.ndarray | None
     DS: np.ndarray | None
     DC: np.ndarray | None
+    PS: np.ndarray | None
+
+    def generic(self) -> "KernelParams":
+        """The same arrays with the planetary form dropped: the kernels then run the generic
+        (reference) right-hand side."""
+        return self._replace(PS=None)
 
 
 class MeshArrays(NamedTuple):
@@ -157,7 +163,7 @@ class System:
             P[:, col] = v[rows]
         return KernelParams(np.ascontiguousarray(gidx), P, np.ascontiguousarray(PG), np.linalg.inv(self.M),
                             self.torque, self.inertial_forcing, int(self.mesh.n_harmonics), self.omega_m,
-                            *self.dense_form())
+                            *self.dense_form(), self.planetary_form(PG, group))
 
     @property
     def kernel_rows(self) -> np.ndarray:
@@ -169,6 +175,18 @@ class System:
         """(DG, DS, DC): the kernels' dense model form; None here (the element rows and M^-1 are
         used, and the kernels are compiled without the dense path), see :mod:`epicycle._kernels`."""
         return None, None, None
+
+    def planetary_form(self, PG, group):
+        """The packed array of the specialised right-hand side (:mod:`epicycle._kernels.planetary`),
+        or None when this model lacks the structure it relies on (then the generic kernel runs).
+
+        The structure: every planet's sun mesh, ring mesh (and post spring) couple the same
+        coordinates with the same coefficients, the ring meshes leave the sun alone, the post
+        springs act on their u_i alone, and the mass matrix is an arrowhead with the carrier as hub.
+        ``PG`` and ``group`` are the phase groups of :attr:`params`.
+        """
+        return planetary_form(self.M, self.G, self.H, self.train.n_planets, self.compliant, self.arrays, PG, group,
+                              self.torque, self.inertial_forcing, self.omega_m, int(self.mesh.n_harmonics))
 
     @property
     def inertial_forcing(self) -> np.ndarray:
@@ -354,6 +372,67 @@ def _assemble(cls, train, mesh, operating, crack, formulation, config):
                         eamp=eamp, ecos=np.cos(ephase), esin=np.sin(ephase), crack=d,
                         offset=offset if np.any(offset) else None)
     return cls(train, mesh, operating, crack, formulation, M, G, H, arrays, omega, config)
+
+
+def planetary_form(M, G, H, n_planets, compliant, arrays, PG, group, torque, fcos, omega, nharm):
+    """The packed array ``PS`` of :func:`epicycle._kernels.rhs_planetary` (its layout is that
+    module's docstring), or None when M, G, H lack the planetary structure (see
+    :meth:`System.planetary_form`)."""
+    from ._kernels import planetary as L
+    N = n_planets
+    n = M.shape[0]
+    m = G.shape[0]
+    if n != 2 + N * (2 if compliant else 1) or m != N * (3 if compliant else 2) or nharm > L.INV_ODD.size:
+        return None
+    loc = (lambda i: [0, 1, 2 + i] + ([2 + N + i] if compliant else []))
+    for i in range(N):
+        cols = loc(i)
+        rest = np.setdiff1d(np.arange(n), cols)
+        for j, ref in ((i, 0), (N + i, N)):
+            if np.any(G[j, rest] != 0) or np.any(H[rest, j] != 0):
+                return None
+            if not (np.array_equal(G[j, cols], G[ref, loc(0)]) and np.array_equal(H[cols, j], H[loc(0), ref])):
+                return None
+        if G[N + i, 0] != 0 or H[0, N + i] != 0:
+            return None
+        if compliant:
+            post = np.zeros(n)
+            post[2 + N + i] = 1.0
+            if not (np.array_equal(G[2 * N + i], post) and np.array_equal(H[:, 2 * N + i], post)):
+                return None
+    spokes = [k for k in range(n) if k != 1]
+    off = M - np.diag(np.diag(M))
+    off[1, :] = 0.0
+    off[:, 1] = 0.0
+    if np.any(off != 0) or M[0, 1] != 0 or not np.array_equal(M, M.T):
+        return None
+    blocks = [range(2, 2 + N)] + ([range(2 + N, 2 + 2 * N)] if compliant else [])
+    for b in blocks:
+        if len({M[k, k] for k in b}) != 1 or len({M[1, k] for k in b}) != 1:
+            return None
+    PS = np.zeros((L.N_ROWS, max(m, n, L.N_SCALARS, PG.shape[0])))
+    for row, v in ((L.KM, arrays.kmean), (L.KV, arrays.kvar), (L.BL, arrays.blash), (L.DA, arrays.damp),
+                   (L.EA, arrays.eamp), (L.CR, arrays.crack), (L.OF, _offset(arrays)), (L.GR, 3.0 * np.asarray(group))):
+        PS[row, :m] = v
+    for row, col in ((L.PKC, 0), (L.PKS, 1), (L.PEC, 2), (L.PES, 3)):
+        PS[row, :PG.shape[0]] = PG[:, col]
+    PS[L.TQ, :n] = torque
+    PS[L.FC, :n] = fcos
+    co = PS[L.CO]
+    u0 = 2 + N
+    co[L.CO_G_S], co[L.CO_G_C], co[L.CO_G_P] = G[0, 0], G[0, 1], G[0, 2]
+    co[L.CO_H_S], co[L.CO_H_C], co[L.CO_H_P] = H[0, 0], H[1, 0], H[2, 0]
+    co[L.CO_RG_C], co[L.CO_RG_P] = G[N, 1], G[N, 2]
+    co[L.CO_RH_C], co[L.CO_RH_P] = H[1, N], H[2, N]
+    co[L.CO_INV_S] = 1.0 / M[0, 0]
+    co[L.CO_INV_P], co[L.CO_W_P] = 1.0 / M[2, 2], M[2, 1] / M[2, 2]
+    if compliant:
+        co[L.CO_G_U], co[L.CO_H_U], co[L.CO_RG_U], co[L.CO_RH_U] = G[0, u0], H[u0, 0], G[N, u0], H[u0, N]
+        co[L.CO_INV_U], co[L.CO_W_U] = 1.0 / M[u0, u0], M[u0, 1] / M[u0, u0]
+    co[L.CO_INV_SCHUR] = 1.0 / (M[1, 1] - sum(M[1, k] ** 2 / M[k, k] for k in spokes))
+    co[L.CO_OMEGA], co[L.CO_NHARM], co[L.CO_NGROUPS], co[L.CO_N] = omega, nharm, PG.shape[0], N
+    co[L.CO_COMPLIANT] = 1.0 if compliant else 0.0
+    return PS
 
 
 def sparse_rows(G, H, width=3):

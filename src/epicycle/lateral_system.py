@@ -89,6 +89,10 @@ class LateralSystem(System):
         DG = self.G[rows]
         return np.ascontiguousarray(DG), np.ascontiguousarray(DS), np.ascontiguousarray(DC)
 
+    def planetary_form(self, PG, group):
+        """None: the lateral model has no planetary form (its kernel is the dense form)."""
+        return None
+
     def element_response(self, t, Y):
         """Deflection, elastic and damping force of every element (meshes by the compiled pass,
         the linear supports by their rows of G)."""

@@ -53,8 +53,16 @@ class RawSolution:
         return self.code == SUCCESS
 
 
-def _kernel_args(system):
-    return tuple(system.params)
+def _kernel_args(system, specialised=True):
+    """The kernels' arrays of ``system``; with ``specialised=False`` without the planetary form, so
+    that the generic (reference) right-hand side runs."""
+    p = system.params
+    return tuple(p if specialised else p.generic())
+
+
+def _check_specialised(value):
+    if not isinstance(value, bool):
+        raise ConfigError(f"solver.specialised = {value!r}: accepted true or false")
 
 
 @dataclass(frozen=True)
@@ -66,7 +74,8 @@ class Dopri5:
     ``events=True`` (default) locates every contact change of Eq. (12) and cuts the step there
     (docs/model.md, section "Numerics"); ``False`` steps across them like scipy's ``solve_ivp``.
     ``fixed_step=True`` takes every step of size ``first_step`` without error control (for
-    convergence-order tests only).
+    convergence-order tests only).  ``specialised=False`` runs the generic right-hand side instead
+    of the model's specialised one (the reference: both give the same trajectory to rounding).
     """
 
     rtol: float = 1e-6
@@ -75,6 +84,7 @@ class Dopri5:
     max_step: float = 1e-3
     events: bool = True
     fixed_step: bool = False
+    specialised: bool = True
 
     name = "dopri5"
 
@@ -86,6 +96,7 @@ class Dopri5:
         for key, v in (("solver.events", self.events), ("solver.fixed_step", self.fixed_step)):
             if not isinstance(v, bool):
                 raise ConfigError(f"{key} = {v!r}: accepted true or false")
+        _check_specialised(self.specialised)
 
     @property
     def periodicity_tolerance(self) -> float:
@@ -101,7 +112,8 @@ class Dopri5:
         wall = time.perf_counter()
         Y, code, t_stop, where, st = K.dopri5_solve(
             y0, float(t0), float(t_end), t_out, self.rtol, self.atol, self.first_step, self.max_step,
-            int(max_steps), float(divergence_limit), self.fixed_step, self.events, *_kernel_args(system))
+            int(max_steps), float(divergence_limit), self.fixed_step, self.events,
+            *_kernel_args(system, self.specialised))
         wall = time.perf_counter() - wall
         stats = {"accepted_steps": int(st[0]), "rejected_steps": int(st[1]), "rhs_calls": int(st[2]),
                  "contact_changes": int(st[3])}
@@ -114,9 +126,11 @@ class Dopri5:
 
 @dataclass(frozen=True)
 class RK4:
-    """Classical fixed-step Runge-Kutta of order 4 (cubic Hermite output)."""
+    """Classical fixed-step Runge-Kutta of order 4 (cubic Hermite output); ``specialised`` as in
+    :class:`Dopri5`."""
 
     step: float = 2e-6
+    specialised: bool = True
 
     name = "rk4"
     events = False            # steps across contact changes
@@ -124,6 +138,7 @@ class RK4:
 
     def __post_init__(self):
         check_range("solver.rk4_step_s", self.step, 0, 1e-2, lo_open=True, unit="s")
+        _check_specialised(self.specialised)
 
     def integrate(self, system, y0, t_end, t_out, *, t0=0.0, max_steps=20_000_000,
                   divergence_limit=1.0) -> RawSolution:
@@ -133,7 +148,7 @@ class RK4:
         t_out = np.ascontiguousarray(t_out, dtype=float)
         wall = time.perf_counter()
         Y, code, t_stop, where, st = K.rk4_solve(y0, float(t0), float(t_end), t_out, self.step, int(max_steps),
-                                                 float(divergence_limit), *_kernel_args(system))
+                                                 float(divergence_limit), *_kernel_args(system, self.specialised))
         wall = time.perf_counter() - wall
         stats = {"accepted_steps": int(st[0]), "rejected_steps": int(st[1]), "rhs_calls": int(st[2])}
         return RawSolution(Y, int(code), float(t_stop), int(where), stats, wall, self.name)

@@ -5,6 +5,7 @@ import pytest
 import scipy.integrate._ivp.rk as scipy_rk
 
 from epicycle import _kernels as K
+from epicycle._kernels import steppers
 from epicycle import stepping
 from epicycle.equations import System, mesh_response, rhs_python
 
@@ -189,7 +190,7 @@ def test_first_exit_finds_the_first_sign_change():
     for _ in range(400):
         g0, d0, g1, d1 = abs(rng.normal()), rng.normal() * 3, rng.normal(), rng.normal() * 3
         g = stepping_cubic(g0, d0, g1, d1, th)
-        r = K._first_exit(g0, d0, g1, d1, 1e-6)
+        r = steppers._first_exit(g0, d0, g1, d1, 1e-6)
         assert (r == 2.0) == (stepping.first_exit(g0, d0, g1, d1) is None)
         if r == 2.0:
             assert np.all(g >= -1e-12)

@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 
 import epicycle
 from epicycle import _kernels as K
+from epicycle._kernels import elements
 from epicycle.equations import System
 from epicycle.methods import RK4, Dopri5, RawSolution
 from epicycle.options import SolverOptions
@@ -99,7 +100,7 @@ def test_contact_encoding_is_one_across_kernel_mesh_and_result(fan):
     from epicycle.mesh import CONTACT_BACK, CONTACT_DRIVE, CONTACT_SEPARATED, contact_state
     assert (CONTACT_DRIVE, CONTACT_SEPARATED, CONTACT_BACK) == (1, 0, -1)
     for x in (2.0, 0.5, -0.5, -2.0):
-        assert K._contact.py_func(x, 1.0) == contact_state(x, 1.0)
+        assert elements._contact.py_func(x, 1.0) == contact_state(x, 1.0)
     sim = epicycle.simulate(fan.replace({"crack.length_mm": 60.0, "solver.duration_s": 0.01}))
     c = sim.dataset.contact_sp
     assert set(np.unique(c.values)) <= {-1, 0, 1} and list(c.attrs["flag_values"]) == [1, 0, -1]

@@ -1,261 +1,12 @@
-"""Every numba-compiled function of epicycle, in one place.
-
-The model enters as flat arrays (built by :class:`epicycle.equations.System`, its ``params``):
-
-========== ======= ==============================================================================
-name       shape   meaning
-========== ======= ==============================================================================
-gidx       (m, w+1) columns 0..w-1: the DOFs that element j couples (w <= MAX_WIDTH; the
-                   elements are the 2N meshes, then the model's other springs: N post
-                   springs of the torsional compliant-post model, the supports of the
-                   lateral model); column w: its phase group
-P          (m, 21) per-element parameters, columns named by the constants below
-PG         (g, 4)  per phase group: cos, sin of the stiffness phase; cos, sin of the error phase
-Minv       (n, n)  inverse mass matrix
-torque     (n,)    external generalised forces (T_D on the sun, -T_L on the carrier)
-fcos       (n,)    amplitudes of generalised forces ~ cos(omega t) (the post's inertial load, Eq. 16)
-nharm      int     number of odd harmonics of Eq. (9)
-omega      float   mesh angular frequency [rad/s]
-DG         (m, n)  dense model form (the lateral model; None for the torsional model, whose
-                   specialisation then has no trace of it): the elements' G rows, so that
-                   x = DG q and v = DG qdot are small dense products
-DS         (n, m+2n) [M^-1 H, A]: qdd = DC[0] + DC[1] cos(omega t) - M^-1 H F + A y, A y the
-                   constant linear part (the lateral model's supports, A = -M^-1 [K_s, C_s])
-DC         (2, n)  M^-1 torque and M^-1 fcos
-========== ======= ==============================================================================
-
-Columns of P: GVAL..GVAL+w-1 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t) + offset); HVAL.. =
-H[gidx[j], j] (generalised force Q = torque - H F, H = G^T for "lagrange"); KMEAN mean stiffness
-[N/m]; KVAR = 2 k_a / pi [N/m] (Eq. 9); BLASH half backlash [m]; DAMP [N s/m]; EAMP error
-amplitude [m]; CRACK imposed crack displacement amplitude [m]; OFFSET static mesh displacement of a
-pin position error [m].  One packed array keeps the compiled calls cheap
-(each array argument costs reference counting at every call).
-
-The state is y = (q, qdot), q the deviations from the nominal rigid rotation.  The readable
-pure-Python twins are :func:`epicycle.equations.rhs_python` (right-hand side) and
-:mod:`epicycle.stepping` (steppers); the tests hold each kernel to its twin.
-
-Status codes returned by the solvers: 0 success, 1 too many steps, 2 step size underflow,
-3 non-finite state, 4 deviation beyond the divergence limit.
-"""
+"""Compiled steppers: DOPRI5 with event location, RK4, RK4 on the variational equations."""
 
 import numpy as np
-from numba import njit as _njit
 
-# No ZeroDivisionError checks in the loops; FMA contraction and reassociation allowed, but not the
-# "no NaN / no inf" assumptions (the solvers must see a NaN to report it).
-_FAST = {"nsz", "arcp", "contract", "reassoc"}
-
-
-def njit(**kw):
-    return _njit(error_model="numpy", fastmath=_FAST, **kw)
-
-SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
-FREE = 2        # contact state 'decided by the deflection' (see rhs)
-MAX_WIDTH = 7   # DOFs one element may couple (7: a mesh of the lateral model)
-GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK, OFFSET = 0, 7, 14, 15, 16, 17, 18, 19, 20
-N_COLUMNS = 21
-INV_ODD = 1.0 / (2.0 * np.arange(64) + 1.0)   # 1/h for the odd harmonics h = 1, 3, 5, ...
-
-# Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Solving ODE I, II.5)
-C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
-A21 = 1 / 5
-A31, A32 = 3 / 40, 9 / 40
-A41, A42, A43 = 44 / 45, -56 / 15, 32 / 9
-A51, A52, A53, A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
-A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
-A71, A73, A74, A75, A76 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
-E1, E3, E4, E5, E6, E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
-# dense output (Hairer's DOPRI5 contd5)
-D1, D3, D4 = -12715105075 / 11282082432, 87487479700 / 32700410799, -10690763975 / 1880347072
-D5, D6, D7 = 701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29380423
-
-
-@njit(cache=True, inline="always")
-def _phase_groups(s, c, PG, nharm, work):
-    """Per phase group g: the stiffness series of Eq. (9) (odd harmonics by the recurrence
-    S_(h+2) = 2 cos(2u) S_h - S_(h-2)) and sin, cos of (omega t + phi) for Eq. (8), into work[3g:3g+3]."""
-    for g in range(PG.shape[0]):
-        sk = s * PG[g, 0] + c * PG[g, 1]
-        c2 = 1.0 - 2.0 * sk * sk
-        prev = -sk
-        cur = sk
-        series = 0.0
-        for i in range(nharm):
-            series += cur * INV_ODD[i]
-            nxt = 2.0 * c2 * cur - prev
-            prev = cur
-            cur = nxt
-        work[3 * g] = series
-        work[3 * g + 1] = s * PG[g, 2] + c * PG[g, 3]
-        work[3 * g + 2] = c * PG[g, 2] - s * PG[g, 3]
-
-
-@njit(cache=True, inline="always")
-def _element(j, y, n, width, gidx, P, work, s, c, omega):
-    """Deflection x, its rate v and the stiffness k(t) of element j."""
-    x = 0.0
-    v = 0.0
-    for k in range(width):
-        x += P[j, GVAL + k] * y[gidx[j, k]]
-        v += P[j, GVAL + k] * y[n + gidx[j, k]]
-    return _element_terms(j, x, v, width, gidx, P, work, s, c, omega)
-
-
-@njit(cache=True, inline="always")
-def _element_terms(j, x, v, width, gidx, P, work, s, c, omega):
-    """Element j's deflection and rate with its imposed terms added (from G q, G qdot), and k(t)."""
-    g3 = 3 * gidx[j, width]
-    # imposed crack shift (Eq. 16-17) and transmission error (Eq. 8)
-    x += P[j, CRACK] * (1.0 - c) - P[j, EAMP] * work[g3 + 1]
-    if P[j, OFFSET] != 0.0:          # a branch, so that trains without pin errors keep their arithmetic
-        x += P[j, OFFSET]
-    v += omega * (P[j, CRACK] * s - P[j, EAMP] * work[g3 + 2])
-    kt = P[j, KMEAN] + P[j, KVAR] * work[g3]
-    return x, v, kt
-
-
-@njit(cache=True, inline="always")
-def _contact(x, b):
-    """Contact state of a mesh with half backlash b (Eq. (12)): 1 drive flank, -1 back flank, 0 apart."""
-    if x > b:
-        return 1
-    if x < -b:
-        return -1
-    return 0
-
-
-@njit(cache=True, inline="always")
-def _elastic(x, b, state):
-    """The elastic deflection f(x, B) of Eq. (12) on the branch ``state`` (its linear extension
-    beyond the branch's end: the event-located stepper keeps a branch for a whole step)."""
-    if state > 0:
-        return x - b
-    if state < 0:
-        return x + b
-    return 0.0
-
-
-@njit(cache=True)
-def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd, Kt=None, state=None, xv=None):
-    """dy/dt of the gear-train model, written into ``dy`` (``work``, ``qdd``: work arrays).
-
-    ``work`` needs 3 * PG.shape[0] entries.  The stiffness series and the error of each phase
-    group (meshes with the same phases, e.g. all meshes of in-phase planets) are computed once.
-    With an (n x n) array ``Kt`` the tangent stiffness Kt = H diag(k(t) [|x| > B]) G is also
-    assembled from the meshes in contact, whatever their deflection (a mesh without backlash is always
-    in contact; the damping part H diag(c) G is constant).  ``state`` (int array, one entry per
-    element) imposes each element's contact branch (1, 0, -1; FREE: decided by x); ``xv`` (2m
-    floats) receives the deflections x and rates v.  Omitted (None) arguments are compiled out
-    (numba prunes the dead branches).
-    """
-    if DG is not None:       # None (torsional): numba compiles this branch out of that specialisation
-        _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv)
-        return
-    m = gidx.shape[0]
-    width = gidx.shape[1] - 1
-    n = Minv.shape[0]
-    s = np.sin(omega * t)
-    c = np.cos(omega * t)
-    _phase_groups(s, c, PG, nharm, work)
-    for k in range(n):
-        qdd[k] = torque[k] + fcos[k] * c
-    if Kt is not None:
-        for a in range(n):
-            for b in range(n):
-                Kt[a, b] = 0.0
-    for j in range(m):
-        x, v, kt = _element(j, y, n, width, gidx, P, work, s, c, omega)
-        b = P[j, BLASH]
-        if xv is not None:
-            xv[j] = x
-            xv[m + j] = v
-        if state is not None and state[j] != FREE:
-            st = state[j]
-        elif b != 0.0:
-            st = _contact(x, b)
-        else:
-            st = 1                  # B = 0: the drive-flank branch x - 0 is Eq. (12) for every x, always in contact
-        fe = _elastic(x, b, st)
-        if Kt is not None and st != 0:  # tangent stiffness by contact state, not by the size of the force
-            for a in range(width):
-                for c_ in range(width):
-                    Kt[gidx[j, a], gidx[j, c_]] += P[j, HVAL + a] * kt * P[j, GVAL + c_]
-        f = kt * fe + P[j, DAMP] * v
-        for k in range(width):
-            qdd[gidx[j, k]] -= P[j, HVAL + k] * f
-    for k in range(n):
-        acc = 0.0
-        for i in range(n):
-            acc += Minv[k, i] * qdd[i]
-        dy[k] = y[n + k]
-        dy[n + k] = acc
-
-
-@njit(cache=True, inline="always")
-def _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv):
-    """:func:`rhs` of a model in dense form (DG, DS, DC; the lateral model): the element loop gathers
-    x = DG q, v = DG qdot as dense products, keeps the element forces in ``qdd`` (m <= n) and
-    applies qdd = DC[0] + DC[1] cos - M^-1 H F + A y as one dense product (small dense products
-    vectorise; the index gathers of the sparse rows do not)."""
-    m = gidx.shape[0]
-    width = gidx.shape[1] - 1
-    n = DG.shape[1]
-    s = np.sin(omega * t)
-    c = np.cos(omega * t)
-    _phase_groups(s, c, PG, nharm, work)
-    if Kt is not None:
-        for a in range(n):
-            for b in range(n):
-                Kt[a, b] = 0.0
-    _dense_rows(DG, y, dy, m, n)             # dy as scratch: x_j = dy[j], v_j = dy[m + j] (2m <= 2n)
-    for j in range(m):
-        x, v, kt = _element_terms(j, dy[j], dy[m + j], width, gidx, P, work, s, c, omega)
-        b = P[j, BLASH]
-        if xv is not None:
-            xv[j] = x
-            xv[m + j] = v
-        if state is not None and state[j] != FREE:
-            st = state[j]
-        elif b != 0.0:
-            st = _contact(x, b)
-        else:
-            st = 1
-        fe = _elastic(x, b, st)
-        if Kt is not None and st != 0:
-            for a in range(width):
-                for c_ in range(width):
-                    Kt[gidx[j, a], gidx[j, c_]] += P[j, HVAL + a] * kt * P[j, GVAL + c_]
-        qdd[j] = kt * fe + P[j, DAMP] * v
-    _dense_apply(DS, DC, qdd, y, dy, m, n, c)
-
-
-# The two dense products are functions of their own: compiled apart, LLVM vectorises their
-# reductions (inlined into the element loop it did not: the right-hand side ran 2-3x slower).
-@njit(cache=True)
-def _dense_rows(DG, y, out, m, n):
-    """out[j] = DG[j] . q, out[m + j] = DG[j] . qdot of the state y = (q, qdot), j < m."""
-    for j in range(m):
-        x = 0.0
-        v = 0.0
-        for i in range(n):
-            x += DG[j, i] * y[i]
-            v += DG[j, i] * y[n + i]
-        out[j] = x
-        out[m + j] = v
-
-
-@njit(cache=True)
-def _dense_apply(DS, DC, f, y, dy, m, n, c):
-    """dy = (qdot, DC[0] + DC[1] c - DS[:, :m] f + DS[:, m:] y)."""
-    for k in range(n):
-        acc = DC[0, k] + DC[1, k] * c
-        for j in range(m):
-            acc -= DS[k, j] * f[j]
-        for i in range(2 * n):
-            acc += DS[k, m + i] * y[i]
-        dy[k] = y[n + k]
-        dy[n + k] = acc
+from .common import (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62, A63, A64, A65, A71, A73,
+                     A74, A75, A76, BLASH, C2, C3, C4, C5, D1, D3, D4, D5, D6, D7, DIVERGED, E1, E3, E4, E5,
+                     E6, E7, FREE, MAX_STEPS, NON_FINITE, STEP_UNDERFLOW, SUCCESS, njit)
+from .elements import _contact, rhs
+from .planetary import rhs_planetary
 
 
 @njit(cache=True)
@@ -377,7 +128,7 @@ def _dense(out, y, ynew, k1, k7, r5, h, th):
 
 @njit(cache=True)
 def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev, fixed_step, events,
-                 gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC):
+                 gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS):
     """Adaptive DOPRI5 from t0 to t_end with dense output at the sorted times ``t_out``.
 
     Error norm: RMS of err_i / (atol + rtol max(|y_i|, |y_new_i|)).  With ``fixed_step``
@@ -418,7 +169,10 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     use_events = events and not fixed_step
     t = t0
     h = min(h0, t_end - t0)
-    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k1, work, qdd, None, state, xv0)
+    if PS is not None:       # the planetary form (a cheap call: few arguments)
+        rhs_planetary(t, y, PS, k1, work, state, xv0)
+    else:
+        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
     stats[2] += 1
     if use_events:
         for e in range(m):
@@ -446,22 +200,40 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         # one Dormand-Prince step from (t, y) with k1 = f(t, y) (inlined: a call costs ~25 %)
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
-        rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k2, work, qdd, None, state)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + C2 * h, tmp, PS, k2, work, state, None)
+        else:
+            rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k2, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
-        rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k3, work, qdd, None, state)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + C3 * h, tmp, PS, k3, work, state, None)
+        else:
+            rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k3, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-        rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k4, work, qdd, None, state)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + C4 * h, tmp, PS, k4, work, state, None)
+        else:
+            rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k4, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-        rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k5, work, qdd, None, state)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + C5 * h, tmp, PS, k5, work, state, None)
+        else:
+            rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k5, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-        rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k6, work, qdd, None, state)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + h, tmp, PS, k6, work, state, None)
+        else:
+            rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k6, work, qdd, None, state)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
-        rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k7, work, qdd, None, state, xv1)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + h, ynew, PS, k7, work, state, xv1)
+        else:
+            rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k7, work, qdd, None, state, xv1)
         for i in range(nn):
             err[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
         stats[2] += 6
@@ -507,7 +279,10 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                     if th_e[e] <= th_ev + 1e-6:
                         state[e] = ns_e[e]
                         stats[3] += 1
-                rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k1, work, qdd, None, state, xv0)
+                if PS is not None:       # the planetary form (a cheap call: few arguments)
+                    rhs_planetary(t, y, PS, k1, work, state, xv0)
+                else:
+                    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
                 stats[2] += 1
             else:
                 t = t_new
@@ -525,7 +300,10 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                             state[e] = ce
                             changed = True
                     if changed:
-                        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k1, work, qdd, None, state, xv0)
+                        if PS is not None:       # the planetary form (a cheap call: few arguments)
+                            rhs_planetary(t, y, PS, k1, work, state, xv0)
+                        else:
+                            rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
                         stats[2] += 1
             where, code = _check_state(y, n, max_dev)
             if where >= 0:
@@ -551,7 +329,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
 
 @njit(cache=True)
 def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
-              gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC):
+              gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS):
     """Classical fixed-step RK4 with cubic Hermite output at ``t_out``; same returns as dopri5_solve."""
     nn = y0.size
     n = nn // 2
@@ -568,7 +346,10 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     qdd = np.empty(n)
     stats = np.zeros(3, dtype=np.int64)
     t = t0
-    rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, f0, work, qdd)
+    if PS is not None:       # the planetary form (a cheap call: few arguments)
+        rhs_planetary(t, y, PS, f0, work, None, None)
+    else:
+        rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, f0, work, qdd)
     stats[2] += 1
     j = 0
     while j < t_out.size and t_out[j] < t0:
@@ -585,16 +366,28 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         hh = min(h, t_end - t)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k2, work, qdd, None)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + 0.5 * hh, tmp, PS, k2, work, None, None)
+        else:
+            rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k2, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
-        rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k3, work, qdd, None)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + 0.5 * hh, tmp, PS, k3, work, None, None)
+        else:
+            rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k3, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
-        rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, k4, work, qdd, None)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + hh, tmp, PS, k4, work, None, None)
+        else:
+            rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k4, work, qdd)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, f1, work, qdd, None)
+        if PS is not None:       # the planetary form (a cheap call: few arguments)
+            rhs_planetary(t + hh, ynew, PS, f1, work, None, None)
+        else:
+            rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, f1, work, qdd)
         stats[2] += 4
         stats[0] += 1
         t_new = t + hh
@@ -621,7 +414,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
 
 
 @njit(cache=True)
-def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC):
+def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS):
     """State and monodromy matrix over [t0, t0 + T] by classical RK4 on the variational equations.
 
     Integrates y' = f(t, y) and Phi' = J(t, y) Phi, Phi(t0) = I, with J = [[0, I], [-Minv Kt, Cd]]
@@ -657,7 +450,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     ys[i] = y[i] + fac * h * ky[stage - 1, i]
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
-            rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, dy, work, qdd, Kt)
+            rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd, Kt)
             for i in range(nn):
                 ky[stage, i] = dy[i]
             for a in range(n):
@@ -687,29 +480,3 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
     return traj, Phi
 
 
-@njit(cache=True)
-def element_response(t_arr, Y, gidx, P, PG, nharm, omega):
-    """Deflections x, elastic forces k f(x, B) and damping forces c xdot of every element at the
-    sampled states ``Y`` (T x 2n) and times ``t_arr``: the compiled twin of
-    :func:`epicycle.equations.mesh_response` (which the tests hold it to)."""
-    T = t_arr.size
-    m = gidx.shape[0]
-    width = gidx.shape[1] - 1
-    n = Y.shape[1] // 2
-    X = np.empty((T, m))
-    Fe = np.empty((T, m))
-    Fd = np.empty((T, m))
-    work = np.empty(3 * PG.shape[0])
-    for r in range(T):
-        t = t_arr[r]
-        s = np.sin(omega * t)
-        c = np.cos(omega * t)
-        _phase_groups(s, c, PG, nharm, work)
-        y = Y[r]
-        for j in range(m):
-            x, v, kt = _element(j, y, n, width, gidx, P, work, s, c, omega)
-            fe = _elastic(x, P[j, BLASH], _contact(x, P[j, BLASH]))
-            X[r, j] = x
-            Fe[r, j] = kt * fe
-            Fd[r, j] = P[j, DAMP] * v
-    return X, Fe, Fd

@@ -1,0 +1,172 @@
+"""Benchmark: the specialised right-hand side and the 2 s paper run against the kernels of before.
+
+    python benchmarks/bench_specialised.py                  # RHS per call and simulate(), best of 5
+    python benchmarks/bench_specialised.py --repeat 9
+
+Two baselines, both in this process:
+
+* **the generic kernel** of today (``Dopri5(specialised=False)``: :func:`epicycle._kernels.rhs`,
+  the reference that stays);
+* **the kernels before issue 18**: ``src/epicycle/_kernels.py`` of git revision ``--baseline-rev``
+  (default 2e19ca1, the last commit before the specialised kernel), read with ``git show`` and
+  imported as a module of its own, driven by today's ``simulate()`` through a method object (so
+  the post-processing is today's for both: the ratios of whole ``simulate()`` calls are, if
+  anything, conservative).  Without git the second baseline is skipped.
+
+Rows, interleaved repeats (best of ``--repeat``): the right-hand side alone in a compiled loop
+(ns per call, contact states imposed as in the event-locating stepper), then ``simulate()`` of the
+paper's case (60 mm crack, 50 % torque, no post inertia as in RESULTS.md, 2 s at 20 kHz) at
+rtol 1e-6 and 1e-4 (atol = 1e-6 rtol): wall time, RHS calls, and the error of F_sp against an
+rtol 1e-10 run over the first 10 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+import epicycle
+from epicycle import _kernels as K
+from epicycle.equations import System
+from epicycle.methods import Dopri5, RawSolution
+from epicycle.options import SolverOptions
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@njit
+def _loop_rhs(reps, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd, state):
+    t = 0.0
+    for _ in range(reps):
+        t += 1e-7
+        K.rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd, None, state)
+    return dy[0]
+
+
+@njit
+def _loop_planetary(reps, y, PS, dy, work, state):
+    t = 0.0
+    for _ in range(reps):
+        t += 1e-7
+        K.rhs_planetary(t, y, PS, dy, work, state)
+    return dy[0]
+
+
+def load_baseline(rev):
+    """The kernels module of git revision ``rev`` as a module of its own (None without git)."""
+    try:
+        src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:src/epicycle/_kernels.py"],
+                             capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    d = Path(tempfile.mkdtemp(prefix="epicycle-baseline-"))
+    path = d / "epicycle_baseline_kernels.py"
+    path.write_text(src)
+    spec = importlib.util.spec_from_file_location("epicycle_baseline_kernels", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@dataclass(frozen=True)
+class BaselineDopri5(Dopri5):
+    """Dopri5 driving the kernels module of before (its arguments: today's minus the planetary form)."""
+
+    module: object = None
+
+    def integrate(self, system, y0, t_end, t_out, *, t0=0.0, max_steps=20_000_000, divergence_limit=1.0):
+        y0 = np.ascontiguousarray(y0, dtype=float)
+        t_out = np.ascontiguousarray(t_out, dtype=float)
+        wall = time.perf_counter()
+        Y, code, t_stop, where, st = self.module.dopri5_solve(
+            y0, float(t0), float(t_end), t_out, self.rtol, self.atol, self.first_step, self.max_step,
+            int(max_steps), float(divergence_limit), self.fixed_step, self.events, *tuple(system.params)[:-1])
+        wall = time.perf_counter() - wall
+        stats = {"accepted_steps": int(st[0]), "rejected_steps": int(st[1]), "rhs_calls": int(st[2]),
+                 "contact_changes": int(st[3])}
+        return RawSolution(Y, int(code), float(t_stop), int(where), stats, wall, self.name)
+
+
+def rhs_costs(system, repeat, reps=300_000):
+    """(generic ns, specialised ns) per call, interleaved, best of ``repeat``."""
+    p = system.params
+    g = p.generic()
+    n = system.n_dof
+    y = np.random.default_rng(0).normal(0.0, 1e-6, 2 * n)
+    dy, work, qdd = np.empty(2 * n), np.empty(3 * p.PG.shape[0]), np.empty(n)
+    state = np.full(p.P.shape[0], K.FREE, dtype=np.int64)
+    _loop_rhs(10, y, *g, dy, work, qdd, state)
+    _loop_planetary(10, y, p.PS, dy, work, state)
+    best_g = best_s = np.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        _loop_rhs(reps, y, *g, dy, work, qdd, state)
+        best_g = min(best_g, (time.perf_counter() - t) / reps)
+        t = time.perf_counter()
+        _loop_planetary(reps, y, p.PS, dy, work, state)
+        best_s = min(best_s, (time.perf_counter() - t) / reps)
+    return best_g * 1e9, best_s * 1e9
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--baseline-rev", default="2e19ca1")
+    ap.add_argument("--json", action="store_true", help="print one JSON line as well")
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore", epicycle.EpicycleWarning)
+    cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0, "operating.input_torque_percent": 50.0,
+                                                   "crack.post_inertia": False})
+    system = System.from_config(cfg, warn=False)
+    base = load_baseline(args.baseline_rev)
+    g_ns, s_ns = rhs_costs(system, args.repeat)
+    print(f"right-hand side per call (compiled loop, best of {args.repeat}):")
+    print(f"  generic {g_ns:7.1f} ns   specialised {s_ns:7.1f} ns   ratio {s_ns / g_ns:.3f}   (target <= 0.45)")
+    out = {"rhs_generic_ns": g_ns, "rhs_specialised_ns": s_ns, "rhs_ratio": s_ns / g_ns, "runs": []}
+    ref = epicycle.simulate(cfg, SolverOptions(Dopri5(rtol=1e-10, atol=1e-16), duration=0.01)).dataset.F_sp.values
+    scale = np.max(np.abs(ref))
+    print()
+    print(f"simulate(), paper's 2 s run, best of {args.repeat} (error: F_sp vs rtol 1e-10, first 10 ms):")
+    print(f"{'rtol':>6s} {'kernel':>22s} {'simulate':>10s} {'loop':>9s} {'rhs calls':>11s} {'error':>9s} {'ratio':>7s}")
+    for rtol in (1e-6, 1e-4):
+        methods = {"before (" + args.baseline_rev + ")": BaselineDopri5(rtol=rtol, atol=rtol * 1e-6, module=base)} \
+            if base is not None else {}
+        methods["generic"] = Dopri5(rtol=rtol, atol=rtol * 1e-6, specialised=False)
+        methods["specialised"] = Dopri5(rtol=rtol, atol=rtol * 1e-6)
+        best = {k: (np.inf, np.inf, 0) for k in methods}
+        for k, m in methods.items():
+            epicycle.simulate(cfg, SolverOptions(m, duration=0.01))          # compile / load
+        for _ in range(args.repeat):
+            for k, m in methods.items():
+                t = time.perf_counter()
+                sim = epicycle.simulate(cfg, SolverOptions(m, duration=2.0, fs=20000.0))
+                w = time.perf_counter() - t
+                if w < best[k][0]:
+                    best[k] = (w, sim.status.info["wall_time_s"], sim.status.info["rhs_calls"])
+        first = next(iter(methods))
+        for k, m in methods.items():
+            short = epicycle.simulate(cfg, SolverOptions(m, duration=0.01, fs=20000.0)).dataset.F_sp.values
+            err = float(np.max(np.abs(short - ref)) / scale)
+            w, loop, calls = best[k]
+            ratio = w / best[first][0]
+            print(f"{rtol:6.0e} {k:>22s} {w * 1e3:7.1f} ms {loop * 1e3:6.1f} ms {calls:11,d} {err:9.2e} {ratio:7.3f}")
+            out["runs"].append({"rtol": rtol, "kernel": k, "simulate_s": w, "loop_s": loop, "rhs_calls": calls,
+                                "error": err, "ratio_to_first": ratio})
+    print("(ratio: to the first row of its rtol; target <= 0.6 against the kernels before)")
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,35 @@
+"""Shared constants of the compiled kernels: the numba decorator, status codes, the packed
+parameter columns and the Dormand-Prince tableau."""
+
+import numpy as np
+from numba import njit as _njit
+
+# No ZeroDivisionError checks in the loops; FMA contraction and reassociation allowed, but not the
+# "no NaN / no inf" assumptions (the solvers must see a NaN to report it).
+_FAST = {"nsz", "arcp", "contract", "reassoc"}
+
+
+def njit(**kw):
+    return _njit(error_model="numpy", fastmath=_FAST, **kw)
+
+SUCCESS, MAX_STEPS, STEP_UNDERFLOW, NON_FINITE, DIVERGED = 0, 1, 2, 3, 4
+FREE = 2        # contact state 'decided by the deflection' (see rhs)
+MAX_WIDTH = 7   # DOFs one element may couple (7: a mesh of the lateral model)
+GVAL, HVAL, KMEAN, KVAR, BLASH, DAMP, EAMP, CRACK, OFFSET = 0, 7, 14, 15, 16, 17, 18, 19, 20
+N_COLUMNS = 21
+INV_ODD = 1.0 / (2.0 * np.arange(64) + 1.0)   # 1/h for the odd harmonics h = 1, 3, 5, ...
+
+# Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, Solving ODE I, II.5)
+C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+A21 = 1 / 5
+A31, A32 = 3 / 40, 9 / 40
+A41, A42, A43 = 44 / 45, -56 / 15, 32 / 9
+A51, A52, A53, A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+A71, A73, A74, A75, A76 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+E1, E3, E4, E5, E6, E7 = 71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40
+# dense output (Hairer's DOPRI5 contd5)
+D1, D3, D4 = -12715105075 / 11282082432, 87487479700 / 32700410799, -10690763975 / 1880347072
+D5, D6, D7 = 701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29380423
+
+

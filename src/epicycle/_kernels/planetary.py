@@ -1,0 +1,218 @@
+"""The specialised right-hand side of the torsional model (the "planetary form").
+
+The generic kernel (:mod:`.elements`) loops over elements through index arrays and applies a dense
+n x n inverse mass matrix.  The torsional model has more structure than that, and this kernel
+uses all of it (docs/numerics.md, "The specialised right-hand side"):
+
+* every planet i has the same two meshes: the sun mesh couples (sun, carrier, planet i[, u_i]),
+  the ring mesh (carrier, planet i[, u_i]), with the same coefficients for every planet, so the
+  sun and carrier parts of the deflections are computed once and the loop runs over planets
+  without index indirection;
+* the mass matrix is an arrowhead with the carrier as its hub (the planets, and the compliant
+  posts' u_i, are coupled to the carrier only; the sun to nothing), so M qdd = Q is solved in
+  O(n): a_c = (Q_c - sum_k w_k Q_k) / S, a_k = Q_k / M_kk - w_k a_c with w_k = M_kc / M_kk and
+  the Schur complement S = M_cc - sum_k M_ck^2 / M_kk;
+* sin and cos of the mesh phase come from one table-driven evaluation (:func:`sincos`) instead of
+  two libm calls;
+* every parameter sits in one packed array (few array arguments: cheap calls).
+
+Layout of the packed array ``PS`` (rows x L, L >= max(m, n, N_SCALARS)); built by
+:meth:`epicycle.equations.System.planetary_form`, which returns None when a model lacks the
+structure (the generic kernel then runs):
+
+========== ===============================================================================
+row        content
+========== ===============================================================================
+KM .. OF   per element j < m: mean stiffness, 2 k_a / pi, half backlash, damping, error
+           amplitude, crack amplitude, static offset (as the generic kernel's columns)
+GR         3 x (phase group of element j), as a float
+PKC .. PES per phase group: cos, sin of the stiffness phase, cos, sin of the error phase
+TQ, FC     torque and post-inertia forcing amplitudes (n entries)
+CO         coefficients: CO_G_S.. (sun mesh G on s, c, p, u), CO_H_S.. (its H), CO_RG_C.. (ring
+           mesh G on c, p, u), CO_RH_C.. (its H), the arrowhead solve (CO_INV_S, CO_INV_SCHUR,
+           CO_INV_P, CO_W_P, CO_INV_U, CO_W_U) and the scalars omega, n_harmonics, n_groups, N,
+           compliant
+========== ===============================================================================
+"""
+
+import math
+from decimal import Decimal
+
+import numpy as np
+
+from .common import FREE, INV_ODD, njit
+
+KM, KV, BL, DA, EA, CR, OF, GR, PKC, PKS, PEC, PES, TQ, FC, CO = range(15)
+N_ROWS = 15
+(CO_G_S, CO_G_C, CO_G_P, CO_G_U, CO_H_S, CO_H_C, CO_H_P, CO_H_U,
+ CO_RG_C, CO_RG_P, CO_RG_U, CO_RH_C, CO_RH_P, CO_RH_U,
+ CO_INV_S, CO_INV_SCHUR, CO_INV_P, CO_W_P, CO_INV_U, CO_W_U,
+ CO_OMEGA, CO_NHARM, CO_NGROUPS, CO_N, CO_COMPLIANT) = range(25)
+N_SCALARS = 25
+
+# sin, cos of k pi / 32 and the two-part pi / 32 (Cody & Waite 1980: the high part has 27
+# significant bits, so k * hi is exact for |k| < 2^26)
+_TABLE_STEPS = 64
+SIN_TABLE = np.sin(np.arange(_TABLE_STEPS) * (2 * math.pi / _TABLE_STEPS))
+COS_TABLE = np.cos(np.arange(_TABLE_STEPS) * (2 * math.pi / _TABLE_STEPS))
+_STEP = 2 * math.pi / _TABLE_STEPS
+STEP_HI = math.floor(_STEP * 2.0 ** 30) / 2.0 ** 30       # 27 significant bits
+STEP_LO = float(Decimal("3.141592653589793238462643383279502884197") / 32 - Decimal(STEP_HI))   # the rest
+INV_STEP = 1.0 / _STEP
+
+
+@njit(cache=True)
+def sincos(x):
+    """(sin x, cos x) from a 64-point table and Taylor polynomials on |d| <= pi / 64.
+
+    Error below 2e-16 absolute plus the reduction's k * 1e-17 (k = x / (pi / 32)): for the mesh
+    phases of a run (x < 1e6 rad) below 1e-15, under the rounding of x itself (ulp(x) = 2e-16 x).
+    The polynomials' truncation errors are d^11 / 11! and d^10 / 10! < 3e-20.
+    """
+    k = np.rint(x * INV_STEP)
+    d = (x - k * STEP_HI) - k * STEP_LO
+    i = int(k) & (_TABLE_STEPS - 1)
+    d2 = d * d
+    sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0)))))
+    cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))))
+    sk = SIN_TABLE[i]
+    ck = COS_TABLE[i]
+    return sk * cd + ck * sd, ck * cd - sk * sd
+
+
+@njit(cache=True, inline="always")
+def _phase_groups_packed(s, c, PS, nharm, ngroups, work):
+    """:func:`.elements._phase_groups` on the packed rows: the stiffness series of Eq. (9) and the
+    error phase's sin, cos for every phase group g, into work[3g:3g+3]."""
+    for g in range(ngroups):
+        sk = s * PS[PKC, g] + c * PS[PKS, g]
+        c2 = 1.0 - 2.0 * sk * sk
+        prev = -sk
+        cur = sk
+        series = 0.0
+        for i in range(nharm):
+            series += cur * INV_ODD[i]
+            nxt = 2.0 * c2 * cur - prev
+            prev = cur
+            cur = nxt
+        work[3 * g] = series
+        work[3 * g + 1] = s * PS[PEC, g] + c * PS[PES, g]
+        work[3 * g + 2] = c * PS[PEC, g] - s * PS[PES, g]
+
+
+@njit(cache=True, inline="always")
+def _force(j, x, v, PS, work, s, c1, omega, state):
+    """(x, v, force, contact branch) of element j from its G q and G qdot parts: imposed terms
+    added (crack shift Eq. 16-17, error Eq. 8, offset), stiffness Eq. (9), backlash Eq. (12),
+    damping Eq. (13); ``state`` as in the generic :func:`.elements.rhs`."""
+    g3 = int(PS[GR, j])
+    x += PS[CR, j] * c1 - PS[EA, j] * work[g3 + 1] + PS[OF, j]
+    v += omega * (PS[CR, j] * s - PS[EA, j] * work[g3 + 2])
+    kt = PS[KM, j] + PS[KV, j] * work[g3]
+    b = PS[BL, j]
+    st = FREE
+    if state is not None:
+        st = state[j]
+    if st == FREE:
+        if b == 0.0:
+            st = 1
+        elif x > b:
+            st = 1
+        elif x < -b:
+            st = -1
+        else:
+            st = 0
+    if st > 0:
+        fe = x - b
+    elif st < 0:
+        fe = x + b
+    else:
+        fe = 0.0
+    return x, v, kt * fe + PS[DA, j] * v, kt, st
+
+
+@njit(cache=True)
+def rhs_planetary(t, y, PS, dy, work, state=None, xv=None, Kt=None):
+    """dy/dt of the torsional model in planetary form, into ``dy`` (``work``: 3 x n_groups floats).
+
+    ``state`` and ``xv`` as in the generic :func:`.elements.rhs` (imposed contact branches;
+    deflections and rates out).  With ``Kt`` (a (2m,) array) the tangent stiffness of every
+    element, k(t) where in contact and 0 where apart, is written to Kt[:m] (the variational
+    kernel builds its Jacobian products from it).
+    """
+    n = y.size // 2
+    N = int(PS[CO, CO_N])
+    m = 3 * N if PS[CO, CO_COMPLIANT] != 0.0 else 2 * N
+    omega = PS[CO, CO_OMEGA]
+    s, c = sincos(omega * t)
+    c1 = 1.0 - c
+    _phase_groups_packed(s, c, PS, int(PS[CO, CO_NHARM]), int(PS[CO, CO_NGROUPS]), work)
+    ys = y[0]
+    yc = y[1]
+    vs = y[n]
+    vc = y[n + 1]
+    xs0 = PS[CO, CO_G_S] * ys + PS[CO, CO_G_C] * yc       # the sun meshes' common part
+    vs0 = PS[CO, CO_G_S] * vs + PS[CO, CO_G_C] * vc
+    xr0 = PS[CO, CO_RG_C] * yc                              # the ring meshes' common part
+    vr0 = PS[CO, CO_RG_C] * vc
+    gp, rgp = PS[CO, CO_G_P], PS[CO, CO_RG_P]
+    hp, rhp = PS[CO, CO_H_P], PS[CO, CO_RH_P]
+    w_p = PS[CO, CO_W_P]
+    f_sun = 0.0
+    f_ring = 0.0
+    hub = 0.0
+    for i in range(N):
+        p = 2 + i
+        yp = y[p]
+        vp = y[n + p]
+        xs = xs0 + gp * yp
+        vsm = vs0 + gp * vp
+        xr = xr0 + rgp * yp
+        vr = vr0 + rgp * vp
+        if m > 2 * N:
+            yu = y[2 + N + i]
+            vu = y[n + 2 + N + i]
+            xs += PS[CO, CO_G_U] * yu
+            vsm += PS[CO, CO_G_U] * vu
+            xr += PS[CO, CO_RG_U] * yu
+            vr += PS[CO, CO_RG_U] * vu
+        xs, vsm, fs, ks, sts = _force(i, xs, vsm, PS, work, s, c1, omega, state)
+        xr, vr, fr, kr, str_ = _force(N + i, xr, vr, PS, work, s, c1, omega, state)
+        if xv is not None:
+            xv[i] = xs
+            xv[m + i] = vsm
+            xv[N + i] = xr
+            xv[m + N + i] = vr
+        if Kt is not None:
+            Kt[i] = ks if sts != 0 else 0.0
+            Kt[N + i] = kr if str_ != 0 else 0.0
+        f_sun += fs
+        f_ring += fr
+        qp = PS[FC, p] * c - hp * fs - rhp * fr
+        dy[n + p] = qp
+        hub += w_p * qp
+        if m > 2 * N:
+            u = 2 + N + i
+            xq, vq, fq, kq, stq = _force(2 * N + i, yu, vu, PS, work, s, c1, omega, state)
+            if xv is not None:
+                xv[2 * N + i] = xq
+                xv[m + 2 * N + i] = vq
+            if Kt is not None:
+                Kt[2 * N + i] = kq
+            qu = PS[FC, u] * c - PS[CO, CO_H_U] * fs - PS[CO, CO_RH_U] * fr - fq
+            dy[n + u] = qu
+            hub += PS[CO, CO_W_U] * qu
+    q_sun = PS[TQ, 0] + PS[FC, 0] * c - PS[CO, CO_H_S] * f_sun
+    q_car = PS[TQ, 1] + PS[FC, 1] * c - PS[CO, CO_H_C] * f_sun - PS[CO, CO_RH_C] * f_ring
+    a_c = (q_car - hub) * PS[CO, CO_INV_SCHUR]
+    inv_p = PS[CO, CO_INV_P]
+    for i in range(N):
+        dy[n + 2 + i] = dy[n + 2 + i] * inv_p - w_p * a_c
+    if m > 2 * N:
+        inv_u, w_u = PS[CO, CO_INV_U], PS[CO, CO_W_U]
+        for i in range(N):
+            dy[n + 2 + N + i] = dy[n + 2 + N + i] * inv_u - w_u * a_c
+    dy[n] = q_sun * PS[CO, CO_INV_S]
+    dy[n + 1] = a_c
+    for k in range(n):
+        dy[k] = y[n + k]
