@@ -31,7 +31,7 @@ from .mesh import MeshParameters
 from .operating import OperatingPoint
 from .train import GearTrain, characteristic_frequencies
 
-__all__ = ["FORMULATIONS", "KernelParams", "System", "as_system", "rhs_python", "mesh_response", "static_equilibrium",
+__all__ = ["FORMULATIONS", "KernelParams", "ElementResponse", "System", "as_system", "rhs_python", "mesh_response", "static_equilibrium",
            "warnings_for", "equation_matrices", "crack_mesh_displacement", "jacobian_python"]
 
 FORMULATIONS = ("lagrange", "paper")
@@ -57,6 +57,17 @@ class KernelParams(NamedTuple):
         """The same arrays with the planetary form dropped: the kernels then run the generic
         (reference) right-hand side."""
         return self._replace(PS=None)
+
+
+class ElementResponse(NamedTuple):
+    """Every element's response along sampled states, each (T, m): deflection ``x`` [m], forces
+    ``f_elastic`` = k f(x, B) and ``f_damping`` = c xdot [N], ``contact`` (int8, the branch of
+    Eq. (12): 1 drive flank, 0 apart, -1 back flank; the linear supports of the lateral model: 1)."""
+
+    x: np.ndarray
+    f_elastic: np.ndarray
+    f_damping: np.ndarray
+    contact: np.ndarray
 
 
 class MeshArrays(NamedTuple):
@@ -136,12 +147,14 @@ class System:
         """Plain-text warnings about this model (:func:`warnings_for`)."""
         return tuple(warnings_for(self))
 
-    def element_response(self, t, Y):
-        """Deflection x [m], elastic force and damping force [N] of every element at the states
-        ``Y`` (T, 2n) at times ``t`` (T,), by the compiled pass (twin: :func:`mesh_response`)."""
+    def element_response(self, t, Y) -> "ElementResponse":
+        """Deflection x [m], elastic force and damping force [N] and contact branch (int8) of every
+        element at the states ``Y`` (T, 2n) at times ``t`` (T,), by one compiled pass (twin:
+        :func:`mesh_response`)."""
         p = self.params
-        return _kernels.element_response(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(Y, dtype=float),
-                                         p.gidx, p.P, p.PG, p.nharm, p.omega)
+        return ElementResponse(*_kernels.element_response(np.ascontiguousarray(t, dtype=float),
+                                                          np.ascontiguousarray(Y, dtype=float),
+                                                          p.gidx, p.P, p.PG, p.nharm, p.omega))
 
     @cached_property
     def params(self) -> KernelParams:

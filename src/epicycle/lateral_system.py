@@ -15,7 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from . import _kernels
-from .equations import MeshArrays, System, _offset
+from .equations import ElementResponse, MeshArrays, System, _offset
 from .errors import ConfigError
 from .lateral import LateralParameters, lateral_dof_names, lateral_elements
 
@@ -99,17 +99,18 @@ class LateralSystem(System):
         t = np.ascontiguousarray(t, dtype=float)
         Y = np.ascontiguousarray(Y, dtype=float)
         p = self.params
-        xk, fek, fdk = _kernels.element_response(t, Y, p.gidx, p.P, p.PG, p.nharm, p.omega)
+        xk, fek, fdk, sk = _kernels.element_response(t, Y, p.gidx, p.P, p.PG, p.nharm, p.omega)
         n = self.n_dof
         m = self.G.shape[0]
         x, fe, fd = (np.empty((t.size, m)) for _ in range(3))
+        contact = np.ones((t.size, m), dtype=np.int8)
         rows, lin = self.kernel_rows, self.linear_rows
-        x[:, rows], fe[:, rows], fd[:, rows] = xk, fek, fdk
+        x[:, rows], fe[:, rows], fd[:, rows], contact[:, rows] = xk, fek, fdk, sk
         G = self.G[lin]
         x[:, lin] = Y[:, :n] @ G.T
         fe[:, lin] = x[:, lin] * self.arrays.kmean[lin]
         fd[:, lin] = (Y[:, n:] @ G.T) * self.arrays.damp[lin]
-        return x, fe, fd
+        return ElementResponse(x, fe, fd, contact)
 
     @property
     def omega_c(self) -> float:

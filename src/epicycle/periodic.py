@@ -319,7 +319,7 @@ def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14)
     traj = orbit.trajectory[:-1]                       # uniform RK4 steps over one period
     M = traj.shape[0]
     t = np.arange(M) * orbit.period / M
-    _, fe, fd = system.element_response(t, traj)
+    _, fe, fd, _ = system.element_response(t, traj)
     F = fe + fd
     Fk = np.fft.fft(F[:, :2 * N], axis=0) / M          # coefficients of exp(+i k w_o t)
     k = np.fft.fftfreq(M, 1 / M).astype(int)

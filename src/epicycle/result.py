@@ -52,13 +52,13 @@ def _version():
 
 def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=()):
     """The :class:`Simulation` of sampled states ``Y`` (T, 2n) at times ``t`` of ``system``."""
-    from .mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES, contact_state
+    from .mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES
     from .references import references_for
 
     n = system.n_dof
     N = system.train.n_planets
     q, qdot = Y[:, :n], Y[:, n:]
-    x, f_el, f_d = system.element_response(t, Y)
+    x, f_el, f_d, contact = system.element_response(t, Y)      # one compiled pass
     F = f_el + f_d
     nr = 2 + N                                    # rotational DOFs
     planets = np.arange(1, N + 1)
@@ -77,7 +77,7 @@ def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=()):
         data[f"F_{name}"] = (dims, F[:, sl], {"units": "N", "long_name": f"{label} mesh force (elastic + damping)"})
         data[f"F_{name}_elastic"] = (dims, f_el[:, sl], {"units": "N"})
         data[f"F_{name}_damping"] = (dims, f_d[:, sl], {"units": "N"})
-        data[f"contact_{name}"] = (dims, contact_state(x[:, sl], system.arrays.blash[sl]).astype(np.int8),
+        data[f"contact_{name}"] = (dims, contact[:, sl],
                                    dict(contact_attrs, long_name=f"{label} contact state (Eq. 12 branch)"))
     coords = {"time": ("time", np.asarray(t, dtype=float), {"units": "s"}), "planet": planets,
               "dof": system.dof_names[:nr]}

@@ -105,9 +105,14 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
     freqs = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     lead, t_samples, t_sec = sample_times(system, options)
     t_samples, t_sec = t_samples + t0, t_sec + t0
-    n_samples = t_samples.size
-    t_all = np.concatenate([t_samples, t_sec])
-    order = np.argsort(t_all, kind="stable")
+    # the kernel samples the merged sorted times; the sections' places in them (a section at a sample's
+    # time comes after it), the samples' places the rest
+    sec_at = np.searchsorted(t_samples, t_sec, side="right") + np.arange(t_sec.size)
+    is_sample = np.ones(t_samples.size + t_sec.size, dtype=bool)
+    is_sample[sec_at] = False
+    t_all = np.empty(is_sample.size)
+    t_all[is_sample] = t_samples
+    t_all[sec_at] = t_sec
     if y0 is None:
         y0, note = initial_state(system, options)
     else:
@@ -116,11 +121,9 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
         raise ValueError(f"simulate: y0 has shape {y0.shape}, the model has {2 * system.n_dof} states")
     method = options.method
     method.warm_up(system)            # compile (or load from numba's cache) outside the timing
-    raw = method.integrate(system, y0, t0 + lead + options.duration, t_all[order], t0=t0,
+    raw = method.integrate(system, y0, t0 + lead + options.duration, t_all, t0=t0,
                            max_steps=options.max_steps, divergence_limit=options.divergence_limit)
-    Y_all = np.empty_like(raw.y)
-    Y_all[order] = raw.y
-    Ys, Yp = Y_all[:n_samples], Y_all[n_samples:]
+    Ys, Yp = raw.y[is_sample], raw.y[sec_at]
     status = solver_status(raw, system, options.max_steps, options.divergence_limit, method.events)
     n = system.n_dof
     ok_s = np.all(np.isfinite(Ys), axis=1)
@@ -132,7 +135,9 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
         from .attractors import attractor_check
         check = attractor_check(system, options, t0, t_sec, Yp, per, note)
         per = replace(per, message=f"{per.message}; {check.message}", attractors=check)
-    sim = build_dataset(system, t_samples[ok_s], Ys[ok_s], status, per, freqs, lead)
+    if not ok_s.all():
+        t_samples, Ys = t_samples[ok_s], Ys[ok_s]
+    sim = build_dataset(system, t_samples, Ys, status, per, freqs, lead)
     sim.dataset.attrs["initial_state"] = note
     return sim
 

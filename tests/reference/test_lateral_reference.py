@@ -129,7 +129,7 @@ def test_reduction_periodic_orbit_mesh_forces(fan):
         assert orbit.converged, orbit.message
         traj = orbit.trajectory[:-1]
         t = np.arange(traj.shape[0]) * orbit.period / traj.shape[0]
-        _, fe, fd = system.element_response(t, traj)
+        _, fe, fd, _ = system.element_response(t, traj)
         F = (fe + fd)[:, :system.n_meshes]
         return np.concatenate([F.mean(axis=0), F.max(axis=0) - F.min(axis=0)])
 

@@ -149,14 +149,16 @@ def test_compiled_dopri5_convergence_order_5(fan):
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_compiled_element_response_equals_mesh_response(fan, case):
     from epicycle.equations import mesh_response
+    from epicycle.mesh import contact_state
     system = _system(fan.replace(CASES[case]))
     rng = np.random.default_rng(3)
     n = system.n_dof
     t = rng.uniform(0, 0.1, 50)
     Y = np.concatenate([rng.normal(0, 2e-4, (50, n)), rng.normal(0, 2.0, (50, n))], axis=1)
     p = system.params
-    x, fe, fd = K.element_response(t, Y, p.gidx, p.P, p.PG, p.nharm, p.omega)
+    x, fe, fd, contact = K.element_response(t, Y, p.gidx, p.P, p.PG, p.nharm, p.omega)
     r = mesh_response(system, t, Y[:, :n], Y[:, n:])
+    assert np.array_equal(contact, contact_state(r["x"], system.arrays.blash))
     for a, b in ((x, r["x"]), (fe, r["F_elastic"]), (fd, r["F_damping"])):
         assert np.max(np.abs(a - b)) <= 1e-9 * max(np.max(np.abs(b)), 1e-300)
 

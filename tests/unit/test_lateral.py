@@ -104,7 +104,7 @@ def test_kernel_matches_twin(lateral, changes):
         K.rhs(t, y, *p, dy, np.empty(3 * p.PG.shape[0]), np.empty(n), None)
         ref = rhs_python(s, t, y)
         assert np.abs(dy - ref).max() <= 1e-9 * np.abs(ref).max()
-        x, fe, fd = s.element_response(np.array([t]), y[None, :])
+        x, fe, fd, _ = s.element_response(np.array([t]), y[None, :])
         from epicycle.equations import mesh_response
         r = mesh_response(s, np.array([t]), y[None, :n], y[None, n:])
         np.testing.assert_allclose(fe + fd, r["F"], rtol=1e-10, atol=1e-9 * np.abs(r["F"]).max())

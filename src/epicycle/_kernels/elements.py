@@ -202,8 +202,9 @@ def _dense_apply(DS, DC, f, y, dy, m, n, c):
 
 @njit(cache=True)
 def element_response(t_arr, Y, gidx, P, PG, nharm, omega):
-    """Deflections x, elastic forces k f(x, B) and damping forces c xdot of every element at the
-    sampled states ``Y`` (T x 2n) and times ``t_arr``: the compiled twin of
+    """Deflections x, elastic forces k f(x, B), damping forces c xdot and contact branches (int8:
+    1, 0, -1, as :func:`epicycle.mesh.contact_state`) of every element at the sampled states ``Y``
+    (T x 2n) and times ``t_arr``, in one pass: the compiled twin of
     :func:`epicycle.equations.mesh_response` (which the tests hold it to)."""
     T = t_arr.size
     m = gidx.shape[0]
@@ -212,6 +213,7 @@ def element_response(t_arr, Y, gidx, P, PG, nharm, omega):
     X = np.empty((T, m))
     Fe = np.empty((T, m))
     Fd = np.empty((T, m))
+    S = np.empty((T, m), dtype=np.int8)
     work = np.empty(3 * PG.shape[0])
     for r in range(T):
         t = t_arr[r]
@@ -221,9 +223,11 @@ def element_response(t_arr, Y, gidx, P, PG, nharm, omega):
         y = Y[r]
         for j in range(m):
             x, v, kt = _element(j, y, n, width, gidx, P, work, s, c, omega)
-            fe = _elastic(x, P[j, BLASH], _contact(x, P[j, BLASH]))
+            st = _contact(x, P[j, BLASH])
+            fe = _elastic(x, P[j, BLASH], st)
             X[r, j] = x
             Fe[r, j] = kt * fe
             Fd[r, j] = P[j, DAMP] * v
-    return X, Fe, Fd
+            S[r, j] = st
+    return X, Fe, Fd, S
 

@@ -40,6 +40,8 @@ from decimal import Decimal
 
 import numpy as np
 
+from numba import njit as _plain_njit
+
 from .common import FREE, INV_ODD, njit
 
 KM, KV, BL, DA, EA, CR, OF, GR, PKC, PKS, PEC, PES, TQ, FC, CO = range(15)
@@ -61,14 +63,19 @@ STEP_LO = float(Decimal("3.141592653589793238462643383279502884197") / 32 - Deci
 INV_STEP = 1.0 / _STEP
 
 
-@njit(cache=True)
+# Compiled eagerly, without fastmath: compiled lazily as the callee of a fastmath kernel, numba
+# gives it the caller's flags, and reassociation folds the two-part reduction back into one
+# rounded constant (errors of 1e-11 at x = 1e5, measured).
+@_plain_njit("UniTuple(float64, 2)(float64)", cache=True, error_model="numpy")
 def sincos(x):
     """(sin x, cos x) from a 64-point table and Taylor polynomials on |d| <= pi / 64.
 
-    Error below 2e-16 absolute plus the reduction's k * 1e-17 (k = x / (pi / 32)): for the mesh
-    phases of a run (x < 1e6 rad) below 1e-15, under the rounding of x itself (ulp(x) = 2e-16 x).
-    The polynomials' truncation errors are d^11 / 11! and d^10 / 10! < 3e-20.
+    For |x| <= 1e6 rad (a 2 s run reaches 3e4) the reduction d = x - k pi/32 is exact to 1e-19
+    (k < 2^26) and the result is within 1e-15 of libm's (a test holds it there); the
+    polynomials' truncation errors are d^11 / 11! and d^10 / 10! < 3e-20.  Beyond, libm.
     """
+    if abs(x) > 1e6:
+        return np.sin(x), np.cos(x)
     k = np.rint(x * INV_STEP)
     d = (x - k * STEP_HI) - k * STEP_LO
     i = int(k) & (_TABLE_STEPS - 1)

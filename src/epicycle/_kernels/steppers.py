@@ -8,6 +8,8 @@ from .common import (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62,
 from .elements import _contact, rhs
 from .planetary import rhs_planetary
 
+LOG_FACOLD_MIN = float(np.log(1e-4))     # the PI controller's floor of the previous error
+
 
 @njit(cache=True)
 def _error_norm(y, ynew, err, rtol, atol):
@@ -187,7 +189,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     status = SUCCESS
     where = -1
     rejected_last = False
-    facold = 1e-4
+    log_facold = LOG_FACOLD_MIN
     while t < t_end:
         if stats[0] + stats[1] >= max_steps:
             status = MAX_STEPS
@@ -240,9 +242,10 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         en = _error_norm(y, ynew, err, rtol, atol)
         if not np.isfinite(en):
             en = 1e10
-        # PI step-size control (Hairer, Norsett & Wanner, Solving ODE I, IV.2; beta = 0.04)
-        fac11 = en ** 0.17
-        fac = max(0.1, min(5.0, fac11 / facold ** 0.04 / 0.9))
+        # PI step-size control (Hairer, Norsett & Wanner, Solving ODE I, IV.2; beta = 0.04):
+        # fac = en^0.17 / facold^0.04 / 0.9 by one log and one exp (two pow calls cost twice that)
+        lg = np.log(max(en, 1e-300))
+        fac = max(0.1, min(5.0, np.exp(0.17 * lg - 0.04 * log_facold) / 0.9))
         h_old = h
         if en <= 1.0 or fixed_step:
             stats[0] += 1
@@ -314,11 +317,11 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
             h = min(h / fac, h_max)
             if rejected_last:
                 h = min(h, h_old)
-            facold = max(en, 1e-4)
+            log_facold = max(lg, LOG_FACOLD_MIN)
             rejected_last = False
         else:
             stats[1] += 1
-            h = h / min(5.0, fac11 / 0.9)
+            h = h / min(5.0, np.exp(0.17 * lg) / 0.9)
             rejected_last = True
     if status != SUCCESS:
         for jj in range(j, t_out.size):

@@ -1,0 +1,165 @@
+"""Analytic tier: the torsional model's specialised right-hand side (planetary form) against the
+generic kernel it replaces and the readable twin, over random trains and states."""
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import epicycle
+from epicycle import _kernels as K
+from epicycle.equations import System, planetary_form, rhs_python
+from epicycle.errors import ConfigError
+from epicycle.methods import RK4, Dopri5
+from epicycle.options import SolverOptions
+
+
+def _system(cfg):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return System.from_config(cfg, warn=False)
+
+
+def _both(system, t, y, state):
+    """(dy, xv) of the planetary form and of the generic kernel at (t, y) with imposed ``state``."""
+    p = system.params
+    n, m = system.n_dof, p.P.shape[0]
+    out = []
+    for params in (p, p.generic()):
+        dy, xv = np.empty(2 * n), np.empty(2 * m)
+        K.rhs(t, y, *params, dy, np.empty(3 * p.PG.shape[0]), np.empty(n), None, state, xv)
+        out.append((dy, xv))
+    return out
+
+
+@st.composite
+def trains(draw):
+    preset, n = draw(st.sampled_from([("fan2016", 5), ("fan2016", 2), ("alshyyab2007", 4), ("alshyyab2007", 2)]))
+    formulation = draw(st.sampled_from(["lagrange", "paper"]))
+    compliant = formulation == "lagrange" and draw(st.booleans())
+    over = {"gears.n_planets": n, "model.formulation": formulation,
+            "crack.model": "compliant-post" if compliant else "imposed-shift",
+            "crack.length_mm": draw(st.sampled_from([0.0, 20.0, 60.0, 140.0])),
+            "crack.post": draw(st.integers(1, n)),
+            "crack.post_inertia": draw(st.booleans()),
+            "mesh.phasing": draw(st.sampled_from(["in-phase", "parker-lin"])),
+            "mesh.stiffness_harmonics": draw(st.integers(1, 9)),
+            "operating.input_torque_percent": draw(st.sampled_from([10.0, 50.0, 200.0]))}
+    if draw(st.booleans()):
+        over["mesh.pin_position_error_um"] = draw(st.lists(st.floats(-20, 20), min_size=n, max_size=n))
+    if draw(st.booleans()):
+        over["mesh.half_backlash_sun_planet_um"] = 0.0
+    return preset, over
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(train=trains(), seed=st.integers(0, 2 ** 32 - 1), t=st.floats(0.0, 30.0))
+def test_planetary_form_equals_the_generic_kernel(train, seed, t):
+    """Same dy and the same deflections / rates (xv) with every contact branch imposed or free, on
+    N = 2, 4, 5 trains, both formulations, the compliant-post model, phased meshes, pin errors and
+    zero backlash; the difference is rounding (sin, cos by the table: <= 1e-15)."""
+    preset, over = train
+    system = _system(epicycle.load_preset(preset).replace(over))
+    p = system.params
+    assert p.PS is not None
+    rng = np.random.default_rng(seed)
+    n, m = system.n_dof, p.P.shape[0]
+    y = np.concatenate([rng.normal(0, 3e-5, n), rng.normal(0, 0.5, n)])
+    state = rng.choice(np.array([-1, 0, 1, K.FREE]), size=m).astype(np.int64)
+    (dy_s, xv_s), (dy_g, xv_g) = _both(system, t, y, state)
+    np.testing.assert_allclose(dy_s, dy_g, rtol=1e-10, atol=1e-10 * np.max(np.abs(dy_g)))
+    np.testing.assert_allclose(xv_s, xv_g, rtol=1e-10, atol=1e-10 * np.max(np.abs(xv_g)))
+
+
+@pytest.mark.parametrize("over", [{}, {"crack.length_mm": 60.0}, {"crack.model": "compliant-post", "crack.length_mm": 40.0},
+                                  {"model.formulation": "paper", "crack.length_mm": 30.0}])
+def test_planetary_form_equals_the_python_twin(fan, over):
+    system = _system(fan.replace(over))
+    p = system.params
+    n = system.n_dof
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        y = np.concatenate([rng.normal(0, 2e-4, n), rng.normal(0, 2.0, n)])
+        t = rng.uniform(0, 0.1)
+        dy = np.empty(2 * n)
+        K.rhs_planetary(t, y, p.PS, dy, np.empty(3 * p.PG.shape[0]))
+        b = rhs_python(system, t, y)
+        np.testing.assert_allclose(dy, b, rtol=1e-9, atol=1e-9 * np.max(np.abs(b)))
+
+
+def test_generic_kernel_equals_the_python_twin(fan):
+    """The reference stays checked on its own (the generic path of a torsional model)."""
+    system = _system(fan.replace({"crack.length_mm": 60.0}))
+    p = system.params.generic()
+    n = system.n_dof
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        y = np.concatenate([rng.normal(0, 2e-4, n), rng.normal(0, 2.0, n)])
+        t = rng.uniform(0, 0.1)
+        dy = np.empty(2 * n)
+        K.rhs(t, y, *p, dy, np.empty(3 * p.PG.shape[0]), np.empty(n))
+        b = rhs_python(system, t, y)
+        np.testing.assert_allclose(dy, b, rtol=1e-9, atol=1e-9 * np.max(np.abs(b)))
+
+
+def test_planetary_form_is_refused_without_its_structure(fan):
+    """None (the generic kernel runs) for a mass matrix that is not an arrowhead, for planets whose
+    meshes differ, and for the lateral model."""
+    s = _system(fan.replace({"crack.length_mm": 60.0}))
+    p = s.params
+    group = s.params.gidx[:, -1]
+    args = (s.train.n_planets, s.compliant, s.arrays, p.PG, group, s.torque, s.inertial_forcing, s.omega_m, 3)
+    assert planetary_form(s.M, s.G, s.H, *args) is not None
+    M = s.M.copy()
+    M[0, 2] = M[2, 0] = 1e-3                       # sun coupled to a planet
+    assert planetary_form(M, s.G, s.H, *args) is None
+    M = s.M.copy()
+    M[3, 3] *= 1.01                                # one planet heavier
+    assert planetary_form(M, s.G, s.H, *args) is None
+    G = s.G.copy()
+    G[1, 2 + 1] *= 1.01                            # one sun mesh with another base radius
+    assert planetary_form(s.M, G, s.H, *args) is None
+    lat = _system(epicycle.load_preset("fan2016_lateral"))
+    assert lat.params.PS is None
+
+
+def _pair(cfg, method):
+    from dataclasses import replace
+    runs = [epicycle.simulate(_system(cfg), SolverOptions(replace(method, specialised=sp), duration=0.01, fs=20000.0))
+            for sp in (True, False)]
+    assert runs[0].status.ok and runs[1].status.ok
+    a, b = (r.dataset.F_sp.values for r in runs)
+    return runs, float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("method", [Dopri5(rtol=1e-8, atol=1e-14), Dopri5(rtol=1e-4, atol=1e-10), RK4(step=2e-6)])
+def test_simulate_specialised_equals_generic(fan, method):
+    """The whole run with contact changes located (or fixed steps): the same step counts and the
+    same samples to 1e-9 of the force scale (measured: 3e-13 at rtol 1e-8, 1e-14 for RK4)."""
+    runs, diff = _pair(fan.replace({"crack.length_mm": 60.0}), method)
+    assert runs[0].status.info["rhs_calls"] == runs[1].status.info["rhs_calls"]
+    assert diff <= 1e-9
+
+
+def test_simulate_specialised_without_events_agrees_to_the_methods_error(fan):
+    """Stepping across the contact changes (events=False), a rounding difference changes the step
+    sequence: the runs then agree to that method's own error (its error against an rtol 1e-10
+    run is ~1e-5 of the force scale at rtol 1e-6, benchmarks/RESULTS.md), not to rounding."""
+    runs, diff = _pair(fan.replace({"crack.length_mm": 60.0}), Dopri5(rtol=1e-6, atol=1e-12, events=False))
+    assert diff <= 1e-4
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.one_of(st.floats(-1e6, 1e6), st.floats(-10.0, 10.0), st.floats(-1e12, 1e12)))
+def test_table_sincos_matches_libm(x):
+    s, c = K.sincos(x)
+    assert abs(s - np.sin(x)) <= 1e-15 and abs(c - np.cos(x)) <= 1e-15
+
+
+def test_specialised_flag_is_checked():
+    with pytest.raises(ConfigError, match="solver.specialised"):
+        Dopri5(specialised="yes")
+    with pytest.raises(ConfigError, match="solver.specialised"):
+        RK4(specialised=1)
