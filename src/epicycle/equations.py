@@ -445,6 +445,8 @@ def planetary_form(M, G, H, n_planets, compliant, arrays, PG, group, torque, fco
     co[L.CO_INV_SCHUR] = 1.0 / (M[1, 1] - sum(M[1, k] ** 2 / M[k, k] for k in spokes))
     co[L.CO_OMEGA], co[L.CO_NHARM], co[L.CO_NGROUPS], co[L.CO_N] = omega, nharm, PG.shape[0], N
     co[L.CO_COMPLIANT] = 1.0 if compliant else 0.0
+    group = np.asarray(group)
+    co[L.CO_UNIFORM] = 1.0 if (np.all(group[:N] == group[0]) and np.all(group[N:2 * N] == group[N])) else 0.0
     return PS
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from . import _kernels as K
 from .mesh import contact_state
 
-__all__ = ["dopri5_step", "dense", "first_exit", "dopri5", "rk4"]
+__all__ = ["dopri5_step", "dense", "first_exit", "bracketed_root", "dopri5", "rk4"]
 
 A = [
     [],
@@ -52,7 +52,7 @@ def first_exit(g0, d0, g1, d1, th_min=1e-6, grid=None):
     """First th in (th_min, 1] at which the cubic Hermite interpolant of (g0, d0, g1, d1) turns
     negative (None if it does not): the readable twin of the kernel's ``_first_exit``, by the
     same rule (a start below 0 counts as 0; roots at or below th_min are not events), found by
-    bracketing on the cubic's turning points and bisection."""
+    bracketing on the cubic's turning points and :func:`bracketed_root`."""
     g0 = max(g0, 0.0)
     c3, c2 = 2 * g0 + d0 - 2 * g1 + d1, -3 * g0 - 2 * d0 + 3 * g1 - d1
     g = np.polynomial.Polynomial([g0, d0, c2, c3])
@@ -60,11 +60,29 @@ def first_exit(g0, d0, g1, d1, th_min=1e-6, grid=None):
     ends = [0.0, *turning, 1.0]
     for lo, hi in zip(ends[:-1], ends[1:]):
         if g(lo) >= 0 > g(hi):
-            while hi - lo >= 1e-12:
-                mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if g(mid) >= 0 else (lo, mid)
+            hi = bracketed_root(g, g.deriv(), lo, hi)
             return hi if hi > th_min else None
     return None
+
+
+def bracketed_root(g, dg, lo, hi):
+    """A point past the root of g in [lo, hi] by at most 1e-12 (g(lo) >= 0 > g(hi), g monotone):
+    Newton steps shrink the bracket (a bisection step when one leaves it; at the root a probe
+    5e-13 beyond the estimate), until it is narrower than 1e-12; then lo + 1e-12."""
+    x = 0.5 * (lo + hi)
+    for _ in range(100):
+        gx = g(x)
+        lo, hi = (x, hi) if gx >= 0 else (lo, x)
+        if hi - lo < 1e-12:
+            break
+        slope = dg(x)
+        xn = x - gx / slope if slope != 0 else 0.5 * (lo + hi)
+        if abs(xn - x) < 5e-13:
+            xn = xn + 5e-13 if gx >= 0 else xn - 5e-13
+        if not lo < xn < hi:
+            xn = 0.5 * (lo + hi)
+        x = xn
+    return lo + 1e-12
 
 
 def _branch_exits(state, x0, v0, x1, v1, b, h):

@@ -31,7 +31,7 @@ TQ, FC     torque and post-inertia forcing amplitudes (n entries)
 CO         coefficients: CO_G_S.. (sun mesh G on s, c, p, u), CO_H_S.. (its H), CO_RG_C.. (ring
            mesh G on c, p, u), CO_RH_C.. (its H), the arrowhead solve (CO_INV_S, CO_INV_SCHUR,
            CO_INV_P, CO_W_P, CO_INV_U, CO_W_U) and the scalars omega, n_harmonics, n_groups, N,
-           compliant
+           compliant, uniform (1: one phase group for every sun mesh and one for every ring mesh)
 ========== ===============================================================================
 """
 
@@ -49,8 +49,8 @@ N_ROWS = 15
 (CO_G_S, CO_G_C, CO_G_P, CO_G_U, CO_H_S, CO_H_C, CO_H_P, CO_H_U,
  CO_RG_C, CO_RG_P, CO_RG_U, CO_RH_C, CO_RH_P, CO_RH_U,
  CO_INV_S, CO_INV_SCHUR, CO_INV_P, CO_W_P, CO_INV_U, CO_W_U,
- CO_OMEGA, CO_NHARM, CO_NGROUPS, CO_N, CO_COMPLIANT) = range(25)
-N_SCALARS = 25
+ CO_OMEGA, CO_NHARM, CO_NGROUPS, CO_N, CO_COMPLIANT, CO_UNIFORM) = range(26)
+N_SCALARS = 26
 
 # sin, cos of k pi / 32 and the two-part pi / 32 (Cody & Waite 1980: the high part has 27
 # significant bits, so k * hi is exact for |k| < 2^26)
@@ -108,14 +108,14 @@ def _phase_groups_packed(s, c, PS, nharm, ngroups, work):
 
 
 @njit(cache=True, inline="always")
-def _force(j, x, v, PS, work, s, c1, omega, state):
-    """(x, v, force, contact branch) of element j from its G q and G qdot parts: imposed terms
+def _force(j, x, v, PS, ser, es, ec, s, c1, omega, state):
+    """(x, v, force, stiffness, contact branch) of element j from its G q and G qdot parts and its
+    phase group's stiffness series ``ser`` and error phase sin, cos ``es``, ``ec``: imposed terms
     added (crack shift Eq. 16-17, error Eq. 8, offset), stiffness Eq. (9), backlash Eq. (12),
     damping Eq. (13); ``state`` as in the generic :func:`.elements.rhs`."""
-    g3 = int(PS[GR, j])
-    x += PS[CR, j] * c1 - PS[EA, j] * work[g3 + 1] + PS[OF, j]
-    v += omega * (PS[CR, j] * s - PS[EA, j] * work[g3 + 2])
-    kt = PS[KM, j] + PS[KV, j] * work[g3]
+    x += PS[CR, j] * c1 - PS[EA, j] * es + PS[OF, j]
+    v += omega * (PS[CR, j] * s - PS[EA, j] * ec)
+    kt = PS[KM, j] + PS[KV, j] * ser
     b = PS[BL, j]
     st = FREE
     if state is not None:
@@ -140,6 +140,14 @@ def _force(j, x, v, PS, work, s, c1, omega, state):
 
 @njit(cache=True)
 def rhs_planetary(t, y, PS, dy, work, state=None, xv=None, Kt=None):
+    """dy/dt of the torsional model in planetary form, into ``dy`` (``work``: 3 x n_groups floats);
+    ``state``, ``xv`` and ``Kt`` as in :func:`planetary_body`, which it calls (the steppers inline
+    that body into their loops: the call itself costs ~7 ns of ~60)."""
+    planetary_body(t, y, PS, dy, work, state, xv, Kt)
+
+
+@njit(cache=True, inline="always")
+def planetary_body(t, y, PS, dy, work, state, xv, Kt):
     """dy/dt of the torsional model in planetary form, into ``dy`` (``work``: 3 x n_groups floats).
 
     ``state`` and ``xv`` as in the generic :func:`.elements.rhs` (imposed contact branches;
@@ -168,7 +176,18 @@ def rhs_planetary(t, y, PS, dy, work, state=None, xv=None, Kt=None):
     f_sun = 0.0
     f_ring = 0.0
     hub = 0.0
+    # one phase group for all sun meshes and one for all ring meshes (planets in phase): hoisted
+    uniform = PS[CO, CO_UNIFORM] != 0.0
+    g_s = int(PS[GR, 0])
+    g_r = int(PS[GR, N])
+    ser_s, es_s, ec_s = work[g_s], work[g_s + 1], work[g_s + 2]
+    ser_r, es_r, ec_r = work[g_r], work[g_r + 1], work[g_r + 2]
     for i in range(N):
+        if not uniform:
+            g_s = int(PS[GR, i])
+            g_r = int(PS[GR, N + i])
+            ser_s, es_s, ec_s = work[g_s], work[g_s + 1], work[g_s + 2]
+            ser_r, es_r, ec_r = work[g_r], work[g_r + 1], work[g_r + 2]
         p = 2 + i
         yp = y[p]
         vp = y[n + p]
@@ -183,8 +202,8 @@ def rhs_planetary(t, y, PS, dy, work, state=None, xv=None, Kt=None):
             vsm += PS[CO, CO_G_U] * vu
             xr += PS[CO, CO_RG_U] * yu
             vr += PS[CO, CO_RG_U] * vu
-        xs, vsm, fs, ks, sts = _force(i, xs, vsm, PS, work, s, c1, omega, state)
-        xr, vr, fr, kr, str_ = _force(N + i, xr, vr, PS, work, s, c1, omega, state)
+        xs, vsm, fs, ks, sts = _force(i, xs, vsm, PS, ser_s, es_s, ec_s, s, c1, omega, state)
+        xr, vr, fr, kr, str_ = _force(N + i, xr, vr, PS, ser_r, es_r, ec_r, s, c1, omega, state)
         if xv is not None:
             xv[i] = xs
             xv[m + i] = vsm
@@ -200,7 +219,9 @@ def rhs_planetary(t, y, PS, dy, work, state=None, xv=None, Kt=None):
         hub += w_p * qp
         if m > 2 * N:
             u = 2 + N + i
-            xq, vq, fq, kq, stq = _force(2 * N + i, yu, vu, PS, work, s, c1, omega, state)
+            g_q = int(PS[GR, 2 * N + i])
+            xq, vq, fq, kq, stq = _force(2 * N + i, yu, vu, PS, work[g_q], work[g_q + 1], work[g_q + 2], s, c1, omega,
+                                         state)
             if xv is not None:
                 xv[2 * N + i] = xq
                 xv[m + 2 * N + i] = vq

@@ -42,6 +42,33 @@ def _hermite(g0, d0, g1, d1, th):
 
 
 @njit(cache=True, inline="always")
+def _bracketed_root(g0, d0, g1, d1, qa, qb, qc, lo, hi):
+    """A th with g(th) < 0 at most 1e-12 after the root of the Hermite cubic g in [lo, hi], where
+    g(lo) >= 0 > g(hi) and g is monotone (g' = qa th^2 + qb th + qc).  Newton's method shrinks the
+    bracket (a bisection step when a Newton step leaves it; near the root a probe 5e-13 beyond
+    the estimate closes the other side) until it is narrower than 1e-12, then lo + 1e-12 is
+    returned: past the root, by about 5e-13.  6-8 evaluations where bisection took 40.  Twin:
+    :func:`epicycle.stepping.bracketed_root`."""
+    x = 0.5 * (lo + hi)
+    for _ in range(100):
+        gx = _hermite(g0, d0, g1, d1, x)
+        if gx >= 0.0:
+            lo = x
+        else:
+            hi = x
+        if hi - lo < 1e-12:
+            break
+        slope = (qa * x + qb) * x + qc
+        xn = x - gx / slope if slope != 0.0 else 0.5 * (lo + hi)
+        if abs(xn - x) < 5e-13:               # at the root: probe its other side
+            xn = xn + 5e-13 if gx >= 0.0 else xn - 5e-13
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        x = xn
+    return lo + 1e-12
+
+
+@njit(cache=True, inline="always")
 def _first_exit(g0, d0, g1, d1, th_min):
     """First th in (th_min, 1] where the Hermite cubic of (g0, d0, g1, d1) turns negative, else 2.
 
@@ -87,15 +114,8 @@ def _first_exit(g0, d0, g1, d1, th_min):
         lo = pts[k]
         hi = pts[k + 1]
         gb = _hermite(g0, d0, g1, d1, hi)
-        if ga >= 0.0 and gb < 0.0:     # monotone on [lo, hi]: bisect
-            for _ in range(50):
-                mid = 0.5 * (lo + hi)
-                if _hermite(g0, d0, g1, d1, mid) >= 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-                if hi - lo < 1e-12:
-                    break
+        if ga >= 0.0 and gb < 0.0:     # monotone on [lo, hi]: the root, bracketed
+            hi = _bracketed_root(g0, d0, g1, d1, qa, qb, qc, lo, hi)
             return hi if hi > th_min else 2.0
         ga = gb
     return 2.0
