@@ -163,3 +163,22 @@ def test_specialised_flag_is_checked():
         Dopri5(specialised="yes")
     with pytest.raises(ConfigError, match="solver.specialised"):
         RK4(specialised=1)
+
+
+def test_sincos_keeps_its_precision_when_a_fastmath_kernel_compiles_it_first(tmp_path):
+    """Regression: compiled first as the callee of the fastmath right-hand side (fresh cache, new
+    process), sincos must not inherit fastmath (its two-part reduction would fold: 4e-12 at 1e5)."""
+    import subprocess
+    import sys
+    code = ("import math, warnings, numpy as np, epicycle\n"
+            "from epicycle import _kernels as K\n"
+            "from epicycle.equations import System\n"
+            "warnings.simplefilter('ignore')\n"
+            "s = System.from_config(epicycle.load_preset('fan2016'), warn=False)\n"
+            "p = s.params\n"
+            "K.rhs_planetary(0.1, np.zeros(2 * s.n_dof), p.PS, np.empty(2 * s.n_dof), np.empty(3 * p.PG.shape[0]))\n"
+            "x = 111432.30620679539\n"
+            "print(abs(K.sincos(x)[0] - math.sin(x)))\n")
+    env = dict(__import__("os").environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert float(out.stdout) <= 1e-15

@@ -63,10 +63,10 @@ STEP_LO = float(Decimal("3.141592653589793238462643383279502884197") / 32 - Deci
 INV_STEP = 1.0 / _STEP
 
 
-# Compiled eagerly, without fastmath: compiled lazily as the callee of a fastmath kernel, numba
-# gives it the caller's flags, and reassociation folds the two-part reduction back into one
-# rounded constant (errors of 1e-11 at x = 1e5, measured).
-@_plain_njit("UniTuple(float64, 2)(float64)", cache=True, error_model="numpy")
+# fastmath=False explicitly: left unset, numba gives a callee the fastmath flags of the kernel
+# that first compiles it, and reassociation folds the two-part reduction back into one rounded
+# constant (errors of 4e-12 at x = 1e5, measured; a test calls it first from a fastmath kernel).
+@_plain_njit(cache=True, error_model="numpy", fastmath=False)
 def sincos(x):
     """(sin x, cos x) from a 64-point table and Taylor polynomials on |d| <= pi / 64.
 
