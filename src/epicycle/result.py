@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from .errors import ConfigError, SignalError
 from .strict_json import dumps
@@ -50,10 +49,35 @@ def _version():
         return "unknown"
 
 
-def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=()):
-    """The :class:`Simulation` of sampled states ``Y`` (T, 2n) at times ``t`` of ``system``."""
-    from .mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES
+def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=(), attrs=None):
+    """The :class:`Simulation` of sampled states ``Y`` (T, 2n) at times ``t`` of ``system``.
+
+    Its Dataset (:func:`result_dataset`: the element responses in one compiled pass, then
+    xarray) is built when it is first asked for, so that a run whose caller reads only the status,
+    or passes the result on, neither builds it nor imports xarray; ``attrs`` go into it.
+    """
     from .references import references_for
+    builder = _DatasetBuilder(system, t, Y, lead, dict(attrs or {}))
+    return Simulation(None, system.config, status, per, freqs, tuple(system.warnings) + tuple(extra_warnings),
+                      references_for(system), dataset_builder=builder)
+
+
+class _DatasetBuilder:
+    """The arguments of :func:`result_dataset`, kept until the Dataset is first asked for."""
+
+    def __init__(self, system, t, Y, lead, attrs):
+        self.args = (system, t, Y, lead, attrs)
+
+    def __call__(self):
+        return result_dataset(*self.args)
+
+
+def result_dataset(system, t, Y, lead, attrs=None):
+    """The xarray Dataset of sampled states ``Y`` (T, 2n) at times ``t`` of ``system`` (the
+    variables of :class:`Simulation`), ``attrs`` added to its attributes."""
+    import xarray as xr
+
+    from .mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES
 
     n = system.n_dof
     N = system.train.n_planets
@@ -82,19 +106,18 @@ def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=()):
     coords = {"time": ("time", np.asarray(t, dtype=float), {"units": "s"}), "planet": planets,
               "dof": system.dof_names[:nr]}
     config = system.config
-    attrs = {"title": f"epicycle simulation of {config.name}", "formulation": system.formulation,
-             "lead_time_s": float(lead), "model_type": system.family}
+    ds_attrs = {"title": f"epicycle simulation of {config.name}", "formulation": system.formulation,
+                "lead_time_s": float(lead), "model_type": system.family, **(attrs or {})}
     if system.family == "lateral":
         _lateral_variables(system, t, q, qdot, F, data, coords)
-    ds = xr.Dataset(_variables(data), coords=_coordinates(coords), attrs=attrs)
-    return Simulation(ds, config, status, per, freqs, tuple(system.warnings) + tuple(extra_warnings),
-                      references_for(system))
+    return xr.Dataset(_variables(data), coords=_coordinates(coords), attrs=ds_attrs)
 
 
 def _variables(entries):
     """``{name: (dims, values[, attrs])}`` (values: arrays or lists) as xarray Variables built on
     xarray's fast path: the arrays are taken as they are, which also spares the first Dataset of a
     process xarray's probe for dask arrays (importing dask.array: ~0.2 s, measured)."""
+    import xarray as xr
     out = {}
     for name, entry in entries.items():
         if not isinstance(entry, tuple):
@@ -108,6 +131,7 @@ def _coordinates(entries):
     """Dimension coordinates with their pandas indexes built here (xarray's default index path
     asks whether the values are a dask collection, which imports dask: ~0.1 s, measured)."""
     import pandas as pd
+    import xarray as xr
     variables = _variables(entries)
     indexes = {name: xr.indexes.PandasIndex(pd.Index(var.values), name) for name, var in variables.items()}
     return xr.Coordinates(variables, indexes=indexes)
@@ -148,15 +172,31 @@ class Simulation:
     :mod:`epicycle.references`).  Only :meth:`to_netcdf` and :func:`load_result` turn them into text.
     """
 
-    def __init__(self, dataset: xr.Dataset, config, status: SolverStatus, periodicity: Periodicity, frequencies,
-                 warnings=(), references=()):
-        self.dataset = dataset
+    def __init__(self, dataset, config, status: SolverStatus, periodicity: Periodicity, frequencies,
+                 warnings=(), references=(), dataset_builder=None):
+        if (dataset is None) == (dataset_builder is None):
+            raise ValueError("Simulation: give a dataset or a dataset_builder")
+        self._dataset = dataset
+        self._builder = dataset_builder
         self.config = config
         self.status = status
         self.periodicity = periodicity
         self.frequencies = frequencies
         self.warnings = tuple(warnings)
         self.references = tuple(references)
+
+    @property
+    def dataset(self):
+        """The xarray Dataset of the run (built on first access, then kept)."""
+        if self._dataset is None:
+            self._dataset = self._builder()
+            self._builder = None
+        return self._dataset
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_dataset"], state["_builder"] = self.dataset, None     # pickles carry the Dataset
+        return state
 
     def __repr__(self):
         return (f"<Simulation {self.dataset.attrs.get('title', '')}: {self.status.message}; "
@@ -265,6 +305,7 @@ def load_result(path) -> Simulation:
     p = Path(path)
     if not p.is_file():
         raise SignalError(f"result {str(path)!r}: no such file")
+    import xarray as xr
     try:
         ds = xr.load_dataset(p)
     except Exception as exc:  # noqa: BLE001 - any reader failure means "not a result file"

@@ -137,9 +137,7 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
         per = replace(per, message=f"{per.message}; {check.message}", attractors=check)
     if not ok_s.all():
         t_samples, Ys = t_samples[ok_s], Ys[ok_s]
-    sim = build_dataset(system, t_samples, Ys, status, per, freqs, lead)
-    sim.dataset.attrs["initial_state"] = note
-    return sim
+    return build_dataset(system, t_samples, Ys, status, per, freqs, lead, attrs={"initial_state": note})
 
 
 def periodicity(system, t_sec, q_sec, qdot_sec, max_period=8, tol=None):
