@@ -10,7 +10,11 @@ specification such as :class:`epicycle.features.FeatureCase` or
 * or on an existing Dask scheduler (``scheduler="tcp://host:8786"``),
 
 with a tqdm progress bar, and hands each finished case to ``on_result`` as it completes (the
-sweep store's writer commits each case there, so that a kill loses nothing finished).  A case that
+sweep store's writer commits each case there, so that a kill loses nothing finished).  On Dask,
+cases travel in small batches (about 16 tasks per worker, at most ``batch`` cases each): the
+scheduler's cost is per task, and on a machine whose cores all run workers it is taken from them.
+``timings`` (a dict, optional) receives the seconds of the start-up (cluster, kernels warmed on
+every worker), of the cases (first submission to last result) and of the shut-down.  A case that
 raises is recorded as a failure with its message, not fatal to the batch.  Results do not depend
 on where a case ran: the same compiled code runs on the same inputs.
 """
@@ -23,7 +27,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
-__all__ = ["CaseOutcome", "run_cases", "default_workers"]
+__all__ = ["CaseOutcome", "run_cases", "default_workers", "batch_size"]
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,17 @@ def _execute(index, case) -> CaseOutcome:
     return CaseOutcome(index, value, error, time.perf_counter() - t0)
 
 
+def _execute_batch(first, batch) -> list:
+    """The outcomes of consecutive cases ``batch`` (indices from ``first``), each on its own."""
+    return [_execute(first + k, case) for k, case in enumerate(batch)]
+
+
+def batch_size(n_cases: int, workers: int, largest: int = 8) -> int:
+    """Cases per Dask task: about 16 tasks per worker, 1 to ``largest`` cases each (small enough
+    that the last tasks leave little idle time, large enough to thin the scheduler's work)."""
+    return max(1, min(largest, n_cases // (16 * max(workers, 1))))
+
+
 def _warm_worker():
     """Load the compiled kernels once on a worker (from numba's on-disk cache)."""
     import warnings
@@ -70,7 +85,7 @@ def _warm_worker():
 def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, desc: str = "cases", on_result: Callable[[CaseOutcome], None] | None = None,
               threads: bool = False, retries: int = 2, initial: int = 0, total: int | None = None,
-              warm: bool = True) -> list:
+              warm: bool = True, batch: int = 8, timings: dict | None = None) -> list:
     """Run every case's ``run()``; returns the :class:`CaseOutcome` list in the order of ``cases``.
 
     Parameters
@@ -90,6 +105,10 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
         Resubmissions of a case whose worker died (Dask ``retries``).
     warm : bool
         Load the compiled kernels on each worker first (cases that never simulate skip it).
+    batch : int
+        Largest number of cases per Dask task (:func:`batch_size`; 1: a task per case).
+    timings : dict, optional
+        Filled with ``startup_s``, ``cases_s`` and ``shutdown_s`` (see the module docstring).
     """
     from tqdm import tqdm
 
@@ -106,21 +125,28 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
             on_result(out)
         bar.update()
 
+    timings = {} if timings is None else timings
+    timings.update(startup_s=0.0, cases_s=0.0, shutdown_s=0.0)
     try:
         if not cases:
             return outcomes
         if scheduler is None and (workers == 1 or len(cases) == 1):
+            t0 = time.perf_counter()
             for i, case in enumerate(cases):
                 finish(_execute(i, case))
+            timings["cases_s"] = time.perf_counter() - t0
             return outcomes
-        _run_dask(cases, min(workers, len(cases)), scheduler, threads, retries, finish, warm)
+        workers = min(workers, len(cases))
+        size = batch_size(len(cases), workers, check_int("batch", batch, 1, 10 ** 6))
+        _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, timings)
         return outcomes
     finally:
         bar.close()
 
 
-def _run_dask(cases, workers, scheduler, threads, retries, finish, warm=True):
+def _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, timings):
     from dask.distributed import Client, LocalCluster, as_completed
+    t0 = time.perf_counter()
     cluster = None
     if scheduler:
         client = Client(scheduler)
@@ -131,11 +157,18 @@ def _run_dask(cases, workers, scheduler, threads, retries, finish, warm=True):
     try:
         if warm:
             client.run(_warm_worker)
-        futures = [client.submit(_execute, i, case, pure=False, retries=retries) for i, case in enumerate(cases)]
+        t1 = time.perf_counter()
+        timings["startup_s"] = t1 - t0
+        futures = [client.submit(_execute_batch, i, cases[i:i + size], pure=False, retries=retries)
+                   for i in range(0, len(cases), size)]
         for fut in as_completed(futures):
-            finish(fut.result())
+            for out in fut.result():
+                finish(out)
             fut.release()
+        timings["cases_s"] = time.perf_counter() - t1
     finally:
+        t2 = time.perf_counter()
         client.close()
         if cluster is not None:
             cluster.close()
+        timings["shutdown_s"] = time.perf_counter() - t2

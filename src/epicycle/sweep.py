@@ -238,35 +238,54 @@ def _encoding(ds):
                                 for d in ds[v].dims)} for v in ds.data_vars}
 
 
-def _write_case(store, spec, index, out, seconds):
-    """Values of one case, then its done flag (a separate write: the commit point)."""
-    dims = spec.dims
-    region = {d: slice(i, i + 1) for d, i in zip(dims, index)}
-    shape = (1,) * len(dims)
-    vals = {v: (dims, np.full(shape, out.get(v, np.nan), dtype=float)) for v in OUTPUTS}
-    per = out.get("periodicity", "unknown")
-    vals["periodicity"] = (dims, np.full(shape, PERIODICITY.index(per) if per in PERIODICITY else 0, dtype=np.int8))
-    vals["message"] = (dims, np.full(shape, str(out.get("status", ""))[:MESSAGE_LEN].encode(), dtype=f"S{MESSAGE_LEN}"))
-    vals["seconds"] = (dims, np.full(shape, seconds))
-    for name in spec.random:
-        vals[name] = (dims, np.full(shape, spec.changes(index)[name]))
-    if spec.indicators:
-        table = out.get("indicators", {})
-        for name in INDICATORS:
-            vals[f"ind_{name}"] = (dims, np.full(shape, float(table.get(name, np.nan))))
-    if spec.signals:
-        sig = out.get("signal")
-        n = spec.signal_samples
-        vals["signal"] = (dims + ["time"], (np.full(n, np.nan) if sig is None else np.asarray(sig)).reshape(shape + (n,)))
-        region = dict(region, time=slice(0, n))
-    stored = {name: np.asarray(v[1]).reshape(-1) if name == "signal" else np.asarray(v[1]).reshape(()) for name, v in vals.items()}
-    width = checksum_width(len(stored))
-    vals["checksum"] = (dims, np.full(shape, case_checksum(stored).encode(), dtype=f"S{width}"))
-    xr.Dataset(vals).to_zarr(store, region=region, mode="r+", zarr_format=2)
-    ok = out.get("status") == "success" and not out.get("error")
-    region.pop("time", None)
-    xr.Dataset({"done": (dims, np.full(shape, 1 if ok else 2, dtype=np.int8))}).to_zarr(
-        store, region=region, mode="r+", zarr_format=2)
+class _CaseWriter:
+    """Writes finished cases into an open store: each case's values, then its done flag (a separate
+    write: the commit point).  The Zarr group is opened once and every value goes straight into
+    its own chunk (one chunk per case), where an xarray region write per case re-read the store's
+    metadata each time (~40 ms a case, measured: 20 % of a 0.2 s case)."""
+
+    def __init__(self, store, spec):
+        import zarr
+        group = zarr.open_group(str(store), mode="r+", zarr_format=2, use_consolidated=False)
+        self.arrays = {name: group[name] for name in group.array_keys()}     # metadata read once
+        self.spec = spec
+
+    def write(self, index, out, seconds):
+        spec, g = self.spec, self.arrays
+        index = tuple(int(i) for i in index)
+        vals = {v: np.float64(out.get(v, np.nan)) for v in OUTPUTS}     # each in its stored dtype
+        per = out.get("periodicity", "unknown")
+        vals["periodicity"] = np.int8(PERIODICITY.index(per) if per in PERIODICITY else 0)
+        vals["message"] = np.array(str(out.get("status", ""))[:MESSAGE_LEN].encode(), dtype=f"S{MESSAGE_LEN}")
+        vals["seconds"] = np.float64(seconds)
+        for name in spec.random:
+            vals[name] = np.float64(spec.changes(index)[name])
+        if spec.indicators:
+            table = out.get("indicators", {})
+            for name in INDICATORS:
+                vals[f"ind_{name}"] = np.float64(table.get(name, np.nan))
+        if spec.signals:
+            sig = out.get("signal")
+            vals["signal"] = np.full(spec.signal_samples, np.nan) if sig is None else np.asarray(sig, dtype=float)
+        stored = {name: np.asarray(v).reshape(-1) if name == "signal" else np.asarray(v).reshape(())
+                  for name, v in vals.items()}
+        width = checksum_width(len(stored))
+        vals["checksum"] = np.array(case_checksum(stored).encode(), dtype=f"S{width}")
+        self._set_all([(g[name], index, v) for name, v in vals.items()])
+        ok = out.get("status") == "success" and not out.get("error")
+        self._set_all([(g["done"], index, np.int8(1 if ok else 2))])     # after the values: the commit point
+
+    @staticmethod
+    def _set_all(items):
+        """Every (array, index, value) written concurrently in one round trip to zarr's I/O loop
+        (one synchronous assignment each cost ~2.5 ms of thread hand-off, measured)."""
+        import asyncio
+
+        from zarr.core.sync import sync
+
+        async def _all():
+            await asyncio.gather(*(a.async_array.setitem(i, np.asarray(v)) for a, i, v in items))
+        sync(_all())
 
 
 def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False, retry_failed=False,
@@ -329,18 +348,24 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
     cases = [FeatureCase(base.data, base.source, spec.changes(idx), base.sensor, spec.revolutions, spec.fs,
                          spec.indicators, n_sig) for idx in todo]
 
+    writer = _CaseWriter(store, spec)
+
     def commit(outcome):
         out = outcome.value if outcome.ok else {"status": outcome.error, "periodicity": "unknown", "error": True}
-        _write_case(store, spec, todo[outcome.index], out, outcome.seconds)
+        writer.write(todo[outcome.index], out, outcome.seconds)
 
     t_start = time.perf_counter()
+    timings = {}
     run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="sweep", on_result=commit,
-              threads=threads, initial=int(np.prod(spec.shape)) - len(todo), total=int(np.prod(spec.shape)))
+              threads=threads, initial=int(np.prod(spec.shape)) - len(todo), total=int(np.prod(spec.shape)),
+              timings=timings)
     run_seconds = time.perf_counter() - t_start
     ds = open_sweep(store)
     ds.attrs["last_run_cases"] = len(todo)
     ds.attrs["last_run_repaired"] = len(damaged)
-    ds.attrs["last_run_seconds"] = run_seconds if todo else 0.0     # cluster start to last write
+    ds.attrs["last_run_seconds"] = run_seconds if todo else 0.0     # cluster start to shut-down
+    for key, value in timings.items():       # start-up (cluster, warm kernels), cases, shut-down
+        ds.attrs[f"last_run_{key}"] = float(value)
     return ds
 
 
@@ -374,7 +399,7 @@ def open_sweep(store) -> xr.Dataset:
     if not p.exists():
         raise ConfigError(f"sweep store {str(store)!r}: no such store")
     try:
-        ds = xr.open_zarr(str(store), consolidated=False).load()
+        ds = xr.open_zarr(str(store), consolidated=False, chunks=None).load()   # numpy-backed: no dask graph
     except Exception as exc:  # noqa: BLE001
         try:
             dims, (_, damaged) = _damage(store)

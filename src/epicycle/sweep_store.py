@@ -196,6 +196,8 @@ def verify(store, shape, names):
             except Exception as exc:  # noqa: BLE001
                 damaged.append((idx, "done", f"unreadable ({type(exc).__name__})"))
                 flags[idx] = 0
+    if not flags.any():                  # nothing finished (a new store): nothing to check
+        return flags, damaged
     names = sorted(names)
     whole = {}
     for name in names:

@@ -204,6 +204,33 @@ def test_runner_records_a_failing_case_and_keeps_order():
         run_cases([Case(0)], workers=0, progress=False)
 
 
+class _TenfoldCase:
+    def __init__(self, k):
+        self.k = k
+
+    def run(self):
+        if self.k == 5:
+            raise ValueError("bad case")
+        return self.k * 10
+
+
+def test_runner_batches_cases_on_dask_and_keeps_order_and_failures():
+    """Cases travel in batches (each case still its own outcome, failure and time), in order,
+    and the timings of start-up, cases and shut-down are reported."""
+    from epicycle.runner import batch_size, run_cases
+    assert batch_size(64, 2) == 2 and batch_size(10, 2) == 1 and batch_size(10 ** 5, 2) == 8
+    assert batch_size(10 ** 5, 2, largest=3) == 3
+    timings, seen = {}, []
+    out = run_cases([_TenfoldCase(k) for k in range(40)], workers=2, threads=True, progress=False, warm=False,
+                    batch=3, timings=timings, on_result=lambda o: seen.append(o.index))
+    assert [o.value for o in out] == [None if k == 5 else 10 * k for k in range(40)]
+    assert out[5].error == "ValueError: bad case" and all(o.seconds >= 0 for o in out)
+    assert sorted(seen) == list(range(40))
+    assert set(timings) == {"startup_s", "cases_s", "shutdown_s"} and all(v >= 0 for v in timings.values())
+    with pytest.raises(epicycle.ConfigError, match="batch = 0"):
+        run_cases([_TenfoldCase(0), _TenfoldCase(1)], workers=2, threads=True, progress=False, batch=0)
+
+
 # ---- plotting -----------------------------------------------------------------------------
 
 def test_plotting_import_keeps_the_backend():
