@@ -160,14 +160,17 @@ class RK4:
 @dataclass(frozen=True)
 class RK4Variational:
     """Classical RK4 on the state and its variational equations (the monodromy matrix), for
-    shooting and Floquet multipliers.  ``steps`` is the number of steps per mesh period."""
+    shooting and Floquet multipliers.  ``steps`` is the number of steps per mesh period;
+    ``specialised`` as in :class:`Dopri5` (the planetary form's structured Jacobian products)."""
 
     steps: int = 1000
+    specialised: bool = True
 
     name = "rk4-variational"
 
     def __post_init__(self):
         check_int("periodic.steps_per_period", self.steps, 4, 10 ** 7)
+        _check_specialised(self.specialised)
 
     def integrate(self, system, y0, n_periods=1):
         """State trajectory at the RK4 steps over ``n_periods`` mesh periods from t = 0 and the
@@ -176,7 +179,7 @@ class RK4Variational:
         T = n_periods * 2 * math.pi / system.omega_m
         Cd = -np.linalg.solve(system.M, system.damping_matrix)
         traj, Phi = K.rk4_monodromy(np.ascontiguousarray(y0, dtype=float), 0.0, T, int(n_periods * self.steps), Cd,
-                                    *_kernel_args(system))
+                                    *_kernel_args(system, self.specialised))
         return traj, Phi
 
 

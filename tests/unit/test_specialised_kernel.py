@@ -182,3 +182,18 @@ def test_sincos_keeps_its_precision_when_a_fastmath_kernel_compiles_it_first(tmp
     env = dict(__import__("os").environ, NUMBA_CACHE_DIR=str(tmp_path))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     assert float(out.stdout) <= 1e-15
+
+
+@pytest.mark.parametrize("over", [{"crack.length_mm": 60.0}, {"crack.model": "compliant-post", "crack.length_mm": 40.0},
+                                  {"mesh.phasing": "parker-lin", "operating.input_torque_percent": 200.0},
+                                  {"mesh.pin_position_error_um": [5.0, -3.0, 0.0, 2.0, 0.0],
+                                   "mesh.half_backlash_sun_planet_um": 0.0}])
+def test_planetary_monodromy_equals_the_generic_one(fan, over):
+    """The variational kernel's structured products J Phi: the same trajectory and monodromy as
+    the dense generic route (which the tests hold to the Python twin)."""
+    from epicycle.methods import RK4Variational
+    system = _system(fan.replace(over))
+    y0 = np.random.default_rng(2).normal(0, 1e-5, 2 * system.n_dof)
+    (ta, Pa), (tb, Pb) = (RK4Variational(200, specialised=sp).integrate(system, y0, 1) for sp in (True, False))
+    np.testing.assert_allclose(ta, tb, rtol=1e-10, atol=1e-10 * np.max(np.abs(tb)))
+    np.testing.assert_allclose(Pa, Pb, rtol=1e-8, atol=1e-9 * np.max(np.abs(Pb)))

@@ -244,3 +244,65 @@ def planetary_body(t, y, PS, dy, work, state, xv, Kt):
     dy[n + 1] = a_c
     for k in range(n):
         dy[k] = y[n + k]
+
+
+@njit(cache=True)
+def tangent_columns(PS, Ktv, Ps, out, n):
+    """out[n:, c] = the accelerations of the linearised planetary form for every column c of ``Ps``
+    ((2n, 2n): a perturbation (dq, dv) per column), out[:n, c] = dv: the variational right-hand
+    side J Ps with J = [[0, I], [-M^-1 H diag(Ktv) G, -M^-1 H diag(c) G]] by the model's structure
+    (shared mesh coefficients, the arrowhead mass solve), never forming J.  ``Ktv[:m]``: each
+    element's tangent stiffness (k(t) in contact, 0 apart) from :func:`rhs_planetary`."""
+    N = int(PS[CO, CO_N])
+    comp = PS[CO, CO_COMPLIANT] != 0.0
+    gs, gc, gp = PS[CO, CO_G_S], PS[CO, CO_G_C], PS[CO, CO_G_P]
+    rgc, rgp = PS[CO, CO_RG_C], PS[CO, CO_RG_P]
+    hp, rhp = PS[CO, CO_H_P], PS[CO, CO_RH_P]
+    w_p, inv_p = PS[CO, CO_W_P], PS[CO, CO_INV_P]
+    gu, rgu, hu, rhu = PS[CO, CO_G_U], PS[CO, CO_RG_U], PS[CO, CO_H_U], PS[CO, CO_RH_U]
+    w_u, inv_u = PS[CO, CO_W_U], PS[CO, CO_INV_U]
+    for col in range(2 * n):
+        for k in range(n):
+            out[k, col] = Ps[n + k, col]
+        xs0 = gs * Ps[0, col] + gc * Ps[1, col]
+        vs0 = gs * Ps[n, col] + gc * Ps[n + 1, col]
+        xr0 = rgc * Ps[1, col]
+        vr0 = rgc * Ps[n + 1, col]
+        f_sun = 0.0
+        f_ring = 0.0
+        hub = 0.0
+        for i in range(N):
+            p = 2 + i
+            xs = xs0 + gp * Ps[p, col]
+            vsm = vs0 + gp * Ps[n + p, col]
+            xr = xr0 + rgp * Ps[p, col]
+            vr = vr0 + rgp * Ps[n + p, col]
+            if comp:
+                u = 2 + N + i
+                xs += gu * Ps[u, col]
+                vsm += gu * Ps[n + u, col]
+                xr += rgu * Ps[u, col]
+                vr += rgu * Ps[n + u, col]
+            fs = Ktv[i] * xs + PS[DA, i] * vsm
+            fr = Ktv[N + i] * xr + PS[DA, N + i] * vr
+            f_sun += fs
+            f_ring += fr
+            qp = -hp * fs - rhp * fr
+            out[n + p, col] = qp
+            hub += w_p * qp
+            if comp:
+                j = 2 * N + i
+                fq = Ktv[j] * Ps[u, col] + PS[DA, j] * Ps[n + u, col]
+                qu = -hu * fs - rhu * fr - fq
+                out[n + u, col] = qu
+                hub += w_u * qu
+        q_sun = -PS[CO, CO_H_S] * f_sun
+        q_car = -PS[CO, CO_H_C] * f_sun - PS[CO, CO_RH_C] * f_ring
+        a_c = (q_car - hub) * PS[CO, CO_INV_SCHUR]
+        for i in range(N):
+            out[n + 2 + i, col] = out[n + 2 + i, col] * inv_p - w_p * a_c
+        if comp:
+            for i in range(N):
+                out[n + 2 + N + i, col] = out[n + 2 + N + i, col] * inv_u - w_u * a_c
+        out[n, col] = q_sun * PS[CO, CO_INV_S]
+        out[n + 1, col] = a_c

@@ -6,7 +6,7 @@ from .common import (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62,
                      A74, A75, A76, BLASH, C2, C3, C4, C5, D1, D3, D4, D5, D6, D7, DIVERGED, E1, E3, E4, E5,
                      E6, E7, FREE, MAX_STEPS, NON_FINITE, STEP_UNDERFLOW, SUCCESS, njit)
 from .elements import _contact, rhs
-from .planetary import rhs_planetary
+from .planetary import rhs_planetary, tangent_columns
 
 LOG_FACOLD_MIN = float(np.log(1e-4))     # the PI controller's floor of the previous error
 
@@ -442,7 +442,11 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
 
     Integrates y' = f(t, y) and Phi' = J(t, y) Phi, Phi(t0) = I, with J = [[0, I], [-Minv Kt, Cd]]
     (``Cd`` = -Minv H diag(c) G, constant).  Returns (trajectory (n_steps + 1, 2n), Phi(t0 + T)).
+    With the planetary form ``PS`` the products J Phi come from :func:`.planetary.tangent_columns`
+    (the model's structure; ``Cd`` unused) instead of dense n x n products.
     """
+    if PS is not None:
+        return _rk4_monodromy_planetary(y0, t0, T, n_steps, PS, PG.shape[0])
     nn = y0.size
     n = nn // 2
     h = T / n_steps
@@ -503,3 +507,47 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
     return traj, Phi
 
 
+
+
+@njit(cache=True)
+def _rk4_monodromy_planetary(y0, t0, T, n_steps, PS, n_groups):
+    """:func:`rk4_monodromy` of the planetary form (same RK4, same stages)."""
+    nn = y0.size
+    n = nn // 2
+    h = T / n_steps
+    traj = np.empty((n_steps + 1, nn))
+    y = y0.copy()
+    Phi = np.eye(nn)
+    work = np.empty(3 * n_groups)
+    Ktv = np.empty(PS.shape[1])
+    ky = np.empty((4, nn))
+    kP = np.empty((4, nn, nn))
+    ys = np.empty(nn)
+    Ps = np.empty((nn, nn))
+    dy = np.empty(nn)
+    traj[0] = y
+    t = t0
+    for step in range(n_steps):
+        for stage in range(4):
+            if stage == 0:
+                tt = t
+                ys[:] = y
+                Ps[:, :] = Phi
+            else:
+                fac = 0.5 if stage < 3 else 1.0
+                tt = t + fac * h
+                for i in range(nn):
+                    ys[i] = y[i] + fac * h * ky[stage - 1, i]
+                    for j in range(nn):
+                        Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
+            rhs_planetary(tt, ys, PS, dy, work, None, None, Ktv)
+            for i in range(nn):
+                ky[stage, i] = dy[i]
+            tangent_columns(PS, Ktv, Ps, kP[stage], n)
+        for i in range(nn):
+            y[i] += h / 6.0 * (ky[0, i] + 2 * ky[1, i] + 2 * ky[2, i] + ky[3, i])
+            for j in range(nn):
+                Phi[i, j] += h / 6.0 * (kP[0, i, j] + 2 * kP[1, i, j] + 2 * kP[2, i, j] + kP[3, i, j])
+        t = t0 + (step + 1) * h
+        traj[step + 1] = y
+    return traj, Phi
