@@ -178,7 +178,6 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
         attribute ``tach_times_s`` (once-per-revolution reference); attributes record the
         sensor settings and the characteristic frequencies (``f_c_hz``, ``f_m_hz``, ...).
     """
-    import scipy.signal
     import xarray as xr
 
     dataset = sim.dataset
@@ -196,6 +195,7 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
         names = ("sun", "ring")
     fs = 1.0 / (t[1] - t[0])
     if sensor.fs is not None and not math.isclose(sensor.fs, fs, rel_tol=1e-9):
+        import scipy.signal                  # only to resample (~10 MB and 0.1 s to import)
         ratio = Fraction(sensor.fs / fs).limit_denominator(1000)
         parts = {k: scipy.signal.resample_poly(v, ratio.numerator, ratio.denominator) for k, v in parts.items()}
         fs = fs * ratio.numerator / ratio.denominator
