@@ -1,21 +1,31 @@
-"""Start-up of the command line: `epicycle preset list` against `python -c "import numpy"`.
+"""Start-up and footprint: the command line, a fresh process's first simulate(), peak memory.
 
     python benchmarks/bench_startup.py [--repeat 5]
 
-Each command runs in a fresh process; the median of ``--repeat`` runs is reported, and the ratio
-(target: at most 2x, issue 12).  Also lists the heavy modules that `--help`, `preset list`,
-`preset show`, `frequencies` and a refused flag load (target: none of scipy.signal, xarray, numba,
-matplotlib, dask).
+Each command runs in a fresh process; the median of ``--repeat`` runs is reported.
+
+* `epicycle preset list` against `python -c "import numpy"` (target: at most 2x, issue 12), and
+  the heavy modules that `--help`, `preset list`, `preset show`, `frequencies` and a refused flag
+  load (target: none of scipy.signal, xarray, numba, matplotlib, dask).
+* A fresh process with numba's cache warm (issue 18): `import epicycle` + the paper's 2 s run
+  (fan2016, 60 mm, 50 %), timed from after the import: the first `simulate()` (target <= 1.0 s),
+  then the first access of its `.dataset` (xarray's import and the Dataset).
+* Peak resident memory (`/usr/bin/time -v`, "Maximum resident set size") of
+  `epicycle simulate --crack-length 60` with and without `--out` (target <= 200 MB with it).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 HEAVY = ("scipy.signal", "xarray", "numba", "matplotlib", "dask", "distributed", "zarr", "netCDF4", "h5py", "pandas")
 COMMANDS = (["--help"], ["preset", "list"], ["preset", "show", "fan2016"], ["frequencies"],
@@ -39,6 +49,29 @@ def loaded_heavy_modules(args):
     return [m for m in line[-1][6:].split(",") if m] if line else ["(could not tell)"]
 
 
+FIRST_SIMULATE = ("import time, warnings\nimport epicycle\nwarnings.simplefilter('ignore')\n"
+                  "cfg = epicycle.load_preset('fan2016').replace({'crack.length_mm': 60.0})\n"
+                  "t0 = time.perf_counter(); sim = epicycle.simulate(cfg); t1 = time.perf_counter()\n"
+                  "ds = sim.dataset; t2 = time.perf_counter()\nprint(t1 - t0, t2 - t1)")
+
+
+def first_simulate(repeat):
+    """Median (first simulate() [s], then first .dataset [s]) over fresh processes (cache warmed first)."""
+    subprocess.run([sys.executable, "-c", FIRST_SIMULATE], capture_output=True, check=True)
+    runs = [tuple(map(float, subprocess.run([sys.executable, "-c", FIRST_SIMULATE], capture_output=True,
+                                            text=True, check=True).stdout.split())) for _ in range(repeat)]
+    return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
+
+
+def peak_rss_mb(argv):
+    """Maximum resident set size [MB] of a command, by /usr/bin/time -v (None without it)."""
+    if not Path("/usr/bin/time").exists():
+        return None
+    out = subprocess.run(["/usr/bin/time", "-v", *argv], capture_output=True, text=True)
+    m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", out.stderr)
+    return int(m.group(1)) / 1024 if m else None
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=5)
@@ -51,7 +84,19 @@ def main():
     heavy = {" ".join(c): loaded_heavy_modules(c) for c in COMMANDS}
     for c, mods in heavy.items():
         print(f"epicycle {c:32s} heavy modules loaded: {', '.join(mods) or 'none'}")
-    print(json.dumps({"numpy_s": numpy_s, "preset_list_s": preset_s, "ratio": preset_s / numpy_s, "heavy": heavy}))
+    first, dataset = first_simulate(args.repeat)
+    print(f"fresh process, warm cache: first simulate() {first:.2f} s (target <= 1.0 s: "
+          f"{'met' if first <= 1.0 else 'NOT met'}), then its first .dataset {dataset:.2f} s (median of {args.repeat})")
+    d = Path(tempfile.mkdtemp())
+    cli = [sys.executable, "-m", "epicycle.cli", "simulate", "--crack-length", "60"]
+    rss = {"without --out": peak_rss_mb(cli), "with --out": peak_rss_mb(cli + ["--out", str(d / "run.nc")])}
+    shutil.rmtree(d)
+    for k, v in rss.items():
+        print(f"peak RSS of epicycle simulate --crack-length 60 {k:14s} {'n/a' if v is None else f'{v:.0f} MB'}")
+    if rss["with --out"] is not None:
+        print(f"(target <= 200 MB with --out: {'met' if rss['with --out'] <= 200 else 'NOT met'})")
+    print(json.dumps({"numpy_s": numpy_s, "preset_list_s": preset_s, "ratio": preset_s / numpy_s, "heavy": heavy,
+                      "first_simulate_s": first, "first_dataset_s": dataset, "peak_rss_mb": rss}))
 
 
 if __name__ == "__main__":

@@ -16,7 +16,8 @@ module                   owns
 ``equations``            model -> flat arrays (G, H, M); readable right-hand side (the kernels' twin)
 ``lateral``              the lateral model's coordinates, meshes, supports, carrier-speed terms (numpy)
 ``lateral_system``       the lateral model assembled: crack, pin errors, the kernels' dense form
-``_kernels``             every ``@njit`` function: right-hand side, DOPRI5, RK4, RK4 monodromy
+``_kernels``             every ``@njit`` function (a package): the generic and the specialised
+                         (planetary) right-hand sides, DOPRI5, RK4, RK4 monodromy
 ``stepping``             readable pure-Python twins of the compiled steppers
 ``solve``                :func:`simulate`: lead time, sampling, periodicity verdict, status
 ``attractors``           do other initial states end on the same steady state? (``solver.attractor_starts``)
