@@ -55,11 +55,11 @@ def _loop_rhs(reps, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC
 
 
 @njit
-def _loop_planetary(reps, y, PS, dy, work, state):
+def _loop_planetary(reps, y, PS, dy, state):
     t = 0.0
     for _ in range(reps):
         t += 1e-7
-        K.rhs_planetary(t, y, PS, dy, work, state)
+        K.rhs_planetary(t, y, PS, dy, state)
     return dy[0]
 
 
@@ -107,14 +107,14 @@ def rhs_costs(system, repeat, reps=300_000):
     dy, work, qdd = np.empty(2 * n), np.empty(3 * p.PG.shape[0]), np.empty(n)
     state = np.full(p.P.shape[0], K.FREE, dtype=np.int64)
     _loop_rhs(10, y, *g, dy, work, qdd, state)
-    _loop_planetary(10, y, p.PS, dy, work, state)
+    _loop_planetary(10, y, p.PS, dy, state)
     best_g = best_s = np.inf
     for _ in range(repeat):
         t = time.perf_counter()
         _loop_rhs(reps, y, *g, dy, work, qdd, state)
         best_g = min(best_g, (time.perf_counter() - t) / reps)
         t = time.perf_counter()
-        _loop_planetary(reps, y, p.PS, dy, work, state)
+        _loop_planetary(reps, y, p.PS, dy, state)
         best_s = min(best_s, (time.perf_counter() - t) / reps)
     return best_g * 1e9, best_s * 1e9
 

@@ -425,7 +425,7 @@ def planetary_form(M, G, H, n_planets, compliant, arrays, PG, group, torque, fco
             return None
     PS = np.zeros((L.N_ROWS, max(m, n, L.N_SCALARS, PG.shape[0])))
     for row, v in ((L.KM, arrays.kmean), (L.KV, arrays.kvar), (L.BL, arrays.blash), (L.DA, arrays.damp),
-                   (L.EA, arrays.eamp), (L.CR, arrays.crack), (L.OF, _offset(arrays)), (L.GR, 3.0 * np.asarray(group))):
+                   (L.EA, arrays.eamp), (L.CR, arrays.crack), (L.OF, _offset(arrays)), (L.GR, np.asarray(group, dtype=float))):
         PS[row, :m] = v
     for row, col in ((L.PKC, 0), (L.PKS, 1), (L.PEC, 2), (L.PES, 3)):
         PS[row, :PG.shape[0]] = PG[:, col]

@@ -84,7 +84,7 @@ def test_planetary_form_equals_the_python_twin(fan, over):
         y = np.concatenate([rng.normal(0, 2e-4, n), rng.normal(0, 2.0, n)])
         t = rng.uniform(0, 0.1)
         dy = np.empty(2 * n)
-        K.rhs_planetary(t, y, p.PS, dy, np.empty(3 * p.PG.shape[0]))
+        K.rhs_planetary(t, y, p.PS, dy)
         b = rhs_python(system, t, y)
         np.testing.assert_allclose(dy, b, rtol=1e-9, atol=1e-9 * np.max(np.abs(b)))
 
@@ -176,7 +176,7 @@ def test_sincos_keeps_its_precision_when_a_fastmath_kernel_compiles_it_first(tmp
             "warnings.simplefilter('ignore')\n"
             "s = System.from_config(epicycle.load_preset('fan2016'), warn=False)\n"
             "p = s.params\n"
-            "K.rhs_planetary(0.1, np.zeros(2 * s.n_dof), p.PS, np.empty(2 * s.n_dof), np.empty(3 * p.PG.shape[0]))\n"
+            "K.rhs_planetary(0.1, np.zeros(2 * s.n_dof), p.PS, np.empty(2 * s.n_dof))\n"
             "x = 111432.30620679539\n"
             "print(abs(K.sincos(x)[0] - math.sin(x)))\n")
     env = dict(__import__("os").environ, NUMBA_CACHE_DIR=str(tmp_path))

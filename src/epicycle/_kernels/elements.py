@@ -88,7 +88,7 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy,
     """
     if PS is not None:       # nested, not "and": numba prunes a dead branch on one "is None" test only
         if Kt is None:
-            rhs_planetary(t, y, PS, dy, work, state, xv)
+            rhs_planetary(t, y, PS, dy, state, xv)
             return
     if DG is not None:       # None (torsional): numba compiles this branch out of that specialisation
         _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv)

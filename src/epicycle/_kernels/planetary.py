@@ -25,7 +25,7 @@ row        content
 ========== ===============================================================================
 KM .. OF   per element j < m: mean stiffness, 2 k_a / pi, half backlash, damping, error
            amplitude, crack amplitude, static offset (as the generic kernel's columns)
-GR         3 x (phase group of element j), as a float
+GR         phase group of element j, as a float
 PKC .. PES per phase group: cos, sin of the stiffness phase, cos, sin of the error phase
 TQ, FC     torque and post-inertia forcing amplitudes (n entries)
 CO         coefficients: CO_G_S.. (sun mesh G on s, c, p, u), CO_H_S.. (its H), CO_RG_C.. (ring
@@ -88,23 +88,20 @@ def sincos(x):
 
 
 @njit(cache=True, inline="always")
-def _phase_groups_packed(s, c, PS, nharm, ngroups, work):
-    """:func:`.elements._phase_groups` on the packed rows: the stiffness series of Eq. (9) and the
-    error phase's sin, cos for every phase group g, into work[3g:3g+3]."""
-    for g in range(ngroups):
-        sk = s * PS[PKC, g] + c * PS[PKS, g]
-        c2 = 1.0 - 2.0 * sk * sk
-        prev = -sk
-        cur = sk
-        series = 0.0
-        for i in range(nharm):
-            series += cur * INV_ODD[i]
-            nxt = 2.0 * c2 * cur - prev
-            prev = cur
-            cur = nxt
-        work[3 * g] = series
-        work[3 * g + 1] = s * PS[PEC, g] + c * PS[PES, g]
-        work[3 * g + 2] = c * PS[PEC, g] - s * PS[PES, g]
+def _group_values(s, c, PS, g, nharm):
+    """Phase group g's stiffness series of Eq. (9) (odd harmonics by the recurrence
+    S_(h+2) = 2 cos(2u) S_h - S_(h-2)) and the sin, cos of its error phase (Eq. 8)."""
+    sk = s * PS[PKC, g] + c * PS[PKS, g]
+    c2 = 1.0 - 2.0 * sk * sk
+    prev = -sk
+    cur = sk
+    series = 0.0
+    for i in range(nharm):
+        series += cur * INV_ODD[i]
+        nxt = 2.0 * c2 * cur - prev
+        prev = cur
+        cur = nxt
+    return series, s * PS[PEC, g] + c * PS[PES, g], c * PS[PEC, g] - s * PS[PES, g]
 
 
 @njit(cache=True, inline="always")
@@ -139,16 +136,16 @@ def _force(j, x, v, PS, ser, es, ec, s, c1, omega, state):
 
 
 @njit(cache=True)
-def rhs_planetary(t, y, PS, dy, work, state=None, xv=None, Kt=None):
-    """dy/dt of the torsional model in planetary form, into ``dy`` (``work``: 3 x n_groups floats);
+def rhs_planetary(t, y, PS, dy, state=None, xv=None, Kt=None):
+    """dy/dt of the torsional model in planetary form, into ``dy``;
     ``state``, ``xv`` and ``Kt`` as in :func:`planetary_body`, which it calls (the steppers inline
     that body into their loops: the call itself costs ~7 ns of ~60)."""
-    planetary_body(t, y, PS, dy, work, state, xv, Kt)
+    planetary_body(t, y, PS, dy, state, xv, Kt)
 
 
 @njit(cache=True, inline="always")
-def planetary_body(t, y, PS, dy, work, state, xv, Kt):
-    """dy/dt of the torsional model in planetary form, into ``dy`` (``work``: 3 x n_groups floats).
+def planetary_body(t, y, PS, dy, state, xv, Kt):
+    """dy/dt of the torsional model in planetary form, into ``dy``.
 
     ``state`` and ``xv`` as in the generic :func:`.elements.rhs` (imposed contact branches;
     deflections and rates out).  With ``Kt`` (a (2m,) array) the tangent stiffness of every
@@ -161,7 +158,7 @@ def planetary_body(t, y, PS, dy, work, state, xv, Kt):
     omega = PS[CO, CO_OMEGA]
     s, c = sincos(omega * t)
     c1 = 1.0 - c
-    _phase_groups_packed(s, c, PS, int(PS[CO, CO_NHARM]), int(PS[CO, CO_NGROUPS]), work)
+    nharm = int(PS[CO, CO_NHARM])
     ys = y[0]
     yc = y[1]
     vs = y[n]
@@ -180,14 +177,15 @@ def planetary_body(t, y, PS, dy, work, state, xv, Kt):
     uniform = PS[CO, CO_UNIFORM] != 0.0
     g_s = int(PS[GR, 0])
     g_r = int(PS[GR, N])
-    ser_s, es_s, ec_s = work[g_s], work[g_s + 1], work[g_s + 2]
-    ser_r, es_r, ec_r = work[g_r], work[g_r + 1], work[g_r + 2]
+    ser_s, es_s, ec_s = _group_values(s, c, PS, g_s, nharm)
+    if g_r == g_s:
+        ser_r, es_r, ec_r = ser_s, es_s, ec_s
+    else:
+        ser_r, es_r, ec_r = _group_values(s, c, PS, g_r, nharm)
     for i in range(N):
-        if not uniform:
-            g_s = int(PS[GR, i])
-            g_r = int(PS[GR, N + i])
-            ser_s, es_s, ec_s = work[g_s], work[g_s + 1], work[g_s + 2]
-            ser_r, es_r, ec_r = work[g_r], work[g_r + 1], work[g_r + 2]
+        if not uniform:          # phased planets: each mesh's own group
+            ser_s, es_s, ec_s = _group_values(s, c, PS, int(PS[GR, i]), nharm)
+            ser_r, es_r, ec_r = _group_values(s, c, PS, int(PS[GR, N + i]), nharm)
         p = 2 + i
         yp = y[p]
         vp = y[n + p]
@@ -219,9 +217,8 @@ def planetary_body(t, y, PS, dy, work, state, xv, Kt):
         hub += w_p * qp
         if m > 2 * N:
             u = 2 + N + i
-            g_q = int(PS[GR, 2 * N + i])
-            xq, vq, fq, kq, stq = _force(2 * N + i, yu, vu, PS, work[g_q], work[g_q + 1], work[g_q + 2], s, c1, omega,
-                                         state)
+            ser_q, es_q, ec_q = _group_values(s, c, PS, int(PS[GR, 2 * N + i]), nharm)
+            xq, vq, fq, kq, stq = _force(2 * N + i, yu, vu, PS, ser_q, es_q, ec_q, s, c1, omega, state)
             if xv is not None:
                 xv[2 * N + i] = xq
                 xv[m + 2 * N + i] = vq

@@ -192,7 +192,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     t = t0
     h = min(h0, t_end - t0)
     if PS is not None:       # the planetary form (a cheap call: few arguments)
-        rhs_planetary(t, y, PS, k1, work, state, xv0)
+        rhs_planetary(t, y, PS, k1, state, xv0)
     else:
         rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
     stats[2] += 1
@@ -223,37 +223,37 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C2 * h, tmp, PS, k2, work, state, None)
+            rhs_planetary(t + C2 * h, tmp, PS, k2, state, None)
         else:
             rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k2, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C3 * h, tmp, PS, k3, work, state, None)
+            rhs_planetary(t + C3 * h, tmp, PS, k3, state, None)
         else:
             rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k3, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C4 * h, tmp, PS, k4, work, state, None)
+            rhs_planetary(t + C4 * h, tmp, PS, k4, state, None)
         else:
             rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k4, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C5 * h, tmp, PS, k5, work, state, None)
+            rhs_planetary(t + C5 * h, tmp, PS, k5, state, None)
         else:
             rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k5, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + h, tmp, PS, k6, work, state, None)
+            rhs_planetary(t + h, tmp, PS, k6, state, None)
         else:
             rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k6, work, qdd, None, state)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + h, ynew, PS, k7, work, state, xv1)
+            rhs_planetary(t + h, ynew, PS, k7, state, xv1)
         else:
             rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k7, work, qdd, None, state, xv1)
         for i in range(nn):
@@ -303,7 +303,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                         state[e] = ns_e[e]
                         stats[3] += 1
                 if PS is not None:       # the planetary form (a cheap call: few arguments)
-                    rhs_planetary(t, y, PS, k1, work, state, xv0)
+                    rhs_planetary(t, y, PS, k1, state, xv0)
                 else:
                     rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
                 stats[2] += 1
@@ -324,7 +324,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                             changed = True
                     if changed:
                         if PS is not None:       # the planetary form (a cheap call: few arguments)
-                            rhs_planetary(t, y, PS, k1, work, state, xv0)
+                            rhs_planetary(t, y, PS, k1, state, xv0)
                         else:
                             rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
                         stats[2] += 1
@@ -370,7 +370,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     stats = np.zeros(3, dtype=np.int64)
     t = t0
     if PS is not None:       # the planetary form (a cheap call: few arguments)
-        rhs_planetary(t, y, PS, f0, work, None, None)
+        rhs_planetary(t, y, PS, f0, None, None)
     else:
         rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, f0, work, qdd)
     stats[2] += 1
@@ -390,25 +390,25 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + 0.5 * hh, tmp, PS, k2, work, None, None)
+            rhs_planetary(t + 0.5 * hh, tmp, PS, k2, None, None)
         else:
             rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k2, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + 0.5 * hh, tmp, PS, k3, work, None, None)
+            rhs_planetary(t + 0.5 * hh, tmp, PS, k3, None, None)
         else:
             rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k3, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + hh, tmp, PS, k4, work, None, None)
+            rhs_planetary(t + hh, tmp, PS, k4, None, None)
         else:
             rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k4, work, qdd)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + hh, ynew, PS, f1, work, None, None)
+            rhs_planetary(t + hh, ynew, PS, f1, None, None)
         else:
             rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, f1, work, qdd)
         stats[2] += 4
@@ -446,7 +446,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
     (the model's structure; ``Cd`` unused) instead of dense n x n products.
     """
     if PS is not None:
-        return _rk4_monodromy_planetary(y0, t0, T, n_steps, PS, PG.shape[0])
+        return _rk4_monodromy_planetary(y0, t0, T, n_steps, PS)
     nn = y0.size
     n = nn // 2
     h = T / n_steps
@@ -510,7 +510,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
 
 
 @njit(cache=True)
-def _rk4_monodromy_planetary(y0, t0, T, n_steps, PS, n_groups):
+def _rk4_monodromy_planetary(y0, t0, T, n_steps, PS):
     """:func:`rk4_monodromy` of the planetary form (same RK4, same stages)."""
     nn = y0.size
     n = nn // 2
@@ -518,7 +518,6 @@ def _rk4_monodromy_planetary(y0, t0, T, n_steps, PS, n_groups):
     traj = np.empty((n_steps + 1, nn))
     y = y0.copy()
     Phi = np.eye(nn)
-    work = np.empty(3 * n_groups)
     Ktv = np.empty(PS.shape[1])
     ky = np.empty((4, nn))
     kP = np.empty((4, nn, nn))
@@ -540,7 +539,7 @@ def _rk4_monodromy_planetary(y0, t0, T, n_steps, PS, n_groups):
                     ys[i] = y[i] + fac * h * ky[stage - 1, i]
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
-            rhs_planetary(tt, ys, PS, dy, work, None, None, Ktv)
+            rhs_planetary(tt, ys, PS, dy, None, None, Ktv)
             for i in range(nn):
                 ky[stage, i] = dy[i]
             tangent_columns(PS, Ktv, Ps, kP[stage], n)
