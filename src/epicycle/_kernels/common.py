@@ -33,3 +33,19 @@ D1, D3, D4 = -12715105075 / 11282082432, 87487479700 / 32700410799, -10690763975
 D5, D6, D7 = 701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29380423
 
 
+
+
+@njit(cache=True, inline="always")
+def stiffness_series(sk, nharm):
+    """sum over the first ``nharm`` odd h of sin(h u) / h, from sk = sin u, by the recurrence
+    S_(h+2) = 2 cos(2u) S_h - S_(h-2) (the square wave of Eq. (9) without a sin per harmonic)."""
+    c2 = 1.0 - 2.0 * sk * sk
+    prev = -sk
+    cur = sk
+    series = 0.0
+    for i in range(nharm):
+        series += cur * INV_ODD[i]
+        nxt = 2.0 * c2 * cur - prev
+        prev = cur
+        cur = nxt
+    return series

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .common import BLASH, CRACK, DAMP, EAMP, FREE, GVAL, HVAL, INV_ODD, KMEAN, KVAR, OFFSET, njit
+from .common import BLASH, CRACK, DAMP, EAMP, FREE, GVAL, HVAL, KMEAN, KVAR, OFFSET, njit, stiffness_series
 from .planetary import rhs_planetary
 
 
@@ -11,17 +11,7 @@ def _phase_groups(s, c, PG, nharm, work):
     """Per phase group g: the stiffness series of Eq. (9) (odd harmonics by the recurrence
     S_(h+2) = 2 cos(2u) S_h - S_(h-2)) and sin, cos of (omega t + phi) for Eq. (8), into work[3g:3g+3]."""
     for g in range(PG.shape[0]):
-        sk = s * PG[g, 0] + c * PG[g, 1]
-        c2 = 1.0 - 2.0 * sk * sk
-        prev = -sk
-        cur = sk
-        series = 0.0
-        for i in range(nharm):
-            series += cur * INV_ODD[i]
-            nxt = 2.0 * c2 * cur - prev
-            prev = cur
-            cur = nxt
-        work[3 * g] = series
+        work[3 * g] = stiffness_series(s * PG[g, 0] + c * PG[g, 1], nharm)
         work[3 * g + 1] = s * PG[g, 2] + c * PG[g, 3]
         work[3 * g + 2] = c * PG[g, 2] - s * PG[g, 3]
 

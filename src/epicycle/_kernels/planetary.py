@@ -42,7 +42,7 @@ import numpy as np
 
 from numba import njit as _plain_njit
 
-from .common import FREE, INV_ODD, njit
+from .common import FREE, INV_ODD, njit, stiffness_series  # noqa: F401 (INV_ODD: its length bounds nharm)
 
 KM, KV, BL, DA, EA, CR, OF, GR, PKC, PKS, PEC, PES, TQ, FC, CO = range(15)
 N_ROWS = 15
@@ -89,19 +89,9 @@ def sincos(x):
 
 @njit(cache=True, inline="always")
 def _group_values(s, c, PS, g, nharm):
-    """Phase group g's stiffness series of Eq. (9) (odd harmonics by the recurrence
-    S_(h+2) = 2 cos(2u) S_h - S_(h-2)) and the sin, cos of its error phase (Eq. 8)."""
-    sk = s * PS[PKC, g] + c * PS[PKS, g]
-    c2 = 1.0 - 2.0 * sk * sk
-    prev = -sk
-    cur = sk
-    series = 0.0
-    for i in range(nharm):
-        series += cur * INV_ODD[i]
-        nxt = 2.0 * c2 * cur - prev
-        prev = cur
-        cur = nxt
-    return series, s * PS[PEC, g] + c * PS[PES, g], c * PS[PEC, g] - s * PS[PES, g]
+    """Phase group g's stiffness series of Eq. (9) and the sin, cos of its error phase (Eq. 8)."""
+    return (stiffness_series(s * PS[PKC, g] + c * PS[PKS, g], nharm),
+            s * PS[PEC, g] + c * PS[PES, g], c * PS[PEC, g] - s * PS[PES, g])
 
 
 @njit(cache=True, inline="always")

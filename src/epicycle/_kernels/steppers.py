@@ -445,8 +445,6 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
     With the planetary form ``PS`` the products J Phi come from :func:`.planetary.tangent_columns`
     (the model's structure; ``Cd`` unused) instead of dense n x n products.
     """
-    if PS is not None:
-        return _rk4_monodromy_planetary(y0, t0, T, n_steps, PS)
     nn = y0.size
     n = nn // 2
     h = T / n_steps
@@ -457,6 +455,7 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
     qdd = np.empty(n)
     Kt = np.empty((n, n))
     A = np.empty((n, n))
+    Ktv = np.empty(PS.shape[1] if PS is not None else 0)
     ky = np.empty((4, nn))
     kP = np.empty((4, nn, nn))
     ys = np.empty(nn)
@@ -477,6 +476,12 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     ys[i] = y[i] + fac * h * ky[stage - 1, i]
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
+            if PS is not None:             # the planetary form: J Ps by the model's structure
+                rhs_planetary(tt, ys, PS, dy, None, None, Ktv)
+                for i in range(nn):
+                    ky[stage, i] = dy[i]
+                tangent_columns(PS, Ktv, Ps, kP[stage], n)
+                continue
             rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd, Kt)
             for i in range(nn):
                 ky[stage, i] = dy[i]
@@ -508,45 +513,3 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
 
 
 
-
-@njit(cache=True)
-def _rk4_monodromy_planetary(y0, t0, T, n_steps, PS):
-    """:func:`rk4_monodromy` of the planetary form (same RK4, same stages)."""
-    nn = y0.size
-    n = nn // 2
-    h = T / n_steps
-    traj = np.empty((n_steps + 1, nn))
-    y = y0.copy()
-    Phi = np.eye(nn)
-    Ktv = np.empty(PS.shape[1])
-    ky = np.empty((4, nn))
-    kP = np.empty((4, nn, nn))
-    ys = np.empty(nn)
-    Ps = np.empty((nn, nn))
-    dy = np.empty(nn)
-    traj[0] = y
-    t = t0
-    for step in range(n_steps):
-        for stage in range(4):
-            if stage == 0:
-                tt = t
-                ys[:] = y
-                Ps[:, :] = Phi
-            else:
-                fac = 0.5 if stage < 3 else 1.0
-                tt = t + fac * h
-                for i in range(nn):
-                    ys[i] = y[i] + fac * h * ky[stage - 1, i]
-                    for j in range(nn):
-                        Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
-            rhs_planetary(tt, ys, PS, dy, None, None, Ktv)
-            for i in range(nn):
-                ky[stage, i] = dy[i]
-            tangent_columns(PS, Ktv, Ps, kP[stage], n)
-        for i in range(nn):
-            y[i] += h / 6.0 * (ky[0, i] + 2 * ky[1, i] + 2 * ky[2, i] + ky[3, i])
-            for j in range(nn):
-                Phi[i, j] += h / 6.0 * (kP[0, i, j] + 2 * kP[1, i, j] + 2 * kP[2, i, j] + kP[3, i, j])
-        t = t0 + (step + 1) * h
-        traj[step + 1] = y
-    return traj, Phi
