@@ -7,7 +7,8 @@ module                       owns
 :mod:`.elements`             the generic right-hand side :func:`rhs` (any model, the reference
                              kernel) and :func:`element_response`
 :mod:`.planetary`            :func:`rhs_planetary`, the torsional model's specialised
-                             right-hand side, and :func:`sincos`
+                             right-hand side, its Jacobian products (``tangent_columns``)
+                             and :func:`sincos`
 :mod:`.steppers`             :func:`dopri5_solve`, :func:`rk4_solve`, :func:`rk4_monodromy`
 ============================ ==================================================================
 
