@@ -381,24 +381,14 @@ def _template(spec: StudySpec):
     return xr.Dataset(data, coords={"case": np.arange(n)}, attrs=attrs)
 
 
-def _write_case(store, detectors, index, out, seconds):
-    import xarray as xr
-
-    from .sweep_store import case_checksum, checksum_width
-    region = {"case": slice(index, index + 1)}
-    vals = {v: np.array([out.get(v, np.nan)], dtype=float) for v in detectors}
+def _case_values(detectors, out, seconds) -> dict:
+    """One detection case's stored values, each in its stored dtype (:class:`~epicycle.sweep_store.CaseWriter`)."""
+    vals = {v: np.float64(out.get(v, np.nan)) for v in detectors}
     per = out.get("periodicity", "unknown")
-    vals["periodicity"] = np.array([PERIODICITY.index(per) if per in PERIODICITY else 0], dtype=np.int8)
-    vals["message"] = np.array([str(out.get("status", ""))[:MESSAGE_LEN].encode()], dtype=f"S{MESSAGE_LEN}")
-    vals["seconds"] = np.array([seconds])
-    width = checksum_width(len(vals))
-    stored = {k: v.reshape(()) for k, v in vals.items()}
-    ds = xr.Dataset({k: (("case",), v) for k, v in vals.items()})
-    ds["checksum"] = (("case",), np.array([case_checksum(stored).encode()], dtype=f"S{width}"))
-    ds.to_zarr(store, region=region, mode="r+", zarr_format=2)
-    ok = out.get("status") == "success" and not out.get("error")
-    xr.Dataset({"done": (("case",), np.array([1 if ok else 2], dtype=np.int8))}).to_zarr(
-        store, region=region, mode="r+", zarr_format=2)
+    vals["periodicity"] = np.int8(PERIODICITY.index(per) if per in PERIODICITY else 0)
+    vals["message"] = np.array(str(out.get("status", ""))[:MESSAGE_LEN].encode(), dtype=f"S{MESSAGE_LEN}")
+    vals["seconds"] = np.float64(seconds)
+    return vals
 
 
 def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False, progress=True):
@@ -406,7 +396,7 @@ def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False
     stored case's checksum and recomputes the damaged ones) on the case runner; returns the store's
     Dataset (:func:`open_study`)."""
     from .runner import run_cases
-    from .sweep_store import StoreLock, clear_damaged_chunks, create_store, open_group, spec_digest, verify
+    from .sweep_store import CaseWriter, StoreLock, clear_damaged_chunks, create_store, open_group, spec_digest, verify
     store = str(store)
     with StoreLock(store):
         if Path(store).exists():
@@ -430,9 +420,12 @@ def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False
         todo = [int(i) for i in np.flatnonzero(flags == 0)]
         cases = [spec.case(i) for i in todo]
 
+        writer = CaseWriter(store)
+
         def commit(outcome):
             out = outcome.value if outcome.ok else {"status": outcome.error, "error": True}
-            _write_case(store, spec.detectors, todo[outcome.index], out, outcome.seconds)
+            writer.commit(todo[outcome.index], _case_values(spec.detectors, out, outcome.seconds),
+                          out.get("status") == "success" and not out.get("error"))
         t0 = time.perf_counter()
         run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="detection study",
                   on_result=commit, initial=spec.n_cases - len(todo), total=spec.n_cases)

@@ -46,7 +46,7 @@ import numpy as np
 import xarray as xr
 
 from .errors import ConfigError
-from .sweep_store import (StoreLock, case_checksum, check_metadata, checksum_width, create_store, open_group,
+from .sweep_store import (CaseWriter, StoreLock, check_metadata, checksum_width, create_store, open_group,
                           spec_digest, verify)
 
 __all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", "OUTPUTS"]
@@ -238,54 +238,23 @@ def _encoding(ds):
                                 for d in ds[v].dims)} for v in ds.data_vars}
 
 
-class _CaseWriter:
-    """Writes finished cases into an open store: each case's values, then its done flag (a separate
-    write: the commit point).  The Zarr group is opened once and every value goes straight into
-    its own chunk (one chunk per case), where an xarray region write per case re-read the store's
-    metadata each time (~40 ms a case, measured: 20 % of a 0.2 s case)."""
-
-    def __init__(self, store, spec):
-        import zarr
-        group = zarr.open_group(str(store), mode="r+", zarr_format=2, use_consolidated=False)
-        self.arrays = {name: group[name] for name in group.array_keys()}     # metadata read once
-        self.spec = spec
-
-    def write(self, index, out, seconds):
-        spec, g = self.spec, self.arrays
-        index = tuple(int(i) for i in index)
-        vals = {v: np.float64(out.get(v, np.nan)) for v in OUTPUTS}     # each in its stored dtype
-        per = out.get("periodicity", "unknown")
-        vals["periodicity"] = np.int8(PERIODICITY.index(per) if per in PERIODICITY else 0)
-        vals["message"] = np.array(str(out.get("status", ""))[:MESSAGE_LEN].encode(), dtype=f"S{MESSAGE_LEN}")
-        vals["seconds"] = np.float64(seconds)
-        for name in spec.random:
-            vals[name] = np.float64(spec.changes(index)[name])
-        if spec.indicators:
-            table = out.get("indicators", {})
-            for name in INDICATORS:
-                vals[f"ind_{name}"] = np.float64(table.get(name, np.nan))
-        if spec.signals:
-            sig = out.get("signal")
-            vals["signal"] = np.full(spec.signal_samples, np.nan) if sig is None else np.asarray(sig, dtype=float)
-        stored = {name: np.asarray(v).reshape(-1) if name == "signal" else np.asarray(v).reshape(())
-                  for name, v in vals.items()}
-        width = checksum_width(len(stored))
-        vals["checksum"] = np.array(case_checksum(stored).encode(), dtype=f"S{width}")
-        self._set_all([(g[name], index, v) for name, v in vals.items()])
-        ok = out.get("status") == "success" and not out.get("error")
-        self._set_all([(g["done"], index, np.int8(1 if ok else 2))])     # after the values: the commit point
-
-    @staticmethod
-    def _set_all(items):
-        """Every (array, index, value) written concurrently in one round trip to zarr's I/O loop
-        (one synchronous assignment each cost ~2.5 ms of thread hand-off, measured)."""
-        import asyncio
-
-        from zarr.core.sync import sync
-
-        async def _all():
-            await asyncio.gather(*(a.async_array.setitem(i, np.asarray(v)) for a, i, v in items))
-        sync(_all())
+def _case_values(spec, index, out, seconds) -> dict:
+    """One sweep case's stored values, each in its stored dtype (:class:`~epicycle.sweep_store.CaseWriter`)."""
+    vals = {v: np.float64(out.get(v, np.nan)) for v in OUTPUTS}
+    per = out.get("periodicity", "unknown")
+    vals["periodicity"] = np.int8(PERIODICITY.index(per) if per in PERIODICITY else 0)
+    vals["message"] = np.array(str(out.get("status", ""))[:MESSAGE_LEN].encode(), dtype=f"S{MESSAGE_LEN}")
+    vals["seconds"] = np.float64(seconds)
+    for name in spec.random:
+        vals[name] = np.float64(spec.changes(index)[name])
+    if spec.indicators:
+        table = out.get("indicators", {})
+        for name in INDICATORS:
+            vals[f"ind_{name}"] = np.float64(table.get(name, np.nan))
+    if spec.signals:
+        sig = out.get("signal")
+        vals["signal"] = np.full(spec.signal_samples, np.nan) if sig is None else np.asarray(sig, dtype=float)
+    return vals
 
 
 def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False, retry_failed=False,
@@ -348,11 +317,13 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
     cases = [FeatureCase(base.data, base.source, spec.changes(idx), base.sensor, spec.revolutions, spec.fs,
                          spec.indicators, n_sig) for idx in todo]
 
-    writer = _CaseWriter(store, spec)
+    writer = CaseWriter(store)
 
     def commit(outcome):
         out = outcome.value if outcome.ok else {"status": outcome.error, "periodicity": "unknown", "error": True}
-        writer.write(todo[outcome.index], out, outcome.seconds)
+        index = tuple(int(i) for i in todo[outcome.index])
+        writer.commit(index, _case_values(spec, index, out, outcome.seconds),
+                      out.get("status") == "success" and not out.get("error"))
 
     t_start = time.perf_counter()
     timings = {}

@@ -29,7 +29,8 @@ import numpy as np
 from .errors import ConfigError
 from .strict_json import dumps
 
-__all__ = ["spec_digest", "create_store", "StoreLock", "case_checksum", "checksum_width", "verify", "CHECKSUM_LEN"]
+__all__ = ["spec_digest", "create_store", "StoreLock", "case_checksum", "checksum_width", "verify", "CHECKSUM_LEN",
+           "CaseWriter"]
 
 CHECKSUM_LEN = 16           # hex characters of the per-case BLAKE2b digest (8 bytes)
 
@@ -175,6 +176,39 @@ def check_metadata(store, names):
             raise ConfigError(f"sweep store {str(store)!r}: the metadata of variable {name!r} is unreadable "
                               f"({type(exc).__name__}); a resume cannot repair it, remove the store to start "
                               "again") from None
+
+
+class CaseWriter:
+    """Commits finished cases into an open store: a case's values with their checksum, then its
+    ``done`` flag (a separate write: the commit point, so that a kill between the two leaves a
+    case that a resume recomputes).  The Zarr group's arrays are opened once, and each write goes
+    to zarr's I/O loop in one round trip; an xarray region write per case re-read the store's
+    metadata each time (~40 ms a case, measured: 20 % of a 0.2 s sweep case)."""
+
+    def __init__(self, store):
+        import zarr
+        group = zarr.open_group(str(store), mode="r+", zarr_format=2, use_consolidated=False)
+        self.arrays = {name: group[name] for name in group.array_keys()}     # metadata read once
+
+    def commit(self, index, values: dict, ok: bool):
+        """Write ``values`` (``{name: value in its stored dtype}``) and their checksum at ``index``,
+        then the done flag (1 if ``ok``, else 2)."""
+        width = checksum_width(len(values))
+        checksum = np.array(case_checksum({k: np.asarray(v) for k, v in values.items()}).encode(), dtype=f"S{width}")
+        self._set_all(index, dict(values, checksum=checksum))
+        self._set_all(index, {"done": np.int8(1 if ok else 2)})
+
+    def _set_all(self, index, values):
+        """Every value written concurrently in one round trip (a synchronous assignment each cost
+        ~2.5 ms of thread hand-off, measured)."""
+        import asyncio
+
+        from zarr.core.sync import sync
+
+        async def _all():
+            await asyncio.gather(*(self.arrays[name].async_array.setitem(index, np.asarray(v))
+                                   for name, v in values.items()))
+        sync(_all())
 
 
 def verify(store, shape, names):

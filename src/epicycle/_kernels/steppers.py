@@ -1,4 +1,11 @@
-"""Compiled steppers: DOPRI5 with event location, RK4, RK4 on the variational equations."""
+"""Compiled steppers: DOPRI5 with event location, RK4, RK4 on the variational equations.
+
+Every right-hand-side call site chooses between the planetary form and the generic kernel with
+its own ``if PS is not None`` (numba prunes the branch not taken in each specialisation).  A
+shared dispatch helper inlined with ``inline="always"`` made the generic run 1.5x slower
+(measured: the inlined helper's twenty array arguments are reference-counted at every call), and
+one compiled without inlining pays the twenty-argument call the planetary form exists to avoid.
+"""
 
 import numpy as np
 
