@@ -118,11 +118,18 @@ def test_two_sweeps_on_one_new_store(ref, tmp_path):
     spec_path = tmp_path / "spec.toml"
     spec_path.write_text(SPEC)
     store = tmp_path / "c.zarr"
+    # the second writer is started first, its imports done, and waits for the first one's lock:
+    # a CLI started only once the lock exists can arrive after so short a sweep has finished
+    waiter = ("import sys, time, pathlib\nimport epicycle.cli, epicycle.sweep\n"
+              "print('ready', flush=True)\n"
+              "lock, deadline = pathlib.Path(sys.argv[1]), time.time() + 60\n"
+              "while not lock.exists() and time.time() < deadline:\n    time.sleep(0.002)\n"
+              "sys.exit(epicycle.cli.main(sys.argv[2:]))\n")
+    b = subprocess.Popen([sys.executable, "-c", waiter, str(tmp_path / "c.zarr.lock"), "sweep", str(spec_path),
+                          "--out", str(store), "--workers", "1", "--no-progress", "--resume"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert b.stdout.readline().strip() == "ready"      # its imports done
     a = _cli(spec_path, store)
-    deadline = time.time() + 60
-    while not (tmp_path / "c.zarr.lock").exists() and time.time() < deadline:
-        time.sleep(0.02)
-    b = _cli(spec_path, store, "--resume")
     out_b, err_b = b.communicate(timeout=120)
     out_a, err_a = a.communicate(timeout=300)
     assert a.returncode == 0, err_a[-2000:]
