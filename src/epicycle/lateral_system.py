@@ -19,7 +19,7 @@ from .equations import ElementResponse, MeshArrays, System, _offset
 from .errors import ConfigError
 from .lateral import LateralParameters, lateral_dof_names, lateral_elements
 
-__all__ = ["LateralSystem", "assemble_lateral"]
+__all__ = ["LateralSystem", "assemble_lateral", "lateral_planetary_form"]
 
 
 @dataclass(frozen=True)
@@ -90,8 +90,11 @@ class LateralSystem(System):
         return np.ascontiguousarray(DG), np.ascontiguousarray(DS), np.ascontiguousarray(DC)
 
     def planetary_form(self, PG, group):
-        """None: the lateral model has no planetary form (its kernel is the dense form)."""
-        return None
+        """The packed array of the lateral model's specialised right-hand side
+        (:mod:`epicycle._kernels.lateral`), or None when this system lacks the structure it relies
+        on (then the generic dense form runs); ``PG`` and ``group`` are the phase groups of
+        :attr:`params` (the meshes come first among its loop elements)."""
+        return lateral_planetary_form(self, PG, group, self.kernel_rows.size)
 
     def element_response(self, t, Y):
         """Deflection, elastic and damping force of every element (meshes by the compiled pass,
@@ -127,6 +130,115 @@ class LateralSystem(System):
     @property
     def support_names(self):
         return self.element_names[self.n_meshes:self.stationary_rows]
+
+
+def lateral_planetary_form(system, PG, group, n_loop):
+    """The packed array ``PS`` of :func:`epicycle._kernels.lateral.rhs_lateral` for ``system``
+    (its layout is that module's docstring), or None unless the system has that form's structure:
+    each planet's two meshes and two bearings on their own coordinates with H = G^T (the bearings
+    linear, without stiffness variation, backlash or error), every other element linear on one
+    rotation or one translation pair, and M diagonal but for the carrier-planet rotational
+    coupling.  ``n_loop``: the loop elements of the generic form (the rates' offset in ``xv``)."""
+    from ._kernels import lateral as L
+    from ._kernels.common import INV_ODD
+    N, n, G, H, a = system.train.n_planets, system.n_dof, system.G, system.H, system.arrays
+    if n != 3 * (N + 3) or int(system.mesh.n_harmonics) > INV_ODD.size:
+        return None
+    ir, tr, tp = 2 + N, 3 + N, 9 + N
+    names = list(system.element_names)
+    try:
+        radial = [names.index(f"planet{i + 1}-bearing-radial") for i in range(N)]
+        tangential = [names.index(f"planet{i + 1}-bearing-tangential") for i in range(N)]
+    except ValueError:
+        return None
+
+    def coefficients(j, cols):
+        rest = np.ones(n, dtype=bool)
+        rest[cols] = False
+        if not np.array_equal(H[:, j], G[j]) or np.any(G[j, rest] != 0):
+            return None
+        return G[j, cols]
+
+    PS = np.zeros((L.N_ROWS, max(n, 2 * N, L.N_SCALARS, PG.shape[0])))
+    co = PS[L.CO]
+    for name, shared, own, rows_of, scalars, cols_of in (
+            ("sun", L.SHARED_SUN, L.OWN_SUN, (L.SX, L.SY), (L.CO_SG_S, L.CO_SG_C, L.CO_SG_P, L.CO_SG_Z, L.CO_SG_E),
+             lambda i, z: (i, [0, 1, 2 + i, tr, tr + 1, z, z + 1])),
+            ("ring", L.SHARED_RING, L.OWN_RING, (L.RX, L.RY), (L.CO_RG_R, L.CO_RG_C, L.CO_RG_P, L.CO_RG_Z, L.CO_RG_E),
+             lambda i, z: (N + i, [ir, 1, 2 + i, tr + 2, tr + 3, z, z + 1])),
+            ("radial", L.SHARED_RADIAL, L.OWN_RADIAL, (L.BRX, L.BRY), (L.CO_BR_Z,),
+             lambda i, z: (radial[i], [tr + 4, tr + 5, z])),
+            ("tangential", L.SHARED_TANGENTIAL, L.OWN_TANGENTIAL, (L.BTX, L.BTY), (L.CO_BT_C, L.CO_BT_E),
+             lambda i, z: (tangential[i], [1, tr + 4, tr + 5, z + 1]))):
+        for i in range(N):
+            g = coefficients(*cols_of(i, tp + 2 * i))
+            if g is None:
+                return None
+            if i == 0:
+                co[list(scalars)] = g[list(shared)]
+            elif not np.array_equal(g[list(shared)], co[list(scalars)]):
+                return None          # the shared coefficients differ between planets
+            PS[list(rows_of), i] = g[list(own)]
+    bearings = np.array(radial + tangential)
+    offset = _offset(a)
+    if np.any(a.kvar[bearings] != 0) or np.any(a.blash[bearings] != 0) or np.any(a.eamp[bearings] != 0):
+        return None
+    for col, v in ((L.BK_KR, a.kmean[radial]), (L.BK_CR, a.damp[radial]), (L.BK_KT, a.kmean[tangential]),
+                   (L.BK_CT, a.damp[tangential]), (L.BK_SR, a.crack[radial]), (L.BK_ST, a.crack[tangential]),
+                   (L.BK_OR, offset[radial]), (L.BK_OT, offset[tangential])):
+        PS[L.BK + col, :N] = v
+    rest = np.setdiff1d(np.arange(2 * N, G.shape[0]), bearings)
+    if np.any(a.kvar[rest] != 0) or np.any(a.blash[rest] != 0) or np.any(a.eamp[rest] != 0) \
+            or np.any(a.crack[rest] != 0) or np.any(offset[rest] != 0):
+        return None
+    K = H[:, rest] @ (a.kmean[rest, None] * G[rest])
+    C = H[:, rest] @ (a.damp[rest, None] * G[rest])
+    allowed = np.zeros((n, n), dtype=bool)
+    allowed[np.arange(tr), np.arange(tr)] = True
+    for p in range(N + 3):
+        allowed[tr + 2 * p:tr + 2 * p + 2, tr + 2 * p:tr + 2 * p + 2] = True
+    if np.any(K[~allowed] != 0) or np.any(C[~allowed] != 0):
+        return None
+    PS[L.KD, :tr], PS[L.CD, :tr] = np.diag(K)[:tr], np.diag(C)[:tr]
+    for p in range(N + 3):
+        b = tr + 2 * p
+        for e, (r, c) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+            PS[L.PK + e, p] = K[b + r, b + c]
+            PS[L.PK + 4 + e, p] = C[b + r, b + c]
+    M = system.M
+    off = M - np.diag(np.diag(M))
+    spokes = np.arange(2, 2 + N)
+    if not np.array_equal(M, M.T) or np.any(np.delete(off[1], spokes) != 0) \
+            or np.count_nonzero(off) != 2 * np.count_nonzero(off[1, spokes]):
+        return None
+    d = np.diag(M)
+    PS[L.INVD, :n] = 1.0 / d
+    PS[L.W, :n] = M[:, 1] / d
+    PS[L.W, 1] = 0.0
+    co[L.CO_KIND], co[L.CO_N], co[L.CO_MLOOP] = L.LATERAL, N, n_loop
+    co[L.CO_OMEGA], co[L.CO_NHARM] = system.omega_m, int(system.mesh.n_harmonics)
+    planets = list(range(2, 2 + N)) + list(range(tp, n))
+    forced = np.any(system.torque[planets] != 0) or np.any(system.inertial_forcing[planets] != 0)
+    co[L.CO_PLANET_LINEAR] = 1.0 if np.any(K[planets] != 0) or np.any(C[planets] != 0) or forced else 0.0
+    meshes = slice(0, 2 * N)
+    if np.any(a.crack[meshes] != 0) or np.any(offset[meshes] != 0):
+        return None                  # the lateral meshes carry no imposed terms but the error
+    for kind, js in (("S", slice(0, N)), ("R", slice(N, 2 * N))):
+        if len(set(a.kmean[js])) != 1 or len(set(a.kvar[js])) != 1:
+            return None              # one stiffness law per mesh kind
+        co[getattr(L, f"CO_KM_{kind}")], co[getattr(L, f"CO_KV_{kind}")] = a.kmean[js][0], a.kvar[js][0]
+    co[L.CO_INV_SCHUR] = 1.0 / (M[1, 1] - np.sum(M[1, spokes] ** 2 / d[spokes]))
+    group = np.asarray(group)
+    co[L.CO_UNIFORM] = 1.0 if (np.all(group[:N] == group[0]) and np.all(group[N:2 * N] == group[N])) else 0.0
+    for row, v in ((L.KM, a.kmean), (L.KV, a.kvar), (L.BL, a.blash), (L.DA, a.damp), (L.EA, a.eamp),
+                   (L.CR, a.crack), (L.OF, offset)):
+        PS[row, :2 * N] = v[:2 * N]
+    PS[L.GR, :2 * N] = group[:2 * N]
+    for row, col in ((L.PKC, 0), (L.PKS, 1), (L.PEC, 2), (L.PES, 3)):
+        PS[row, :PG.shape[0]] = PG[:, col]
+    PS[L.TQ, :n] = system.torque
+    PS[L.FC, :n] = system.inertial_forcing
+    return np.asfortranarray(PS)     # the layout selects the kernel (epicycle._kernels.structured)
 
 
 def assemble_lateral(train, mesh, operating, crack, lat: LateralParameters, config=None, formulation="lagrange"):

@@ -106,7 +106,7 @@ def test_generic_kernel_equals_the_python_twin(fan):
 
 def test_planetary_form_is_refused_without_its_structure(fan):
     """None (the generic kernel runs) for a mass matrix that is not an arrowhead, for planets whose
-    meshes differ, and for the lateral model."""
+    meshes differ, and for the lateral model's matrices."""
     s = _system(fan.replace({"crack.length_mm": 60.0}))
     p = s.params
     group = s.params.gidx[:, -1]
@@ -121,8 +121,9 @@ def test_planetary_form_is_refused_without_its_structure(fan):
     G = s.G.copy()
     G[1, 2 + 1] *= 1.01                            # one sun mesh with another base radius
     assert planetary_form(s.M, G, s.H, *args) is None
-    lat = _system(epicycle.load_preset("fan2016_lateral"))
-    assert lat.params.PS is None
+    lat = _system(epicycle.load_preset("fan2016_lateral"))   # its own form (test_lateral_kernel.py), not this one
+    lat_args = (lat.train.n_planets, False, lat.arrays, p.PG, group, lat.torque, lat.inertial_forcing, lat.omega_m, 3)
+    assert planetary_form(lat.M, lat.G, lat.H, *lat_args) is None
 
 
 def _pair(cfg, method):

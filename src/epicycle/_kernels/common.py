@@ -7,6 +7,9 @@ from numba import njit as _njit
 # No ZeroDivisionError checks in the loops; FMA contraction and reassociation allowed, but not the
 # "no NaN / no inf" assumptions (the solvers must see a NaN to report it).
 _FAST = {"nsz", "arcp", "contract", "reassoc"}
+#: the options of every kernel (also the typed overloads' implementations, which otherwise compile
+#: with numba's defaults: measured 6 ns a call slower on the torsional form)
+JIT_OPTIONS = {"error_model": "numpy", "fastmath": _FAST, "cache": True}
 
 
 def njit(**kw):

@@ -3,7 +3,7 @@
 import numpy as np
 
 from .common import BLASH, CRACK, DAMP, EAMP, FREE, GVAL, HVAL, KMEAN, KVAR, OFFSET, njit, stiffness_series
-from .planetary import rhs_planetary
+from .structured import rhs_structured
 
 
 @njit(cache=True, inline="always")
@@ -73,12 +73,13 @@ def rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy,
     in contact; the damping part H diag(c) G is constant).  ``state`` (int array, one entry per
     element) imposes each element's contact branch (1, 0, -1; FREE: decided by x); ``xv`` (2m
     floats) receives the deflections x and rates v.  Omitted (None) arguments are compiled out
-    (numba prunes the dead branches).  With ``PS`` (the torsional model's planetary form) and no
-    ``Kt`` the specialised :func:`.planetary.rhs_planetary` computes the same dy.
+    (numba prunes the dead branches).  With ``PS`` (the model's planetary form) and no
+    ``Kt`` the specialised :func:`.structured.rhs_structured` (the planetary form of the model,
+    torsional or lateral) computes the same dy.
     """
     if PS is not None:       # nested, not "and": numba prunes a dead branch on one "is None" test only
         if Kt is None:
-            rhs_planetary(t, y, PS, dy, state, xv)
+            rhs_structured(t, y, PS, dy, state, xv)
             return
     if DG is not None:       # None (torsional): numba compiles this branch out of that specialisation
         _rhs_dense(t, y, gidx, P, PG, nharm, omega, DG, DS, DC, dy, work, qdd, Kt, state, xv)

@@ -23,15 +23,17 @@ structure (the generic kernel then runs):
 ========== ===============================================================================
 row        content
 ========== ===============================================================================
+CO         coefficients: CO_KIND (0: this form; the rows CO .. FC are shared with the lateral
+           model's form, :mod:`.lateral`, which has CO_KIND = 1), CO_G_S.. (sun mesh G on s, c,
+           p, u), CO_H_S.. (its H), CO_RG_C.. (ring mesh G on c, p, u), CO_RH_C.. (its H), the
+           arrowhead solve (CO_INV_S, CO_INV_SCHUR, CO_INV_P, CO_W_P, CO_INV_U, CO_W_U) and the
+           scalars omega, n_harmonics, n_groups, N, compliant, uniform (1: one phase group for
+           every sun mesh and one for every ring mesh)
 KM .. OF   per element j < m: mean stiffness, 2 k_a / pi, half backlash, damping, error
            amplitude, crack amplitude, static offset (as the generic kernel's columns)
 GR         phase group of element j, as a float
 PKC .. PES per phase group: cos, sin of the stiffness phase, cos, sin of the error phase
 TQ, FC     torque and post-inertia forcing amplitudes (n entries)
-CO         coefficients: CO_G_S.. (sun mesh G on s, c, p, u), CO_H_S.. (its H), CO_RG_C.. (ring
-           mesh G on c, p, u), CO_RH_C.. (its H), the arrowhead solve (CO_INV_S, CO_INV_SCHUR,
-           CO_INV_P, CO_W_P, CO_INV_U, CO_W_U) and the scalars omega, n_harmonics, n_groups, N,
-           compliant, uniform (1: one phase group for every sun mesh and one for every ring mesh)
 ========== ===============================================================================
 """
 
@@ -44,13 +46,14 @@ from numba import njit as _plain_njit
 
 from .common import FREE, INV_ODD, njit, stiffness_series  # noqa: F401 (INV_ODD: its length bounds nharm)
 
-KM, KV, BL, DA, EA, CR, OF, GR, PKC, PKS, PEC, PES, TQ, FC, CO = range(15)
+CO, KM, KV, BL, DA, EA, CR, OF, GR, PKC, PKS, PEC, PES, TQ, FC = range(15)
 N_ROWS = 15
-(CO_G_S, CO_G_C, CO_G_P, CO_G_U, CO_H_S, CO_H_C, CO_H_P, CO_H_U,
+PLANETARY = 0.0     # PS[CO, CO_KIND] of this form (the lateral model's form: .lateral.LATERAL)
+(CO_KIND, CO_G_S, CO_G_C, CO_G_P, CO_G_U, CO_H_S, CO_H_C, CO_H_P, CO_H_U,
  CO_RG_C, CO_RG_P, CO_RG_U, CO_RH_C, CO_RH_P, CO_RH_U,
  CO_INV_S, CO_INV_SCHUR, CO_INV_P, CO_W_P, CO_INV_U, CO_W_U,
- CO_OMEGA, CO_NHARM, CO_NGROUPS, CO_N, CO_COMPLIANT, CO_UNIFORM) = range(26)
-N_SCALARS = 26
+ CO_OMEGA, CO_NHARM, CO_NGROUPS, CO_N, CO_COMPLIANT, CO_UNIFORM) = range(27)
+N_SCALARS = 27
 
 # sin, cos of k pi / 32 and the two-part pi / 32 (Cody & Waite 1980: the high part has 27
 # significant bits, so k * hi is exact for |k| < 2^26)

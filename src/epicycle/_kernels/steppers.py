@@ -13,7 +13,7 @@ from .common import (A21, A31, A32, A41, A42, A43, A51, A52, A53, A54, A61, A62,
                      A74, A75, A76, BLASH, C2, C3, C4, C5, D1, D3, D4, D5, D6, D7, DIVERGED, E1, E3, E4, E5,
                      E6, E7, FREE, MAX_STEPS, NON_FINITE, STEP_UNDERFLOW, SUCCESS, njit)
 from .elements import _contact, rhs
-from .planetary import rhs_planetary, tangent_columns
+from .structured import rhs_structured, tangent_structured
 
 LOG_FACOLD_MIN = float(np.log(1e-4))     # the PI controller's floor of the previous error
 
@@ -199,7 +199,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
     t = t0
     h = min(h0, t_end - t0)
     if PS is not None:       # the planetary form (a cheap call: few arguments)
-        rhs_planetary(t, y, PS, k1, state, xv0)
+        rhs_structured(t, y, PS, k1, state, xv0)
     else:
         rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
     stats[2] += 1
@@ -230,37 +230,37 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
         for i in range(nn):
             tmp[i] = y[i] + h * A21 * k1[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C2 * h, tmp, PS, k2, state, None)
+            rhs_structured(t + C2 * h, tmp, PS, k2, state, None)
         else:
             rhs(t + C2 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k2, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C3 * h, tmp, PS, k3, state, None)
+            rhs_structured(t + C3 * h, tmp, PS, k3, state, None)
         else:
             rhs(t + C3 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k3, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C4 * h, tmp, PS, k4, state, None)
+            rhs_structured(t + C4 * h, tmp, PS, k4, state, None)
         else:
             rhs(t + C4 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k4, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + C5 * h, tmp, PS, k5, state, None)
+            rhs_structured(t + C5 * h, tmp, PS, k5, state, None)
         else:
             rhs(t + C5 * h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k5, work, qdd, None, state)
         for i in range(nn):
             tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + h, tmp, PS, k6, state, None)
+            rhs_structured(t + h, tmp, PS, k6, state, None)
         else:
             rhs(t + h, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k6, work, qdd, None, state)
         for i in range(nn):
             ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + h, ynew, PS, k7, state, xv1)
+            rhs_structured(t + h, ynew, PS, k7, state, xv1)
         else:
             rhs(t + h, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k7, work, qdd, None, state, xv1)
         for i in range(nn):
@@ -310,7 +310,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                         state[e] = ns_e[e]
                         stats[3] += 1
                 if PS is not None:       # the planetary form (a cheap call: few arguments)
-                    rhs_planetary(t, y, PS, k1, state, xv0)
+                    rhs_structured(t, y, PS, k1, state, xv0)
                 else:
                     rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
                 stats[2] += 1
@@ -331,7 +331,7 @@ def dopri5_solve(y0, t0, t_end, t_out, rtol, atol, h0, h_max, max_steps, max_dev
                             changed = True
                     if changed:
                         if PS is not None:       # the planetary form (a cheap call: few arguments)
-                            rhs_planetary(t, y, PS, k1, state, xv0)
+                            rhs_structured(t, y, PS, k1, state, xv0)
                         else:
                             rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k1, work, qdd, None, state, xv0)
                         stats[2] += 1
@@ -377,7 +377,7 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
     stats = np.zeros(3, dtype=np.int64)
     t = t0
     if PS is not None:       # the planetary form (a cheap call: few arguments)
-        rhs_planetary(t, y, PS, f0, None, None)
+        rhs_structured(t, y, PS, f0, None, None)
     else:
         rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, f0, work, qdd)
     stats[2] += 1
@@ -397,25 +397,25 @@ def rk4_solve(y0, t0, t_end, t_out, h, max_steps, max_dev,
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * f0[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + 0.5 * hh, tmp, PS, k2, None, None)
+            rhs_structured(t + 0.5 * hh, tmp, PS, k2, None, None)
         else:
             rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k2, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + 0.5 * hh * k2[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + 0.5 * hh, tmp, PS, k3, None, None)
+            rhs_structured(t + 0.5 * hh, tmp, PS, k3, None, None)
         else:
             rhs(t + 0.5 * hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k3, work, qdd)
         for i in range(nn):
             tmp[i] = y[i] + hh * k3[i]
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + hh, tmp, PS, k4, None, None)
+            rhs_structured(t + hh, tmp, PS, k4, None, None)
         else:
             rhs(t + hh, tmp, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, k4, work, qdd)
         for i in range(nn):
             ynew[i] = y[i] + hh / 6.0 * (f0[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if PS is not None:       # the planetary form (a cheap call: few arguments)
-            rhs_planetary(t + hh, ynew, PS, f1, None, None)
+            rhs_structured(t + hh, ynew, PS, f1, None, None)
         else:
             rhs(t + hh, ynew, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, f1, work, qdd)
         stats[2] += 4
@@ -484,10 +484,10 @@ def rk4_monodromy(y0, t0, T, n_steps, Cd, gidx, P, PG, Minv, torque, fcos, nharm
                     for j in range(nn):
                         Ps[i, j] = Phi[i, j] + fac * h * kP[stage - 1, i, j]
             if PS is not None:             # the planetary form: J Ps by the model's structure
-                rhs_planetary(tt, ys, PS, dy, None, None, Ktv)
+                rhs_structured(tt, ys, PS, dy, None, None, Ktv)
                 for i in range(nn):
                     ky[stage, i] = dy[i]
-                tangent_columns(PS, Ktv, Ps, kP[stage], n)
+                tangent_structured(PS, Ktv, Ps, kP[stage], n)
                 continue
             rhs(tt, ys, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd, Kt)
             for i in range(nn):
