@@ -162,7 +162,7 @@ def _cmd_simulate(args, cfg=None):
                 shift_law_source=cfg.crack.law.source, input_torque_Nm=cfg.operating.input_torque,
                 sun_speed_rpm=cfg.operating.sun_speed_rpm, formulation=cfg.formulation,
                 f_c_hz=fr.f_c, f_m_hz=fr.f_m, periodicity_message=sim.periodicity.message,
-                initial_state=sim.dataset.attrs.get("initial_state", ""),
+                initial_state=sim.arrays.attrs.get("initial_state", ""),
                 references=[r.to_dict() for r in sim.references])
     lines = [
         f"{cfg.name}: crack {cfg.crack.length_mm:g} mm on post {cfg.crack.post} ({cfg.crack.severity}), "
@@ -170,7 +170,7 @@ def _cmd_simulate(args, cfg=None):
         f"solver: {sim.status.message}",
         *([f"crack: {cfg.crack.model}, shift law: {cfg.crack.law.source}"]
           if cfg.crack.law.source != "Fan et al. 2016, Eq. (14)" else []),
-        f"initial state: {sim.dataset.attrs.get('initial_state', '')}",
+        f"initial state: {sim.arrays.attrs.get('initial_state', '')}",
         f"periodicity: {sim.periodicity.message}",
         f"f_c = {fr.f_c:.3f} Hz, f_m = {fr.f_m:.2f} Hz",
     ]

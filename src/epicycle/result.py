@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError, SignalError
+from .result_arrays import ResultArrays, arrays_from_dataset, arrays_to_dataset, normalised, write_netcdf_arrays
 from .strict_json import dumps
 
 __all__ = ["SolverStatus", "Periodicity", "Simulation", "load_result", "build_dataset"]
@@ -52,31 +53,36 @@ def _version():
 def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=(), attrs=None):
     """The :class:`Simulation` of sampled states ``Y`` (T, 2n) at times ``t`` of ``system``.
 
-    Its Dataset (:func:`result_dataset`: the element responses in one compiled pass, then
-    xarray) is built when it is first asked for, so that a run whose caller reads only the status,
-    or passes the result on, neither builds it nor imports xarray; ``attrs`` go into it.
+    Its variables (:func:`result_arrays`: the element responses in one compiled pass) are computed
+    when first asked for, its xarray Dataset only when ``.dataset`` is, so that a run whose caller
+    reads only the status, or passes the result on, computes neither, and one whose caller writes
+    it (``to_netcdf``) or sums it up never imports xarray; ``attrs`` go into it.
     """
     from .references import references_for
-    builder = _DatasetBuilder(system, t, Y, lead, dict(attrs or {}))
+    builder = _ArraysBuilder(system, t, Y, lead, dict(attrs or {}))
     return Simulation(None, system.config, status, per, freqs, tuple(system.warnings) + tuple(extra_warnings),
                       references_for(system), dataset_builder=builder)
 
 
-class _DatasetBuilder:
-    """The arguments of :func:`result_dataset`, kept until the Dataset is first asked for."""
+class _ArraysBuilder:
+    """The arguments of :func:`result_arrays`, kept until the variables are first asked for."""
 
     def __init__(self, system, t, Y, lead, attrs):
         self.args = (system, t, Y, lead, attrs)
 
     def __call__(self):
-        return result_dataset(*self.args)
+        return result_arrays(*self.args)
 
 
 def result_dataset(system, t, Y, lead, attrs=None):
     """The xarray Dataset of sampled states ``Y`` (T, 2n) at times ``t`` of ``system`` (the
     variables of :class:`Simulation`), ``attrs`` added to its attributes."""
-    import xarray as xr
+    return arrays_to_dataset(result_arrays(system, t, Y, lead, attrs))
 
+
+def result_arrays(system, t, Y, lead, attrs=None) -> ResultArrays:
+    """The variables of :class:`Simulation` (numpy arrays, :class:`~epicycle.result_arrays.ResultArrays`)
+    of sampled states ``Y`` (T, 2n) at times ``t`` of ``system``, ``attrs`` added to its attributes."""
     from .mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES
 
     n = system.n_dof
@@ -110,31 +116,7 @@ def result_dataset(system, t, Y, lead, attrs=None):
                 "lead_time_s": float(lead), "model_type": system.family, **(attrs or {})}
     if system.family == "lateral":
         _lateral_variables(system, t, q, qdot, F, data, coords)
-    return xr.Dataset(_variables(data), coords=_coordinates(coords), attrs=ds_attrs)
-
-
-def _variables(entries):
-    """``{name: (dims, values[, attrs])}`` (values: arrays or lists) as xarray Variables built on
-    xarray's fast path: the arrays are taken as they are, which also spares the first Dataset of a
-    process xarray's probe for dask arrays (importing dask.array: ~0.2 s, measured)."""
-    import xarray as xr
-    out = {}
-    for name, entry in entries.items():
-        if not isinstance(entry, tuple):
-            entry = (name, entry)
-        dims, values, attrs = (entry + ({},))[:3]
-        out[name] = xr.Variable(dims, np.asarray(values), attrs, fastpath=True)
-    return out
-
-
-def _coordinates(entries):
-    """Dimension coordinates with their pandas indexes built here (xarray's default index path
-    asks whether the values are a dask collection, which imports dask: ~0.1 s, measured)."""
-    import pandas as pd
-    import xarray as xr
-    variables = _variables(entries)
-    indexes = {name: xr.indexes.PandasIndex(pd.Index(var.values), name) for name, var in variables.items()}
-    return xr.Coordinates(variables, indexes=indexes)
+    return ResultArrays(normalised(data), normalised(coords), ds_attrs)
 
 
 def _lateral_variables(system, t, q, qdot, F, data, coords):
@@ -178,6 +160,7 @@ class Simulation:
             raise ValueError("Simulation: give a dataset or a dataset_builder")
         self._dataset = dataset
         self._builder = dataset_builder
+        self._arrays = None
         self.config = config
         self.status = status
         self.periodicity = periodicity
@@ -186,16 +169,28 @@ class Simulation:
         self.references = tuple(references)
 
     @property
+    def arrays(self) -> ResultArrays:
+        """The run's variables as numpy arrays (:class:`~epicycle.result_arrays.ResultArrays`;
+        computed on first access, then kept; a loaded result's from its Dataset)."""
+        if self._arrays is None:
+            if self._builder is not None:
+                self._arrays = self._builder()
+                self._builder = None
+            else:
+                self._arrays = arrays_from_dataset(self._dataset)
+        return self._arrays
+
+    @property
     def dataset(self):
-        """The xarray Dataset of the run (built on first access, then kept)."""
+        """The xarray Dataset of the run (built on first access from :attr:`arrays`, then kept;
+        the two share their arrays)."""
         if self._dataset is None:
-            self._dataset = self._builder()
-            self._builder = None
+            self._dataset = arrays_to_dataset(self.arrays)
         return self._dataset
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_dataset"], state["_builder"] = self.dataset, None     # pickles carry the Dataset
+        state["_dataset"], state["_builder"], state["_arrays"] = self.dataset, None, None   # pickles carry the Dataset
         return state
 
     def __repr__(self):
@@ -208,20 +203,22 @@ class Simulation:
 
     def summary(self) -> dict:
         """Key numbers of the run (mean and peak-to-peak mesh forces per planet, contact, status)."""
-        ds = self.dataset
+        a = self.arrays
+        samples = int(a.sizes.get("time", 0))
         out = {"status": self.status.code, "message": self.status.message, "periodicity": self.periodicity.verdict,
-               "samples": int(ds.sizes.get("time", 0)), "warnings": list(self.warnings),
+               "samples": samples, "warnings": list(self.warnings),
                "references": [r.key for r in self.references]}
         if self.periodicity.attractors is not None:
             out["attractors"] = dict(self.periodicity.attractors.__dict__)
-        if ds.sizes.get("time", 0):
+        if samples:
             for v in ("F_sp", "F_rp"):
-                out[f"{v}_mean_N"] = [float(a) for a in ds[v].mean("time").values]
-                out[f"{v}_p2p_N"] = [float(a) for a in (ds[v].max("time") - ds[v].min("time")).values]
+                F = a.values(v)
+                out[f"{v}_mean_N"] = [float(x) for x in F.mean(axis=0)]
+                out[f"{v}_p2p_N"] = [float(x) for x in F.max(axis=0) - F.min(axis=0)]
             for name in ("sp", "rp"):
-                c = ds[f"contact_{name}"]
-                out[f"separated_fraction_{name}"] = [float(a) for a in (c == 0).mean("time").values]
-                out[f"back_flank_fraction_{name}"] = [float(a) for a in (c == -1).mean("time").values]
+                c = a.values(f"contact_{name}")
+                out[f"separated_fraction_{name}"] = [float(x) for x in (c == 0).mean(axis=0)]
+                out[f"back_flank_fraction_{name}"] = [float(x) for x in (c == -1).mean(axis=0)]
         return out
 
     def plot(self, planet: int | None = None, ax=None, **kwargs):
@@ -251,25 +248,29 @@ class Simulation:
         ``sensor_motion``, ``sensor_path``, ``sensor_total`` in m/s^2; same time axis)
         with ``sensor_*`` attributes, so that ``epicycle diagnose`` can read the file.
         """
+        from .sensor import sensor_arrays
         path = Path(path)
-        ds = self.dataset.copy()
+        # a Dataset already built may have been changed by the caller: the file holds what it holds
+        arrays = self.arrays if self._dataset is None else arrays_from_dataset(self._dataset)
+        data, attrs = dict(arrays.data), dict(arrays.attrs)
         refs = self.references
         if sensor is not None:
             from .references import cite
             refs = refs + tuple(r for r in cite("mcfadden-smith1985", "inalpolat-kahraman2009") if r not in refs)
-        ds.attrs.update(self._attrs(refs))
+        attrs.update(self._attrs(refs))
         if sensor is not None:
-            sig = self.sensor(sensor)
-            if sig.sizes["time"] != ds.sizes["time"]:
+            sig = sensor_arrays(self, sensor)
+            t = arrays.values("time")
+            if sig.sizes["time"] != t.size:
                 raise ConfigError(f"sensor.fs_hz = {sensor.fs:g} Hz differs from solver.fs_hz = "
-                                  f"{1 / float(ds.time[1] - ds.time[0]):g} Hz: a netCDF result holds one time axis "
+                                  f"{1 / float(t[1] - t[0]):g} Hz: a netCDF result holds one time axis "
                                   "(set sensor.fs_hz equal to solver.fs_hz, or leave it unset)")
             for name in (*sig.attrs["side_channels"], "total"):
-                ds[f"sensor_{name}"] = ("time", sig[name].values, sig[name].attrs)
+                data[f"sensor_{name}"] = sig.data[name]
             for k, v in sig.attrs.items():
                 is_text_list = isinstance(v, (list, tuple)) and all(isinstance(a, str) for a in v)
-                ds.attrs[f"sensor_{k}"] = ", ".join(v) if is_text_list else v
-        write_netcdf(ds, path)
+                attrs[f"sensor_{k}"] = ", ".join(v) if is_text_list else v
+        write_netcdf_arrays(ResultArrays(data, arrays.coords, attrs), path)
         return path
 
     def _attrs(self, references) -> dict:
@@ -292,20 +293,6 @@ class Simulation:
             "warnings": "\n".join(self.warnings),
             "references": "\n".join(r.line() for r in references),
         }
-
-
-def write_netcdf(ds, path):
-    """``ds.to_netcdf(path)`` (netCDF4 format) without its probe of a running dask scheduler: the
-    store is opened with netCDF4's own lock, as ``to_netcdf`` does when no dask scheduler runs,
-    so that writing a result does not import dask.distributed (~15 MB, measured; the files are
-    identical)."""
-    from xarray.backends import NetCDF4DataStore
-    from xarray.backends.netCDF4_ import NETCDF4_PYTHON_LOCK
-    store = NetCDF4DataStore.open(str(path), mode="w", lock=NETCDF4_PYTHON_LOCK)
-    try:
-        ds.dump_to_store(store)
-    finally:
-        store.close()
 
 
 def load_result(path) -> Simulation:

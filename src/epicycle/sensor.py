@@ -148,13 +148,13 @@ def accelerometer_channels(sim, sensor: Sensor, w) -> dict:
 
     ``w`` (T, N): the window weights at the result's samples.
     """
-    ds = sim.dataset
-    if "a_ring" not in ds:
+    arrays = sim.arrays
+    if "a_ring" not in arrays:
         raise ConfigError("sensor.kind = 'accelerometer': the result has no ring acceleration (needs model.type = "
                           "'lateral')")
-    a = ds.a_ring.values
+    a = arrays.values("a_ring")
     motion = a[:, 0] * math.cos(sensor.angle) + a[:, 1] * math.sin(sensor.angle)
-    path = np.sum(w * ds.F_rp.values, axis=1) / path_mass(sim.config, sensor)
+    path = np.sum(w * arrays.values("F_rp"), axis=1) / path_mass(sim.config, sensor)
     return {"motion": motion, "path": path}
 
 
@@ -178,12 +178,19 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
         attribute ``tach_times_s`` (once-per-revolution reference); attributes record the
         sensor settings and the characteristic frequencies (``f_c_hz``, ``f_m_hz``, ...).
     """
-    import xarray as xr
+    from .result_arrays import arrays_to_dataset
+    return SensorSignals(arrays_to_dataset(sensor_arrays(sim, sensor)))
 
-    dataset = sim.dataset
+
+def sensor_arrays(sim, sensor: Sensor = Sensor()):
+    """The channels of :func:`sensor_signals` as :class:`~epicycle.result_arrays.ResultArrays`
+    (numpy only: what a netCDF result stores, without xarray)."""
+    from .result_arrays import ResultArrays, normalised
+    arrays = sim.arrays
     fr = sim.frequencies.to_dict()
-    N = dataset.sizes["planet"]
-    t = dataset.time.values
+    planet = arrays.values("planet")
+    N = planet.size
+    t = arrays.values("time")
     if t.size < 2:
         raise ConfigError("sensor: the simulation has fewer than 2 samples")
     w = sensor.weights(_wrap(planet_angles(t, fr["f_c"], N) - sensor.angle), N)
@@ -191,7 +198,7 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
         parts, unit = accelerometer_channels(sim, sensor, w), "m/s^2"
         names = ("motion", "path")
     else:
-        parts, unit = {"sun": np.sum(w * dataset.F_sp.values, axis=1), "ring": np.sum(w * dataset.F_rp.values, axis=1)}, "N"
+        parts, unit = {"sun": np.sum(w * arrays.values("F_sp"), axis=1), "ring": np.sum(w * arrays.values("F_rp"), axis=1)}, "N"
         names = ("sun", "ring")
     fs = 1.0 / (t[1] - t[0])
     if sensor.fs is not None and not math.isclose(sensor.fs, fs, rel_tol=1e-9):
@@ -230,8 +237,7 @@ def sensor_signals(sim, sensor: Sensor = Sensor()) -> "SensorSignals":
             "total": " + ".join(summed)}
     data = {k: ("time", v, {"units": unit, "long_name": long[k]}) for k, v in channels.items()}
     data["weight"] = (("time", "planet"), w, {"long_name": "transmission-path weight"})
-    return SensorSignals(xr.Dataset(data, coords={"time": ("time", t, {"units": "s"}), "planet": dataset.planet.values},
-                                    attrs=attrs))
+    return ResultArrays(normalised(data), normalised({"time": ("time", t, {"units": "s"}), "planet": planet}), attrs)
 
 
 class SensorSignals:
