@@ -123,8 +123,9 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
     method.warm_up(system)            # compile (or load from numba's cache) outside the timing
     raw = method.integrate(system, y0, t0 + lead + options.duration, t_all, t0=t0,
                            max_steps=options.max_steps, divergence_limit=options.divergence_limit)
-    Ys, Yp = raw.y[is_sample], raw.y[sec_at]
     status = solver_status(raw, system, options.max_steps, options.divergence_limit, method.events)
+    Ys, Yp = raw.y[is_sample], raw.y[sec_at]
+    del raw                           # the merged samples: freed before the result's arrays are made
     n = system.n_dof
     ok_s = np.all(np.isfinite(Ys), axis=1)
     ok_p = np.all(np.isfinite(Yp), axis=1)
