@@ -7,8 +7,10 @@ Both runs: the paper's case (60 mm crack on post 1, imposed shift, 50 % torque, 
 output; the torsional fan2016 preset with its defaults, and fan2016_lateral, its train in the
 lateral model with the ASSUMED supports).  Prints the wall time of ``simulate()`` (best of
 --repeat, the two models interleaved), steps, right-hand-side calls, the time per call, the
-right-hand side alone per call (a compiled loop over one random state), and the ratios lateral /
-torsional.  Issue 14's target: the lateral run at most 3x the torsional one (not met: RESULTS.md).
+right-hand side alone per call (a compiled loop over one random state, through the steppers'
+entry point ``_kernels.structured.rhs_structured``: each model's specialised kernel), the ratios
+lateral / torsional, and the verdict on issue 14's target (the lateral run at most 3x the
+torsional one).
 """
 
 from __future__ import annotations
@@ -21,29 +23,30 @@ import numpy as np
 from numba import njit
 
 import epicycle
-from epicycle import _kernels as K
+from epicycle._kernels.structured import rhs_structured
 from epicycle.equations import System
 
 
 @njit
-def _rhs_loop(reps, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd):
+def _rhs_loop(reps, y, PS, dy):
     t = 0.0
     for _ in range(reps):
         t += 1e-7
-        K.rhs(t, y, gidx, P, PG, Minv, torque, fcos, nharm, omega, DG, DS, DC, PS, dy, work, qdd)
+        rhs_structured(t, y, PS, dy, None, None, None)
     return dy[0]
 
 
-def rhs_ns(system, reps=200_000):
-    p = system.params
-    n = system.n_dof
-    y = np.random.default_rng(0).normal(0.0, 1e-6, 2 * n)
-    dy, work, qdd = np.empty(2 * n), np.empty(3 * p.PG.shape[0]), np.empty(n)
-    _rhs_loop(10, y, *p, dy, work, qdd)
+def rhs_ns(system, reps=20_000, rounds=40):
+    """Best time per call [ns] over ``rounds`` loops of ``reps`` calls (short loops, the minimum:
+    robust to the machine's slow phases)."""
+    PS = system.params.PS
+    y = np.random.default_rng(0).normal(0.0, 1e-6, 2 * system.n_dof)
+    dy = np.empty(2 * system.n_dof)
+    _rhs_loop(10, y, PS, dy)
     best = np.inf
-    for _ in range(3):
+    for _ in range(rounds):
         t = time.perf_counter()
-        _rhs_loop(reps, y, *p, dy, work, qdd)
+        _rhs_loop(reps, y, PS, dy)
         best = min(best, (time.perf_counter() - t) / reps)
     return best * 1e9
 
@@ -85,6 +88,8 @@ def main(argv=None):
         print(f"{label:18s}{fmt(t[k])}{fmt(lat[k])}{ratios[k]:9.2f}")
     print(f"{'DOFs':18s}{t['dofs']:14d}{lat['dofs']:14d}")
     print(f"{'periodicity':18s}{t['periodicity']:>14s}{lat['periodicity']:>14s}")
+    r = ratios["simulate_s"]
+    print(f"issue 14's target (lateral run <= 3x the torsional one): {'met' if r <= 3.0 else 'NOT met'} ({r:.2f}x)")
 
 
 if __name__ == "__main__":

@@ -15,13 +15,14 @@ module                   owns
 ``options``              solver methods (:class:`Dopri5`, :class:`RK4`) and :class:`SolverOptions`
 ``equations``            model -> flat arrays (G, H, M); readable right-hand side (the kernels' twin)
 ``lateral``              the lateral model's coordinates, meshes, supports, carrier-speed terms (numpy)
-``lateral_system``       the lateral model assembled: crack, pin errors, the kernels' dense form
+``lateral_system``       the lateral model assembled: crack, pin errors, the kernels' dense and planetary forms
 ``_kernels``             every ``@njit`` function (a package): the generic and the specialised
-                         (planetary) right-hand sides, DOPRI5, RK4, RK4 monodromy
+                         (planetary: torsional, lateral) right-hand sides, DOPRI5, RK4, RK4 monodromy
 ``stepping``             readable pure-Python twins of the compiled steppers
 ``solve``                :func:`simulate`: lead time, sampling, periodicity verdict, status
 ``attractors``           do other initial states end on the same steady state? (``solver.attractor_starts``)
-``result``               :class:`Simulation` (xarray Dataset + status), netCDF I/O
+``result``               :class:`Simulation` (variables, xarray Dataset on demand, status), netCDF I/O
+``result_arrays``        a result's variables as numpy arrays; the netCDF writer without xarray
 ``modal``                natural frequencies and mode shapes of the mean linear system (lateral: Lin-Parker classes)
 ``sensor``               the virtual ring sensor (transmission-path windows, noise, tach); the housing accelerometer
 ``features``             the N f_c crack feature and its curves over crack length and torque

@@ -9,6 +9,11 @@ module                       owns
 :mod:`.planetary`            :func:`rhs_planetary`, the torsional model's specialised
                              right-hand side, its Jacobian products (``tangent_columns``)
                              and :func:`sincos`
+:mod:`.lateral`              :func:`.lateral.rhs_lateral`, the lateral model's specialised
+                             right-hand side and its Jacobian products
+:mod:`.structured`           :func:`.structured.rhs_structured` and ``tangent_structured``:
+                             the one entry point of the steppers, which compiles the model's
+                             body by the packed array's layout (C: torsional, F: lateral)
 :mod:`.steppers`             :func:`dopri5_solve`, :func:`rk4_solve`, :func:`rk4_monodromy`
 ============================ ==================================================================
 
@@ -34,8 +39,9 @@ DG         (m, n)  dense model form (the lateral model; None for the torsional m
 DS         (n, m+2n) [M^-1 H, A]: qdd = DC[0] + DC[1] cos(omega t) - M^-1 H F + A y, A y the
                    constant linear part (the lateral model's supports, A = -M^-1 [K_s, C_s])
 DC         (2, n)  M^-1 torque and M^-1 fcos
-PS         (r, L)  the torsional model's planetary form (:mod:`.planetary`); None: the generic
-                   kernel runs (the lateral model, or a caller asking for the reference)
+PS         (r, L)  the model's planetary form (:mod:`.planetary`, C-ordered, or :mod:`.lateral`,
+                   Fortran-ordered); None: the generic kernel runs (a model without the
+                   structure, or a caller asking for the reference)
 ========== ======= ==============================================================================
 
 Columns of P: GVAL..GVAL+w-1 = G[j, gidx[j]] (deflection x = G q + crack(t) - e(t) + offset); HVAL.. =
