@@ -14,7 +14,7 @@ sweep store's writer commits each case there, so that a kill loses nothing finis
 cases travel in small batches (about 16 tasks per worker, at most ``batch`` cases each): the
 scheduler's cost is per task, and on a machine whose cores all run workers it is taken from them.
 ``timings`` (a dict, optional) receives the seconds of the start-up (cluster, kernels warmed on
-every worker), of the cases (first submission to last result) and of the shut-down.  A case that
+every worker while ``prepare``, e.g. the sweep's store creation, runs in this process), of the cases (first submission to last result) and of the shut-down.  A case that
 raises is recorded as a failure with its message, not fatal to the batch.  Results do not depend
 on where a case ran: the same compiled code runs on the same inputs.
 """
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -85,7 +86,8 @@ def _warm_worker():
 def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, desc: str = "cases", on_result: Callable[[CaseOutcome], None] | None = None,
               threads: bool = False, retries: int = 2, initial: int = 0, total: int | None = None,
-              warm: bool = True, batch: int = 8, timings: dict | None = None) -> list:
+              warm: bool = True, batch: int = 8, timings: dict | None = None,
+              prepare: Callable[[], None] | None = None) -> list:
     """Run every case's ``run()``; returns the :class:`CaseOutcome` list in the order of ``cases``.
 
     Parameters
@@ -109,6 +111,9 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
         Largest number of cases per Dask task (:func:`batch_size`; 1: a task per case).
     timings : dict, optional
         Filled with ``startup_s``, ``cases_s`` and ``shutdown_s`` (see the module docstring).
+    prepare : callable, optional
+        Run once in this process before the first case is submitted (e.g. creating the store the
+        results go to); with a cluster, while its workers load their kernels. Part of the start-up.
     """
     from tqdm import tqdm
 
@@ -129,8 +134,14 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
     timings.update(startup_s=0.0, cases_s=0.0, shutdown_s=0.0)
     try:
         if not cases:
+            if prepare is not None:
+                prepare()
             return outcomes
         if scheduler is None and (workers == 1 or len(cases) == 1):
+            t0 = time.perf_counter()
+            if prepare is not None:
+                prepare()
+            timings["startup_s"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             for i, case in enumerate(cases):
                 finish(_execute(i, case))
@@ -138,25 +149,46 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
             return outcomes
         workers = min(workers, len(cases))
         size = batch_size(len(cases), workers, check_int("batch", batch, 1, 10 ** 6))
-        _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, timings)
+        _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, timings, prepare)
         return outcomes
     finally:
         bar.close()
 
 
-def _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, timings):
+def _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, timings, prepare=None):
     from dask.distributed import Client, LocalCluster, as_completed
     t0 = time.perf_counter()
+    preparing, failed = None, []
+
+    def run_prepare():
+        try:
+            prepare()
+        except BaseException as exc:  # noqa: BLE001 - re-raised in this thread below
+            failed.append(exc)
+    if prepare is not None:     # in this process, while the cluster starts and its workers load their kernels
+        preparing = threading.Thread(target=run_prepare, daemon=True)
+        preparing.start()
     cluster = None
-    if scheduler:
-        client = Client(scheduler)
-    else:
-        cluster = LocalCluster(n_workers=1 if threads else workers, threads_per_worker=workers if threads else 1,
-                               processes=not threads, dashboard_address=None, silence_logs=logging.ERROR)
-        client = Client(cluster)
+    try:
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            cluster = LocalCluster(n_workers=1 if threads else workers, threads_per_worker=workers if threads else 1,
+                                   processes=not threads, dashboard_address=None, silence_logs=logging.ERROR)
+            client = Client(cluster)
+    except BaseException:
+        if preparing is not None:
+            preparing.join()     # no cluster: the preparation finishes before the error goes up
+        if cluster is not None:
+            cluster.close()
+        raise
     try:
         if warm:
             client.run(_warm_worker)
+        if preparing is not None:
+            preparing.join()
+        if failed:
+            raise failed[0]
         t1 = time.perf_counter()
         timings["startup_s"] = t1 - t0
         futures = [client.submit(_execute_batch, i, cases[i:i + size], pure=False, retries=retries)

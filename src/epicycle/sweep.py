@@ -303,33 +303,42 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
     exists = Path(store).exists()
     if exists and not resume:
         raise ConfigError(f"sweep store {store!r}: exists (resume it, or write another store)")
+    shape = tuple(spec.shape)
+    writer = {}
     if not exists:
-        template = _template(spec)
-        create_store(store, template, _encoding(template))
+        # a new store has nothing to verify: every case is to do, and the store is created while
+        # the case runner's workers load their kernels (run_cases' prepare)
+        todo = list(itertools.product(*(range(n) for n in shape)))
+        damaged = []
+
+        def prepare():
+            template = _template(spec)
+            create_store(store, template, _encoding(template))
+            writer["w"] = CaseWriter(store)
     else:
         _check_resumable(spec, store)
-    flags, damaged = verify(store, spec.shape, case_variables(spec))
-    todo = [idx for idx in itertools.product(*(range(n) for n in spec.shape))
-            if flags[idx] == 0 or (retry_failed and flags[idx] == 2)]
+        flags, damaged = verify(store, shape, case_variables(spec))
+        todo = [idx for idx in itertools.product(*(range(n) for n in shape))
+                if flags[idx] == 0 or (retry_failed and flags[idx] == 2)]
+        writer["w"] = CaseWriter(store)
+        prepare = None
     from .features import FeatureCase
     base = spec.base
     n_sig = spec.signal_samples if spec.signals else None
     cases = [FeatureCase(base.data, base.source, spec.changes(idx), base.sensor, spec.revolutions, spec.fs,
                          spec.indicators, n_sig) for idx in todo]
 
-    writer = CaseWriter(store)
-
     def commit(outcome):
         out = outcome.value if outcome.ok else {"status": outcome.error, "periodicity": "unknown", "error": True}
         index = tuple(int(i) for i in todo[outcome.index])
-        writer.commit(index, _case_values(spec, index, out, outcome.seconds),
-                      out.get("status") == "success" and not out.get("error"))
+        writer["w"].commit(index, _case_values(spec, index, out, outcome.seconds),
+                           out.get("status") == "success" and not out.get("error"))
 
     t_start = time.perf_counter()
     timings = {}
     run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="sweep", on_result=commit,
               threads=threads, initial=int(np.prod(spec.shape)) - len(todo), total=int(np.prod(spec.shape)),
-              timings=timings)
+              timings=timings, prepare=prepare)
     run_seconds = time.perf_counter() - t_start
     ds = open_sweep(store)
     ds.attrs["last_run_cases"] = len(todo)

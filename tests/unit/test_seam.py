@@ -231,6 +231,26 @@ def test_runner_batches_cases_on_dask_and_keeps_order_and_failures():
         run_cases([_TenfoldCase(0), _TenfoldCase(1)], workers=2, threads=True, progress=False, batch=0)
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_runner_prepares_once_before_the_first_case(workers):
+    """``prepare`` runs once, in this process, before any result is handed back (on a cluster while
+    its workers start); its failure is the run's, with no case run after it."""
+    from epicycle.runner import run_cases
+    events = []
+    out = run_cases([_TenfoldCase(k) for k in range(4)], workers=workers, threads=True, progress=False, warm=False,
+                    prepare=lambda: events.append("prepared"), on_result=lambda o: events.append(o.index))
+    assert events[0] == "prepared" and events.count("prepared") == 1 and sorted(events[1:]) == [0, 1, 2, 3]
+    assert [o.value for o in out] == [0, 10, 20, 30]
+
+    def broken():
+        raise epicycle.ConfigError("store: cannot be created")
+    seen = []
+    with pytest.raises(epicycle.ConfigError, match="cannot be created"):
+        run_cases([_TenfoldCase(k) for k in range(4)], workers=workers, threads=True, progress=False, warm=False,
+                  prepare=broken, on_result=seen.append)
+    assert seen == []
+
+
 # ---- plotting -----------------------------------------------------------------------------
 
 def test_plotting_import_keeps_the_backend():
