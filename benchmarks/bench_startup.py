@@ -10,8 +10,8 @@ Each command runs in a fresh process; the median of ``--repeat`` runs is reporte
 * A fresh process with numba's cache warm (issue 18): `import epicycle` + the paper's 2 s run
   (fan2016, 60 mm, 50 %), timed from after the import: the first `simulate()` (target <= 1.0 s),
   then the first access of its `.dataset` (xarray's import and the Dataset).
-* Peak resident memory (`/usr/bin/time -v`, "Maximum resident set size") of
-  `epicycle simulate --crack-length 60` with and without `--out` (target <= 200 MB with it).
+* Peak resident memory (`/usr/bin/time -v`, "Maximum resident set size", KiB / 1024 = MiB) of
+  `epicycle simulate --crack-length 60` with and without `--out` (target <= 200 with it).
 """
 
 from __future__ import annotations
@@ -64,7 +64,8 @@ def first_simulate(repeat):
 
 
 def peak_rss_mb(argv):
-    """Maximum resident set size [MB] of a command, by /usr/bin/time -v (None without it)."""
+    """Maximum resident set size [MiB] of a command, by /usr/bin/time -v (None without it): its
+    "kbytes" are KiB, divided by 1024 (the unit of every earlier report of this number)."""
     if not Path("/usr/bin/time").exists():
         return None
     out = subprocess.run(["/usr/bin/time", "-v", *argv], capture_output=True, text=True)
@@ -92,9 +93,11 @@ def main():
     rss = {"without --out": peak_rss_mb(cli), "with --out": peak_rss_mb(cli + ["--out", str(d / "run.nc")])}
     shutil.rmtree(d)
     for k, v in rss.items():
-        print(f"peak RSS of epicycle simulate --crack-length 60 {k:14s} {'n/a' if v is None else f'{v:.0f} MB'}")
+        print(f"peak RSS of epicycle simulate --crack-length 60 {k:14s} "
+              f"{'n/a' if v is None else f'{v:.1f} MiB ({v * 1.048576:.0f} MB decimal)'}")
     if rss["with --out"] is not None:
-        print(f"(target <= 200 MB with --out: {'met' if rss['with --out'] <= 200 else 'NOT met'})")
+        print(f"(target <= 200 MB with --out, read as MiB like every earlier report: "
+              f"{'met' if rss['with --out'] <= 200 else 'NOT met'})")
     print(json.dumps({"numpy_s": numpy_s, "preset_list_s": preset_s, "ratio": preset_s / numpy_s, "heavy": heavy,
                       "first_simulate_s": first, "first_dataset_s": dataset, "peak_rss_mb": rss}))
 
