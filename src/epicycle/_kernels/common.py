@@ -52,3 +52,26 @@ def stiffness_series(sk, nharm):
         prev = cur
         cur = nxt
     return series
+
+
+@njit(cache=True, inline="always")
+def deadband(x, b, st):
+    """(f(x, B), branch) of Eq. (12) with half backlash ``b``: on the imposed branch ``st`` (1 drive
+    flank, -1 back flank, 0 apart; its linear extension beyond the branch's end), or with
+    ``st = FREE`` on the branch the deflection ``x`` is in (B = 0: always the drive flank)."""
+    if st == FREE:
+        if b == 0.0:
+            st = 1
+        elif x > b:
+            st = 1
+        elif x < -b:
+            st = -1
+        else:
+            st = 0
+    if st > 0:
+        fe = x - b
+    elif st < 0:
+        fe = x + b
+    else:
+        fe = 0.0
+    return fe, st

@@ -53,7 +53,7 @@ INVD, W    per coordinate: 1 / M_kk and M_kc / M_kk (c the carrier; only the pla
 
 import numpy as np
 
-from .common import FREE, njit
+from .common import FREE, deadband, njit
 from .planetary import (BL, CO, CR, DA, EA, FC, GR, KM, KV, OF, PEC, PES, PKC, PKS,  # noqa: F401 (the shared rows)
                         TQ, _force, _group_values, sincos)
 from .planetary import N_ROWS as _SHARED_ROWS
@@ -87,25 +87,10 @@ def _mesh_force(j, x, v, PS, kt, es, ec, omega, state):
     act through the planet bearings) and share one k(t) per kind (``kt``, Eq. 9)."""
     x -= PS[EA, j] * es
     v -= omega * PS[EA, j] * ec
-    b = PS[BL, j]
     st = FREE
     if state is not None:
         st = state[j]
-    if st == FREE:
-        if b == 0.0:
-            st = 1
-        elif x > b:
-            st = 1
-        elif x < -b:
-            st = -1
-        else:
-            st = 0
-    if st > 0:
-        fe = x - b
-    elif st < 0:
-        fe = x + b
-    else:
-        fe = 0.0
+    fe, st = deadband(x, PS[BL, j], st)
     return x, v, kt * fe + PS[DA, j] * v, kt, st
 
 

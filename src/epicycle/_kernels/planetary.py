@@ -44,7 +44,7 @@ import numpy as np
 
 from numba import njit as _plain_njit
 
-from .common import FREE, INV_ODD, njit, stiffness_series  # noqa: F401 (INV_ODD: its length bounds nharm)
+from .common import FREE, INV_ODD, deadband, njit, stiffness_series  # noqa: F401 (INV_ODD: its length bounds nharm)
 
 CO, KM, KV, BL, DA, EA, CR, OF, GR, PKC, PKS, PEC, PES, TQ, FC = range(15)
 N_ROWS = 15
@@ -106,25 +106,10 @@ def _force(j, x, v, PS, ser, es, ec, s, c1, omega, state):
     x += PS[CR, j] * c1 - PS[EA, j] * es + PS[OF, j]
     v += omega * (PS[CR, j] * s - PS[EA, j] * ec)
     kt = PS[KM, j] + PS[KV, j] * ser
-    b = PS[BL, j]
     st = FREE
     if state is not None:
         st = state[j]
-    if st == FREE:
-        if b == 0.0:
-            st = 1
-        elif x > b:
-            st = 1
-        elif x < -b:
-            st = -1
-        else:
-            st = 0
-    if st > 0:
-        fe = x - b
-    elif st < 0:
-        fe = x + b
-    else:
-        fe = 0.0
+    fe, st = deadband(x, PS[BL, j], st)
     return x, v, kt * fe + PS[DA, j] * v, kt, st
 
 
