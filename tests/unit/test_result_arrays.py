@@ -74,3 +74,51 @@ def test_simulate_out_imports_no_xarray(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "LOADED:"
     assert load_result(tmp_path / "r.nc").status.ok
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_text = st.text(st.characters(min_codepoint=32, max_codepoint=0x2FF, blacklist_categories=("Cs",)), min_size=1,
+                max_size=12)
+_names = st.from_regex(r"[a-z][a-z0-9_]{0,8}", fullmatch=True)
+_attr_values = st.one_of(_text, st.integers(-2 ** 31, 2 ** 31 - 1), st.floats(-1e300, 1e300, allow_nan=False),
+                         st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=1, max_size=4).map(np.array),
+                         st.lists(_text, min_size=1, max_size=3))
+
+
+@st.composite
+def result_arrays(draw):
+    t = draw(st.integers(1, 6))
+    k = draw(st.integers(1, 3))
+    names = draw(st.lists(_names.filter(lambda s: s not in ("time", "member")), min_size=1, max_size=4, unique=True))
+    data = {}
+    for name in names:
+        kind = draw(st.sampled_from(["f8", "i1", "i8", "f4"]))
+        dims = draw(st.sampled_from([("time",), ("time", "member")]))
+        shape = (t,) if dims == ("time",) else (t, k)
+        if kind.startswith("f"):
+            element = st.one_of(st.floats(-1e30, 1e30).map(float if kind == "f8" else np.float32), st.just(float("nan")))
+            values = np.asarray(draw(st.lists(element,
+                                              min_size=int(np.prod(shape)), max_size=int(np.prod(shape)))),
+                                dtype=kind).reshape(shape)
+        else:
+            lim = 127 if kind == "i1" else 2 ** 40
+            values = np.asarray(draw(st.lists(st.integers(-lim, lim), min_size=int(np.prod(shape)),
+                                              max_size=int(np.prod(shape)))), dtype=kind).reshape(shape)
+        data[name] = (dims, values, draw(st.dictionaries(_names, _attr_values, max_size=3)))
+    coords = {"time": (("time",), np.arange(t) * 0.5, {"units": "s"}),
+              "member": (("member",), np.array([draw(_text) for _ in range(k)], dtype=object), {})}
+    return ResultArrays(data, coords, draw(st.dictionaries(_names, _attr_values, max_size=4)))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(arrays=result_arrays())
+def test_writer_equals_xarrays_for_any_content(tmp_path, arrays):
+    """Property: for random variables (float64/32 with NaN, int8, int64; 1-D and 2-D), text
+    coordinates and attributes (text, integers, floats, numeric arrays, lists of text), the numpy
+    writer's file reads back identical to xarray's writer's."""
+    ours, theirs = tmp_path / "ours.nc", tmp_path / "theirs.nc"
+    write_netcdf_arrays(arrays, ours)
+    arrays_to_dataset(arrays).to_netcdf(theirs)
+    xr.testing.assert_identical(xr.load_dataset(ours), xr.load_dataset(theirs))
