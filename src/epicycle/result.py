@@ -58,26 +58,12 @@ def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=(), att
     reads only the status, or passes the result on, computes neither, and one whose caller writes
     it (``to_netcdf``) or sums it up never imports xarray; ``attrs`` go into it.
     """
+    from functools import partial
+
     from .references import references_for
-    builder = _ArraysBuilder(system, t, Y, lead, dict(attrs or {}))
+    builder = partial(result_arrays, system, t, Y, lead, dict(attrs or {}))   # kept until first asked for
     return Simulation(None, system.config, status, per, freqs, tuple(system.warnings) + tuple(extra_warnings),
-                      references_for(system), dataset_builder=builder)
-
-
-class _ArraysBuilder:
-    """The arguments of :func:`result_arrays`, kept until the variables are first asked for."""
-
-    def __init__(self, system, t, Y, lead, attrs):
-        self.args = (system, t, Y, lead, attrs)
-
-    def __call__(self):
-        return result_arrays(*self.args)
-
-
-def result_dataset(system, t, Y, lead, attrs=None):
-    """The xarray Dataset of sampled states ``Y`` (T, 2n) at times ``t`` of ``system`` (the
-    variables of :class:`Simulation`), ``attrs`` added to its attributes."""
-    return arrays_to_dataset(result_arrays(system, t, Y, lead, attrs))
+                      references_for(system), arrays_builder=builder)
 
 
 def result_arrays(system, t, Y, lead, attrs=None) -> ResultArrays:
@@ -155,11 +141,11 @@ class Simulation:
     """
 
     def __init__(self, dataset, config, status: SolverStatus, periodicity: Periodicity, frequencies,
-                 warnings=(), references=(), dataset_builder=None):
-        if (dataset is None) == (dataset_builder is None):
-            raise ValueError("Simulation: give a dataset or a dataset_builder")
+                 warnings=(), references=(), arrays_builder=None):
+        if (dataset is None) == (arrays_builder is None):
+            raise ValueError("Simulation: give a dataset or an arrays_builder")
         self._dataset = dataset
-        self._builder = dataset_builder
+        self._builder = arrays_builder
         self._arrays = None
         self.config = config
         self.status = status

@@ -304,7 +304,7 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
     if exists and not resume:
         raise ConfigError(f"sweep store {store!r}: exists (resume it, or write another store)")
     shape = tuple(spec.shape)
-    writer = {}
+    writer = None
     if not exists:
         # a new store has nothing to verify: every case is to do, and the store is created while
         # the case runner's workers load their kernels (run_cases' prepare)
@@ -312,15 +312,16 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
         damaged = []
 
         def prepare():
+            nonlocal writer
             template = _template(spec)
             create_store(store, template, _encoding(template))
-            writer["w"] = CaseWriter(store)
+            writer = CaseWriter(store)
     else:
         _check_resumable(spec, store)
         flags, damaged = verify(store, shape, case_variables(spec))
         todo = [idx for idx in itertools.product(*(range(n) for n in shape))
                 if flags[idx] == 0 or (retry_failed and flags[idx] == 2)]
-        writer["w"] = CaseWriter(store)
+        writer = CaseWriter(store)
         prepare = None
     from .features import FeatureCase
     base = spec.base
@@ -331,8 +332,8 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
     def commit(outcome):
         out = outcome.value if outcome.ok else {"status": outcome.error, "periodicity": "unknown", "error": True}
         index = tuple(int(i) for i in todo[outcome.index])
-        writer["w"].commit(index, _case_values(spec, index, out, outcome.seconds),
-                           out.get("status") == "success" and not out.get("error"))
+        writer.commit(index, _case_values(spec, index, out, outcome.seconds),
+                      out.get("status") == "success" and not out.get("error"))
 
     t_start = time.perf_counter()
     timings = {}

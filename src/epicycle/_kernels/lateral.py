@@ -53,9 +53,9 @@ INVD, W    per coordinate: 1 / M_kk and M_kc / M_kk (c the carrier; only the pla
 
 import numpy as np
 
-from .common import FREE, deadband, njit
+from .common import njit
 from .planetary import (BL, CO, CR, DA, EA, FC, GR, KM, KV, OF, PEC, PES, PKC, PKS,  # noqa: F401 (the shared rows)
-                        TQ, _force, _group_values, sincos)
+                        TQ, _group_values, mesh_branch_force, sincos)
 from .planetary import N_ROWS as _SHARED_ROWS
 
 LATERAL = 1.0        # PS[CO, CO_KIND] of this form
@@ -87,11 +87,7 @@ def _mesh_force(j, x, v, PS, kt, es, ec, omega, state):
     act through the planet bearings) and share one k(t) per kind (``kt``, Eq. 9)."""
     x -= PS[EA, j] * es
     v -= omega * PS[EA, j] * ec
-    st = FREE
-    if state is not None:
-        st = state[j]
-    fe, st = deadband(x, PS[BL, j], st)
-    return x, v, kt * fe + PS[DA, j] * v, kt, st
+    return mesh_branch_force(j, x, v, PS, kt, state)
 
 
 @njit(cache=True)

@@ -106,6 +106,13 @@ def _force(j, x, v, PS, ser, es, ec, s, c1, omega, state):
     x += PS[CR, j] * c1 - PS[EA, j] * es + PS[OF, j]
     v += omega * (PS[CR, j] * s - PS[EA, j] * ec)
     kt = PS[KM, j] + PS[KV, j] * ser
+    return mesh_branch_force(j, x, v, PS, kt, state)
+
+
+@njit(cache=True, inline="always")
+def mesh_branch_force(j, x, v, PS, kt, state):
+    """(x, v, force, stiffness, contact branch) of element j from its full deflection x, rate v and
+    stiffness kt: backlash Eq. (12) on the imposed or free branch (``state``), damping Eq. (13)."""
     st = FREE
     if state is not None:
         st = state[j]
