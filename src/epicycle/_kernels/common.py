@@ -68,10 +68,7 @@ def deadband(x, b, st):
             st = -1
         else:
             st = 0
-    if st > 0:
-        fe = x - b
-    elif st < 0:
-        fe = x + b
-    else:
-        fe = 0.0
-    return fe, st
+    # without branches: |s| (x - s B) is x - B, x + B or 0 exactly (s = 1, -1, 0); the branches
+    # cost ~8 ns a call on the lateral form when the meshes' branches differ
+    sf = float(st)
+    return abs(sf) * (x - sf * b), st

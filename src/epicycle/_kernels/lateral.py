@@ -107,10 +107,18 @@ def lateral_body(t, y, PS, dy, state, xv, Kt, lin):
     meshes' tangent stiffness (k(t) in contact, 0 apart) into Kt[:2N].  ``lin`` (2N,): the
     linearised equations instead, each mesh a spring of stiffness lin[j] in contact whatever its
     deflection, no torque, no forcing, no imposed terms (:func:`lateral_tangent_columns`).
+
+    The planet loop is :func:`_planet_loop`, compiled twice: once for the common case (planets
+    in phase: one stiffness series and error phase for all sun meshes and one for all ring
+    meshes, computed here; no carrier-speed terms on the planets) and once for every other.  One
+    loop holding both ran 20 ns a call slower on the common case, although its branches to the
+    others are never taken there (measured on a run's states, 157 against 137 ns).
     """
-    n = y.size // 2
-    N = int(PS[CO, CO_N])
-    ml = int(PS[CO, CO_MLOOP])
+    # max(., 0): the compiler then knows every index below is non-negative and drops numpy's
+    # negative-index wraparound from each access (measured: 131 -> 110 ns a call)
+    n = max(y.size // 2, 0)
+    N = max(int(PS[CO, CO_N]), 0)
+    ml = max(int(PS[CO, CO_MLOOP]), 0)
     ir = 2 + N                   # ring rotation
     tr = 3 + N                   # first central translation (x_s, y_s, x_r, y_r, x_c, y_c)
     tp = 9 + N                   # planet 1's zeta
@@ -119,24 +127,19 @@ def lateral_body(t, y, PS, dy, state, xv, Kt, lin):
     c1 = 0.0
     omega = PS[CO, CO_OMEGA]
     nharm = int(PS[CO, CO_NHARM])
-    uniform = PS[CO, CO_UNIFORM] != 0.0
-    planet_linear = PS[CO, CO_PLANET_LINEAR] != 0.0
     ser_s = es_s = ec_s = ser_r = es_r = ec_r = 0.0
     if lin is None:
         s, c = sincos(omega * t)
         c1 = 1.0 - c
         ser_s, es_s, ec_s = _group_values(s, c, PS, int(PS[GR, 0]), nharm)
-        ser_r, es_r, ec_r = _group_values(s, c, PS, int(PS[GR, N]), nharm)
+        if PS[GR, N] == PS[GR, 0]:           # the ring meshes in the sun meshes' phase group
+            ser_r, es_r, ec_r = ser_s, es_s, ec_s
+        else:
+            ser_r, es_r, ec_r = _group_values(s, c, PS, int(PS[GR, N]), nharm)
     kt_s = PS[CO, CO_KM_S] + PS[CO, CO_KV_S] * ser_s      # Eq. (9): one stiffness for the sun meshes
-    kt_r = PS[CO, CO_KM_R] + PS[CO, CO_KV_R] * ser_r      # and one for the ring meshes (uniform)
+    kt_r = PS[CO, CO_KM_R] + PS[CO, CO_KV_R] * ser_r      # and one for the ring meshes (in phase)
     ths, thc, thr = y[0], y[1], y[ir]
     ws, wc, wr = y[n], y[n + 1], y[n + ir]
-    xs, ys, xr, yr, xc, yc = y[tr], y[tr + 1], y[tr + 2], y[tr + 3], y[tr + 4], y[tr + 5]
-    us, vs, ur, vr, uc, vc = (y[n + tr], y[n + tr + 1], y[n + tr + 2], y[n + tr + 3], y[n + tr + 4],
-                              y[n + tr + 5])
-    g_p, g_z, g_e = PS[CO, CO_SG_P], PS[CO, CO_SG_Z], PS[CO, CO_SG_E]
-    r_p, r_z, r_e = PS[CO, CO_RG_P], PS[CO, CO_RG_Z], PS[CO, CO_RG_E]
-    b_z, t_e = PS[CO, CO_BR_Z], PS[CO, CO_BT_E]
     # the parts every planet's elements share: computed once
     xs0 = PS[CO, CO_SG_S] * ths + PS[CO, CO_SG_C] * thc
     vs0 = PS[CO, CO_SG_S] * ws + PS[CO, CO_SG_C] * wc
@@ -144,7 +147,79 @@ def lateral_body(t, y, PS, dy, state, xv, Kt, lin):
     vr0 = PS[CO, CO_RG_R] * wr + PS[CO, CO_RG_C] * wc
     xt0 = PS[CO, CO_BT_C] * thc
     vt0 = PS[CO, CO_BT_C] * wc
-    f_sun = f_ring = f_tan = 0.0  # the sums of the sun-mesh, ring-mesh and tangential-bearing forces
+    shared = (s, c, c1, omega, kt_s, es_s, ec_s, kt_r, es_r, ec_r, xs0, vs0, xr0, vr0, xt0, vt0)
+    sizes = (n, N, ml, tp, nharm)
+    uniform = PS[CO, CO_UNIFORM] != 0.0
+    # (the condition written out in the if: the same test held in a boolean variable first made
+    # the common case's loop 45 ns a call slower, measured: numba and LLVM are that fragile here)
+    if PS[CO, CO_PLANET_LINEAR] == 0.0 and (uniform or lin is not None):
+        sums = _planet_loop(True, y, PS, dy, state, xv, Kt, lin, sizes, shared)
+    else:
+        sums = _planet_loop(False, y, PS, dy, state, xv, Kt, lin, sizes, shared)
+    f_sun, f_ring, f_tan, q_xs, q_ys, q_xr, q_yr, q_xc, q_yc, hub = sums
+    q_s = -PS[CO, CO_SG_S] * f_sun
+    q_c = -(PS[CO, CO_SG_C] * f_sun + PS[CO, CO_RG_C] * f_ring + PS[CO, CO_BT_C] * f_tan)
+    q_r = -PS[CO, CO_RG_R] * f_ring
+    # the central members: their linear terms, torque and forcing, then M qdd = Q by the arrowhead
+    # with the carrier as hub (the planets' rotations its only spokes)
+    q_s -= PS[KD, 0] * ths + PS[CD, 0] * ws
+    q_c -= PS[KD, 1] * thc + PS[CD, 1] * wc
+    q_r -= PS[KD, ir] * thr + PS[CD, ir] * wr
+    if lin is None:
+        q_s += PS[TQ, 0] + PS[FC, 0] * c
+        q_c += PS[TQ, 1] + PS[FC, 1] * c
+        q_r += PS[TQ, ir] + PS[FC, ir] * c
+    a_c = (q_c - hub) * PS[CO, CO_INV_SCHUR]
+    dy[n] = q_s * PS[INVD, 0]
+    dy[n + 1] = a_c
+    dy[n + ir] = q_r * PS[INVD, ir]
+    for i in range(N):
+        p = 2 + i
+        dy[n + p] = dy[n + p] * PS[INVD, p] - PS[W, p] * a_c
+    for p in range(3):
+        a = tr + 2 * p
+        qa, qb, va, vb = y[a], y[a + 1], y[n + a], y[n + a + 1]
+        fa = PS[PK, p] * qa + PS[PK + 1, p] * qb + PS[PK + 4, p] * va + PS[PK + 5, p] * vb
+        fb_ = PS[PK + 2, p] * qa + PS[PK + 3, p] * qb + PS[PK + 6, p] * va + PS[PK + 7, p] * vb
+        dy[n + a] = -fa
+        dy[n + a + 1] = -fb_
+        if lin is None:
+            dy[n + a] += PS[TQ, a] + PS[FC, a] * c
+            dy[n + a + 1] += PS[TQ, a + 1] + PS[FC, a + 1] * c
+    dy[n + tr] = (dy[n + tr] + q_xs) * PS[INVD, tr]
+    dy[n + tr + 1] = (dy[n + tr + 1] + q_ys) * PS[INVD, tr + 1]
+    dy[n + tr + 2] = (dy[n + tr + 2] + q_xr) * PS[INVD, tr + 2]
+    dy[n + tr + 3] = (dy[n + tr + 3] + q_yr) * PS[INVD, tr + 3]
+    dy[n + tr + 4] = (dy[n + tr + 4] + q_xc) * PS[INVD, tr + 4]
+    dy[n + tr + 5] = (dy[n + tr + 5] + q_yc) * PS[INVD, tr + 5]
+    for k in range(n):
+        dy[k] = y[n + k]
+
+
+@njit(cache=True, inline="always")
+def _planet_loop(common_case, y, PS, dy, state, xv, Kt, lin, sizes, shared):
+    """The loop over planets of :func:`lateral_body`: each planet's four elements, its own
+    accelerations (its rotation's still without the carrier's part) into ``dy``, and the sums the
+    central members need, returned as (sun-mesh, ring-mesh and tangential-bearing force sums,
+    the forces on x_s, y_s, x_r, y_r, x_c, y_c, the arrowhead's hub term).  ``common_case`` (a
+    literal: each call site compiles its own loop) true: the stiffness and error phase in
+    ``shared`` for every mesh and no linear terms on the planets; false: both read from ``PS``
+    (each mesh's phase group; CO_PLANET_LINEAR)."""
+    n, N, ml, tp, nharm = sizes
+    in_phase = True
+    planet_linear = False
+    if not common_case:
+        in_phase = lin is not None or PS[CO, CO_UNIFORM] != 0.0
+        planet_linear = PS[CO, CO_PLANET_LINEAR] != 0.0
+    s, c, c1, omega, kt_s, es_s, ec_s, kt_r, es_r, ec_r, xs0, vs0, xr0, vr0, xt0, vt0 = shared
+    tr = tp - 6
+    xs, ys, xr, yr, xc, yc = y[tr], y[tr + 1], y[tr + 2], y[tr + 3], y[tr + 4], y[tr + 5]
+    us, vs, ur, vr, uc, vc = (y[n + tr], y[n + tr + 1], y[n + tr + 2], y[n + tr + 3], y[n + tr + 4],
+                              y[n + tr + 5])
+    g_p, g_z, g_e = PS[CO, CO_SG_P], PS[CO, CO_SG_Z], PS[CO, CO_SG_E]
+    r_p, r_z, r_e = PS[CO, CO_RG_P], PS[CO, CO_RG_Z], PS[CO, CO_RG_E]
+    b_z, t_e = PS[CO, CO_BR_Z], PS[CO, CO_BT_E]
+    f_sun = f_ring = f_tan = 0.0
     q_xs = q_ys = q_xr = q_yr = q_xc = q_yc = 0.0
     hub = 0.0
     for i in range(N):
@@ -159,7 +234,7 @@ def lateral_body(t, y, PS, dy, state, xv, Kt, lin):
         xrm = xr0 + r_p * thp + rx * xr + ry * yr + r_z * zi + r_e * ei
         vrm = vr0 + r_p * wp + rx * ur + ry * vr + r_z * uz + r_e * ue
         if lin is None:
-            if not uniform:      # phased planets: each mesh's own group
+            if not in_phase:     # phased planets: each mesh's own group
                 ser_s, es_s, ec_s = _group_values(s, c, PS, int(PS[GR, i]), nharm)
                 ser_r, es_r, ec_r = _group_values(s, c, PS, int(PS[GR, N + i]), nharm)
                 kt_s = PS[CO, CO_KM_S] + PS[CO, CO_KV_S] * ser_s
@@ -210,47 +285,11 @@ def lateral_body(t, y, PS, dy, state, xv, Kt, lin):
         q_xc -= bx * fb + tx * ft
         q_yc -= by * fb + ty * ft
         q_p -= g_p * fs + r_p * fr
-        dy[n + p] = q_p          # its acceleration needs the carrier's: finished below
+        dy[n + p] = q_p          # its acceleration needs the carrier's: finished by the caller
         hub += PS[W, p] * q_p
         dy[n + z] = (q_z - g_z * fs - r_z * fr - b_z * fb) * PS[INVD, z]
         dy[n + z + 1] = (q_e - g_e * fs - r_e * fr - t_e * ft) * PS[INVD, z + 1]
-    q_s = -PS[CO, CO_SG_S] * f_sun
-    q_c = -(PS[CO, CO_SG_C] * f_sun + PS[CO, CO_RG_C] * f_ring + PS[CO, CO_BT_C] * f_tan)
-    q_r = -PS[CO, CO_RG_R] * f_ring
-    # the central members: their linear terms, torque and forcing, then M qdd = Q by the arrowhead
-    # with the carrier as hub (the planets' rotations its only spokes)
-    q_s -= PS[KD, 0] * ths + PS[CD, 0] * ws
-    q_c -= PS[KD, 1] * thc + PS[CD, 1] * wc
-    q_r -= PS[KD, ir] * thr + PS[CD, ir] * wr
-    if lin is None:
-        q_s += PS[TQ, 0] + PS[FC, 0] * c
-        q_c += PS[TQ, 1] + PS[FC, 1] * c
-        q_r += PS[TQ, ir] + PS[FC, ir] * c
-    a_c = (q_c - hub) * PS[CO, CO_INV_SCHUR]
-    dy[n] = q_s * PS[INVD, 0]
-    dy[n + 1] = a_c
-    dy[n + ir] = q_r * PS[INVD, ir]
-    for i in range(N):
-        p = 2 + i
-        dy[n + p] = dy[n + p] * PS[INVD, p] - PS[W, p] * a_c
-    for p in range(3):
-        a = tr + 2 * p
-        qa, qb, va, vb = y[a], y[a + 1], y[n + a], y[n + a + 1]
-        fa = PS[PK, p] * qa + PS[PK + 1, p] * qb + PS[PK + 4, p] * va + PS[PK + 5, p] * vb
-        fb_ = PS[PK + 2, p] * qa + PS[PK + 3, p] * qb + PS[PK + 6, p] * va + PS[PK + 7, p] * vb
-        dy[n + a] = -fa
-        dy[n + a + 1] = -fb_
-        if lin is None:
-            dy[n + a] += PS[TQ, a] + PS[FC, a] * c
-            dy[n + a + 1] += PS[TQ, a + 1] + PS[FC, a + 1] * c
-    dy[n + tr] = (dy[n + tr] + q_xs) * PS[INVD, tr]
-    dy[n + tr + 1] = (dy[n + tr + 1] + q_ys) * PS[INVD, tr + 1]
-    dy[n + tr + 2] = (dy[n + tr + 2] + q_xr) * PS[INVD, tr + 2]
-    dy[n + tr + 3] = (dy[n + tr + 3] + q_yr) * PS[INVD, tr + 3]
-    dy[n + tr + 4] = (dy[n + tr + 4] + q_xc) * PS[INVD, tr + 4]
-    dy[n + tr + 5] = (dy[n + tr + 5] + q_yc) * PS[INVD, tr + 5]
-    for k in range(n):
-        dy[k] = y[n + k]
+    return f_sun, f_ring, f_tan, q_xs, q_ys, q_xr, q_yr, q_xc, q_yc, hub
 
 
 @njit(cache=True)

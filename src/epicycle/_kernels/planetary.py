@@ -137,8 +137,8 @@ def planetary_body(t, y, PS, dy, state, xv, Kt):
     element, k(t) where in contact and 0 where apart, is written to Kt[:m] (the variational
     kernel builds its Jacobian products from it).
     """
-    n = y.size // 2
-    N = int(PS[CO, CO_N])
+    n = max(y.size // 2, 0)          # non-negative: no wraparound code on the indices below
+    N = max(int(PS[CO, CO_N]), 0)
     m = 3 * N if PS[CO, CO_COMPLIANT] != 0.0 else 2 * N
     omega = PS[CO, CO_OMEGA]
     s, c = sincos(omega * t)
