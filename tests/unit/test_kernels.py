@@ -234,3 +234,35 @@ def test_event_location_converges_with_the_tolerance(fan):
             err[rtol, ev] = np.max(np.abs(F - ref)) / scale
     assert err[1e-6, True] < 1e-6 and err[1e-8, True] < 1e-8, err
     assert err[1e-6, True] < err[1e-6, False] / 10, err
+
+
+def _check_state_reference(y, n, max_dev):
+    """The definition: the first non-finite component anywhere, else the first coordinate
+    (i < n) beyond max_dev."""
+    for i, v in enumerate(y):
+        if not np.isfinite(v):
+            return i, K.NON_FINITE
+    for i in range(n):
+        if abs(y[i]) > max_dev:
+            return i, K.DIVERGED
+    return -1, K.SUCCESS
+
+
+def test_check_state_fast_pass_agrees_with_its_definition():
+    """Property (hypothesis): the one-pass test for the common case and the search for the first
+    offending component give the definition's answer, for states with infs, NaNs and coordinates
+    beyond the bound at random places (also exactly at the bound, and a diverged velocity)."""
+    from hypothesis import given, settings, strategies as st
+
+    special = st.sampled_from([np.inf, -np.inf, np.nan, 1e3, -1e3, 999.0, 1e300])
+
+    @settings(max_examples=300, deadline=None)
+    @given(n=st.integers(1, 30), seed=st.integers(0, 2**32 - 1),
+           hits=st.lists(st.tuples(st.floats(0, 1, exclude_max=True), special), max_size=4))
+    def check(n, seed, hits):
+        y = np.random.default_rng(seed).normal(0.0, 10.0, 2 * n)
+        for pos, value in hits:
+            y[int(pos * 2 * n)] = value
+        assert steppers._check_state(y, n, 999.0) == _check_state_reference(y, n, 999.0)
+
+    check()

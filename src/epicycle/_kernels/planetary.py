@@ -152,14 +152,7 @@ def planetary_body(t, y, PS, dy, state, xv, Kt):
     vs0 = PS[CO, CO_G_S] * vs + PS[CO, CO_G_C] * vc
     xr0 = PS[CO, CO_RG_C] * yc                              # the ring meshes' common part
     vr0 = PS[CO, CO_RG_C] * vc
-    gp, rgp = PS[CO, CO_G_P], PS[CO, CO_RG_P]
-    hp, rhp = PS[CO, CO_H_P], PS[CO, CO_RH_P]
-    w_p = PS[CO, CO_W_P]
-    f_sun = 0.0
-    f_ring = 0.0
-    hub = 0.0
     # one phase group for all sun meshes and one for all ring meshes (planets in phase): hoisted
-    uniform = PS[CO, CO_UNIFORM] != 0.0
     g_s = int(PS[GR, 0])
     g_r = int(PS[GR, N])
     ser_s, es_s, ec_s = _group_values(s, c, PS, g_s, nharm)
@@ -167,6 +160,48 @@ def planetary_body(t, y, PS, dy, state, xv, Kt):
         ser_r, es_r, ec_r = ser_s, es_s, ec_s
     else:
         ser_r, es_r, ec_r = _group_values(s, c, PS, g_r, nharm)
+    shared = (s, c, c1, omega, ser_s, es_s, ec_s, ser_r, es_r, ec_r, xs0, vs0, xr0, vr0)
+    # the loop compiled twice, as the lateral form's (:func:`.lateral.lateral_body`): for the
+    # common case (planets in phase, rigid posts) and for every other; the condition written out
+    if PS[CO, CO_UNIFORM] != 0.0 and m == 2 * N:
+        f_sun, f_ring, hub = _planet_loop(True, y, PS, dy, state, xv, Kt, n, N, m, nharm, shared)
+    else:
+        f_sun, f_ring, hub = _planet_loop(False, y, PS, dy, state, xv, Kt, n, N, m, nharm, shared)
+    q_sun = PS[TQ, 0] + PS[FC, 0] * c - PS[CO, CO_H_S] * f_sun
+    q_car = PS[TQ, 1] + PS[FC, 1] * c - PS[CO, CO_H_C] * f_sun - PS[CO, CO_RH_C] * f_ring
+    a_c = (q_car - hub) * PS[CO, CO_INV_SCHUR]
+    inv_p, w_p = PS[CO, CO_INV_P], PS[CO, CO_W_P]
+    for i in range(N):
+        dy[n + 2 + i] = dy[n + 2 + i] * inv_p - w_p * a_c
+    if m > 2 * N:
+        inv_u, w_u = PS[CO, CO_INV_U], PS[CO, CO_W_U]
+        for i in range(N):
+            dy[n + 2 + N + i] = dy[n + 2 + N + i] * inv_u - w_u * a_c
+    dy[n] = q_sun * PS[CO, CO_INV_S]
+    dy[n + 1] = a_c
+    for k in range(n):
+        dy[k] = y[n + k]
+
+
+@njit(cache=True, inline="always")
+def _planet_loop(common_case, y, PS, dy, state, xv, Kt, n, N, m, nharm, shared):
+    """The loop over planets of :func:`planetary_body`: each planet's meshes, its rotation's
+    (and its post's) acceleration still without the carrier's part into ``dy``, and the sums
+    (sun-mesh forces, ring-mesh forces, the arrowhead's hub term).  ``common_case`` (a literal:
+    each call site compiles its own loop) true: every mesh on the phase groups in ``shared``, no
+    compliant posts; false: both read from ``PS``."""
+    s, c, c1, omega, ser_s, es_s, ec_s, ser_r, es_r, ec_r, xs0, vs0, xr0, vr0 = shared
+    uniform = True
+    if not common_case:
+        uniform = PS[CO, CO_UNIFORM] != 0.0
+    else:
+        m = 2 * N
+    gp, rgp = PS[CO, CO_G_P], PS[CO, CO_RG_P]
+    hp, rhp = PS[CO, CO_H_P], PS[CO, CO_RH_P]
+    w_p = PS[CO, CO_W_P]
+    f_sun = 0.0
+    f_ring = 0.0
+    hub = 0.0
     for i in range(N):
         if not uniform:          # phased planets: each mesh's own group
             ser_s, es_s, ec_s = _group_values(s, c, PS, int(PS[GR, i]), nharm)
@@ -212,20 +247,7 @@ def planetary_body(t, y, PS, dy, state, xv, Kt):
             qu = PS[FC, u] * c - PS[CO, CO_H_U] * fs - PS[CO, CO_RH_U] * fr - fq
             dy[n + u] = qu
             hub += PS[CO, CO_W_U] * qu
-    q_sun = PS[TQ, 0] + PS[FC, 0] * c - PS[CO, CO_H_S] * f_sun
-    q_car = PS[TQ, 1] + PS[FC, 1] * c - PS[CO, CO_H_C] * f_sun - PS[CO, CO_RH_C] * f_ring
-    a_c = (q_car - hub) * PS[CO, CO_INV_SCHUR]
-    inv_p = PS[CO, CO_INV_P]
-    for i in range(N):
-        dy[n + 2 + i] = dy[n + 2 + i] * inv_p - w_p * a_c
-    if m > 2 * N:
-        inv_u, w_u = PS[CO, CO_INV_U], PS[CO, CO_W_U]
-        for i in range(N):
-            dy[n + 2 + N + i] = dy[n + 2 + N + i] * inv_u - w_u * a_c
-    dy[n] = q_sun * PS[CO, CO_INV_S]
-    dy[n + 1] = a_c
-    for k in range(n):
-        dy[k] = y[n + k]
+    return f_sun, f_ring, hub
 
 
 @njit(cache=True)
