@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import xarray as xr
 
 from .crack import table4
 from .errors import ConfigError, check_int
@@ -57,8 +56,10 @@ class CrackFeature:
         return dict(self.__dict__)
 
 
-def crack_feature(signals: xr.Dataset, dataset: xr.Dataset | None = None, post: int = 1) -> CrackFeature:
-    """The N f_c feature of a sensor dataset (:func:`epicycle.sensor.sensor_signals`).
+def crack_feature(signals, dataset=None, post: int = 1) -> CrackFeature:
+    """The N f_c feature of a sensor dataset (:func:`epicycle.sensor.sensor_signals`, an xarray
+    Dataset, or :func:`epicycle.sensor.sensor_arrays`, numpy :class:`~epicycle.result_arrays.ResultArrays`;
+    ``dataset`` the simulation's, in the same kind).
 
     With the simulation ``dataset`` also the contribution of planet ``post`` alone is evaluated
     (``A_sun_planet``, ``A_ring_planet``: the amplitude at N f_c of w_k F_spk and w_k F_rpk, "the
@@ -67,25 +68,31 @@ def crack_feature(signals: xr.Dataset, dataset: xr.Dataset | None = None, post: 
     """
     N = int(signals.attrs["n_planets"])
     fs = float(signals.attrs["fs_hz"])
-    t0 = float(signals.time.values[0])
+    t0 = float(_column(signals, "time")[0])
     f_c = float(signals.attrs["f_c_hz"])
     sides = list(signals.attrs.get("side_channels", ["sun", "ring"]))
     amps = {}
     for name in (*sides, "total"):
-        a, K = order_amplitudes(signals[name].values, fs, f_c, [N], t0=t0)
+        a, K = order_amplitudes(_column(signals, name), fs, f_c, [N], t0=t0)
         amps[name] = float(a[0])
-    a_fc = float(order_amplitudes(signals["total"].values, fs, f_c, [1], t0=t0)[0][0])
+    a_fc = float(order_amplitudes(_column(signals, "total"), fs, f_c, [1], t0=t0)[0][0])
     planet = [math.nan, math.nan]
     if dataset is not None and dataset.sizes["time"] == signals.sizes["time"]:
-        w = signals.weight.values[:, post - 1]
+        w = _column(signals, "weight")[:, post - 1]
         if signals.attrs.get("sensor_kind", "mesh-force") == "accelerometer":    # the path term of the planet
             m_path = float(signals.attrs["path_mass_kg"])
-            planet[1] = float(order_amplitudes(w * dataset.F_rp.values[:, post - 1] / m_path, fs, f_c, [N], t0=t0)[0][0])
+            planet[1] = float(order_amplitudes(w * _column(dataset, "F_rp")[:, post - 1] / m_path, fs, f_c, [N], t0=t0)[0][0])
         else:
             for i, var in enumerate(("F_sp", "F_rp")):
-                planet[i] = float(order_amplitudes(w * dataset[var].values[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
+                planet[i] = float(order_amplitudes(w * _column(dataset, var)[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
     a, b = amps[sides[0]], amps[sides[1]]
     return CrackFeature(a, b, a + b, amps["total"], a_fc, planet[0], planet[1], N, K)
+
+
+def _column(obj, name):
+    """The values of variable ``name`` of an xarray Dataset or a ResultArrays (numpy)."""
+    from .result_arrays import ResultArrays
+    return obj.values(name) if isinstance(obj, ResultArrays) else obj[name].values
 
 
 def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:
@@ -131,11 +138,15 @@ class FeatureCase:
         cfg = self.config()
         system = System.from_config(cfg, warn=False)          # warnings travel in the result
         sim = simulate(system, feature_options(cfg, self.revolutions, self.fs))
-        if not sim.status.ok or sim.dataset.sizes["time"] < 2:
+        # numpy results throughout (sim.arrays, sensor_arrays): a worker running cases never
+        # imports xarray and pandas (0.5 s of its start)
+        from .sensor import sensor_arrays
+        arrays = sim.arrays
+        if not sim.status.ok or arrays.sizes["time"] < 2:
             return {"status": sim.status.message, "periodicity": "unknown", "warnings": list(sim.warnings)}
-        sig = sim.sensor(self.sensor)
-        f = crack_feature(sig, sim.dataset, cfg.crack.post)
-        means = sim.dataset.F_sp.mean("time").values
+        sig = sensor_arrays(sim, self.sensor)
+        f = crack_feature(sig, arrays, cfg.crack.post)
+        means = np.nanmean(arrays.values("F_sp"), axis=0)
         out = dict(f.to_dict(), status="success", periodicity=sim.periodicity.verdict, warnings=list(sim.warnings),
                    mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
                    mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
@@ -143,13 +154,13 @@ class FeatureCase:
             from .indicators import indicator_table
             from .io import Signal
             tr = cfg.train
-            s = Signal(sig.total.values, float(sig.attrs["fs_hz"]), float(sig.time.values[0]),
+            s = Signal(sig.values("total"), float(sig.attrs["fs_hz"]), float(sig.values("time")[0]),
                        np.asarray(sig.attrs["tach_times_s"]))
             out["indicators"] = indicator_table(s, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets,
                                                 sensor_angle=self.sensor.angle)
         if self.signal_samples:
             x = np.full(self.signal_samples, np.nan)
-            v = sig.total.values[:self.signal_samples]
+            v = sig.values("total")[:self.signal_samples]
             x[:v.size] = v
             out["signal"] = x
         return out
@@ -264,6 +275,7 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
              "sensor_width_rad": sensor.width if sensor.width is not None else 2 * math.pi / config.train.n_planets,
              "crack_post": config.crack.post, "crack_model": config.crack.model, "formulation": config.formulation,
              "model_type": config.model_type, "sensor_kind": sensor.kind, "units": unit}
+    import xarray as xr
     ds = xr.Dataset(data, coords={"torque_percent": torques, "length_mm": lengths}, attrs=attrs)
     from .references import references_of_config
     refs = references_of_config(config.replace({"crack.length_mm": float(np.max(lengths))}), sensor=True)

@@ -43,7 +43,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from .errors import ConfigError
 from .sweep_store import (CaseWriter, StoreLock, check_metadata, checksum_width, create_store, open_group,
@@ -182,6 +181,7 @@ def load_spec(path) -> SweepSpec:
 
 
 def _template(spec: SweepSpec) -> xr.Dataset:
+    import xarray as xr
     shape, dims = spec.shape, spec.dims
     coords = {name: vals for name, vals in spec.axes.items()}
     if spec.cases:
@@ -274,6 +274,7 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
 
 
 def _check_resumable(spec, store):
+    import xarray as xr
     try:
         have = xr.open_zarr(store, consolidated=False)
     except Exception as exc:  # noqa: BLE001
@@ -379,6 +380,7 @@ def open_sweep(store) -> xr.Dataset:
     p = Path(store)
     if not p.exists():
         raise ConfigError(f"sweep store {str(store)!r}: no such store")
+    import xarray as xr
     try:
         ds = xr.open_zarr(str(store), consolidated=False, chunks=None).load()   # numpy-backed: no dask graph
     except Exception as exc:  # noqa: BLE001
