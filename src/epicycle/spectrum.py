@@ -18,7 +18,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.signal
 
 from .errors import SignalError
 
@@ -107,6 +106,7 @@ def amplitude_spectrum(x, fs, window="flattop"):
     f : ndarray [Hz]
     A : ndarray [U]
     """
+    import scipy.signal               # here, not at import: it takes ~1 s (it imports scipy.stats)
     x = check_signal(x, fs)
     w = scipy.signal.get_window(window, x.size, fftbins=True)
     X = np.fft.rfft((x - x.mean()) * w)
@@ -233,6 +233,7 @@ def order_spectrum(x, fs, f_c, max_order=None, resolution=1, t0=0.0):
     With ``resolution`` > 1 the in-between points (fractional orders) show the noise floor and any
     non-synchronous content.  Uses :func:`scipy.signal.zoom_fft` (a chirp-z transform).
     """
+    import scipy.signal
     x = check_signal(x, fs)
     xr_, K, M = _whole_revolutions(x, fs, f_c, t0)
     max_order = max_order or int(fs / 2 / f_c)
