@@ -76,6 +76,22 @@ def test_simulate_out_imports_no_xarray(tmp_path):
     assert load_result(tmp_path / "r.nc").status.ok
 
 
+
+def test_feature_case_imports_no_xarray():
+    """What a sweep's worker runs (import the sweep module, run a feature case): the case
+    succeeds, and xarray, pandas and scipy.signal never load (the condition indicators, when a
+    sweep asks for them, do import scipy.signal)."""
+    code = ("import sys, epicycle\nfrom epicycle.sweep import run_sweep\nfrom epicycle.features import FeatureCase\n"
+            "from epicycle.sensor import Sensor\n"
+            "cfg = epicycle.load_preset('fan2016')\n"
+            "r = FeatureCase(cfg.data, cfg.source, {'crack.length_mm': 30.0}, Sensor(), revolutions=3).run()\n"
+            "print('STATUS:' + r['status'] + ';' + str(r['A_total'] > 0))\n"
+            "print('LOADED:' + ','.join(m for m in ('xarray', 'pandas', 'scipy.signal') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-2] == "STATUS:success;True"
+    assert out.strip().splitlines()[-1] == "LOADED:"
+
+
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
