@@ -104,12 +104,13 @@ def _first_exit(g0, d0, g1, d1, th_min):
     # Bernstein control points of the cubic all >= 0: g >= 0 on [0, 1] (convex hull), no exit
     if g1 >= 0.0 and g0 + d0 / 3.0 >= 0.0 and g1 - d1 / 3.0 >= 0.0:
         return 2.0
-    # interval ends: 0, the cubic's turning points inside (0, 1), 1
+    # interval ends: 0, the cubic's turning points inside (0, 1) as t1 <= t2 (1.0 where there is
+    # none: an empty interval [1, 1] cannot hold a sign change), 1; scalars, not an array (this
+    # runs at every possible branch exit, and an array here was an allocation each time)
     c3 = 2 * g0 + d0 - 2 * g1 + d1          # g = c3 th^3 + c2 th^2 + d0 th + g0
     c2 = -3 * g0 - 2 * d0 + 3 * g1 - d1
-    pts = np.empty(4)
-    npt = 1
-    pts[0] = 0.0
+    t1 = 1.0
+    t2 = 1.0
     qa, qb, qc = 3 * c3, 2 * c2, d0        # g' = qa th^2 + qb th + qc
     if abs(qa) > 1e-300:
         disc = qb * qb - 4 * qa * qc
@@ -120,27 +121,26 @@ def _first_exit(g0, d0, g1, d1, th_min):
             if r1 > r2:
                 r1, r2 = r2, r1
             if 0.0 < r1 < 1.0:
-                pts[npt] = r1
-                npt += 1
+                t1 = r1
             if 0.0 < r2 < 1.0:
-                pts[npt] = r2
-                npt += 1
+                if t1 == 1.0:
+                    t1 = r2
+                else:
+                    t2 = r2
     elif abs(qb) > 1e-300:
         r1 = -qc / qb
         if 0.0 < r1 < 1.0:
-            pts[npt] = r1
-            npt += 1
-    pts[npt] = 1.0
-    npt += 1
+            t1 = r1
     ga = g0
-    for k in range(npt - 1):
-        lo = pts[k]
-        hi = pts[k + 1]
+    lo = 0.0
+    for k in range(3):
+        hi = t1 if k == 0 else (t2 if k == 1 else 1.0)
         gb = _hermite(g0, d0, g1, d1, hi)
         if ga >= 0.0 and gb < 0.0:     # monotone on [lo, hi]: the root, bracketed
             hi = _bracketed_root(g0, d0, g1, d1, qa, qb, qc, lo, hi)
             return hi if hi > th_min else 2.0
         ga = gb
+        lo = hi
     return 2.0
 
 
