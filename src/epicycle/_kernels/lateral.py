@@ -20,7 +20,10 @@ about 2,000 multiply-adds a call, most of them on zeros.  The model has more str
   arrowhead solve of the torsional form (carrier the hub, the planets' rotations its spokes);
   each planet's translations are finished inside the planet loop;
 * sin and cos of the mesh phase, the stiffness series and the mesh force with its backlash are
-  the torsional form's (:func:`.planetary.sincos`, :func:`.planetary._force`).
+  the torsional form's (:func:`.planetary.sincos`, :func:`.planetary._force`);
+* the planet loop (:func:`_planet_loop`) is compiled twice, for the common case (planets in phase,
+  no carrier-speed terms on them) and for every other, and every index is known non-negative
+  (docs/model.md section 7, "How the planet loops are compiled": both cut the call by a third).
 
 Layout of the packed array ``PS`` (rows x L, L >= max(m, n, N_SCALARS, groups)); built by
 :meth:`epicycle.lateral_system.LateralSystem.planetary_form`, which returns None when a model
@@ -111,8 +114,9 @@ def lateral_body(t, y, PS, dy, state, xv, Kt, lin):
     The planet loop is :func:`_planet_loop`, compiled twice: once for the common case (planets
     in phase: one stiffness series and error phase for all sun meshes and one for all ring
     meshes, computed here; no carrier-speed terms on the planets) and once for every other.  One
-    loop holding both ran 20 ns a call slower on the common case, although its branches to the
-    others are never taken there (measured on a run's states, 157 against 137 ns).
+    loop holding both compiled less tightly on the common case, although its branches to the
+    others are never taken there (measured on a run's states: the carrier-speed branch alone
+    139 against 129 ns a call).
     """
     # max(., 0): the compiler then knows every index below is non-negative and drops numpy's
     # negative-index wraparound from each access (measured: 131 -> 110 ns a call)
