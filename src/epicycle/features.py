@@ -66,33 +66,36 @@ def crack_feature(signals, dataset=None, post: int = 1) -> CrackFeature:
     vibration caused by Planet gear 1" of Figs. 13-14); otherwise those are NaN.  ``A_fc`` is the
     amplitude of the summed channel at 1 x f_c.
     """
+    signals = _as_arrays(signals)
+    dataset = None if dataset is None else _as_arrays(dataset)
     N = int(signals.attrs["n_planets"])
     fs = float(signals.attrs["fs_hz"])
-    t0 = float(_column(signals, "time")[0])
+    t0 = float(signals.values("time")[0])
     f_c = float(signals.attrs["f_c_hz"])
     sides = list(signals.attrs.get("side_channels", ["sun", "ring"]))
     amps = {}
     for name in (*sides, "total"):
-        a, K = order_amplitudes(_column(signals, name), fs, f_c, [N], t0=t0)
+        a, K = order_amplitudes(signals.values(name), fs, f_c, [N], t0=t0)
         amps[name] = float(a[0])
-    a_fc = float(order_amplitudes(_column(signals, "total"), fs, f_c, [1], t0=t0)[0][0])
+    a_fc = float(order_amplitudes(signals.values("total"), fs, f_c, [1], t0=t0)[0][0])
     planet = [math.nan, math.nan]
     if dataset is not None and dataset.sizes["time"] == signals.sizes["time"]:
-        w = _column(signals, "weight")[:, post - 1]
+        w = signals.values("weight")[:, post - 1]
         if signals.attrs.get("sensor_kind", "mesh-force") == "accelerometer":    # the path term of the planet
             m_path = float(signals.attrs["path_mass_kg"])
-            planet[1] = float(order_amplitudes(w * _column(dataset, "F_rp")[:, post - 1] / m_path, fs, f_c, [N], t0=t0)[0][0])
+            planet[1] = float(order_amplitudes(w * dataset.values("F_rp")[:, post - 1] / m_path, fs, f_c, [N], t0=t0)[0][0])
         else:
             for i, var in enumerate(("F_sp", "F_rp")):
-                planet[i] = float(order_amplitudes(w * _column(dataset, var)[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
+                planet[i] = float(order_amplitudes(w * dataset.values(var)[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
     a, b = amps[sides[0]], amps[sides[1]]
     return CrackFeature(a, b, a + b, amps["total"], a_fc, planet[0], planet[1], N, K)
 
 
-def _column(obj, name):
-    """The values of variable ``name`` of an xarray Dataset or a ResultArrays (numpy)."""
-    from .result_arrays import ResultArrays
-    return obj.values(name) if isinstance(obj, ResultArrays) else obj[name].values
+def _as_arrays(obj):
+    """``obj`` as ResultArrays: as it is, or converted once from an xarray Dataset or an object
+    holding one as ``.dataset`` (:class:`~epicycle.sensor.SensorSignals`)."""
+    from .result_arrays import ResultArrays, arrays_from_dataset
+    return obj if isinstance(obj, ResultArrays) else arrays_from_dataset(getattr(obj, "dataset", obj))
 
 
 def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:
