@@ -10,8 +10,10 @@ Each command runs in a fresh process; the median of ``--repeat`` runs is reporte
 * A fresh process with numba's cache warm (issue 18): `import epicycle` + the paper's 2 s run
   (fan2016, 60 mm, 50 %), timed from after the import: the first `simulate()` (target <= 1.0 s),
   then the first access of its `.dataset` (xarray's import and the Dataset).
-* Peak resident memory (`/usr/bin/time -v`, "Maximum resident set size", KiB / 1024 = MiB) of
-  `epicycle simulate --crack-length 60` with and without `--out` (target <= 200 with it).
+* Peak resident memory (`/usr/bin/time -v`, "Maximum resident set size" in KiB) of
+  `epicycle simulate --crack-length 60` with and without `--out` (target <= 200 MB with it, met only
+  when it holds both in MiB and in decimal MB), and with `--out` but numba's BLAS probe left in
+  (the baseline of epicycle._numba_start), with the command's wall time in both ways.
 """
 
 from __future__ import annotations
@@ -63,14 +65,19 @@ def first_simulate(repeat):
     return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
 
 
-def peak_rss_mb(argv):
+def peak_rss_mib(argv):
     """Maximum resident set size [MiB] of a command, by /usr/bin/time -v (None without it): its
-    "kbytes" are KiB, divided by 1024 (the unit of every earlier report of this number)."""
+    "kbytes" are KiB, divided by 1024."""
     if not Path("/usr/bin/time").exists():
         return None
     out = subprocess.run(["/usr/bin/time", "-v", *argv], capture_output=True, text=True)
     m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", out.stderr)
     return int(m.group(1)) / 1024 if m else None
+
+
+# the CLI's simulate with numba's BLAS probe left in (epicycle._numba_start's skip made a no-op)
+WITH_PROBE = ("import sys\nimport epicycle._numba_start as start\nstart.skip_blas_probe = lambda: False\n"
+              "from epicycle.cli import main\nsys.exit(main(sys.argv[1:]))")
 
 
 def main():
@@ -89,17 +96,27 @@ def main():
     print(f"fresh process, warm cache: first simulate() {first:.2f} s (target <= 1.0 s: "
           f"{'met' if first <= 1.0 else 'NOT met'}), then its first .dataset {dataset:.2f} s (median of {args.repeat})")
     d = Path(tempfile.mkdtemp())
-    cli = [sys.executable, "-m", "epicycle.cli", "simulate", "--crack-length", "60"]
-    rss = {"without --out": peak_rss_mb(cli), "with --out": peak_rss_mb(cli + ["--out", str(d / "run.nc")])}
+    args_sim = ["simulate", "--crack-length", "60"]
+    cli = [sys.executable, "-m", "epicycle.cli", *args_sim]
+    out = ["--out", str(d / "run.nc")]
+    probe = [sys.executable, "-c", WITH_PROBE, *args_sim, *out]
+    baseline = "with --out, numba's BLAS probe"
+    rss = {"without --out": peak_rss_mib(cli), "with --out": peak_rss_mib(cli + out), baseline: peak_rss_mib(probe)}
+    wall = {"with --out": _time(cli + out, args.repeat), baseline: _time(probe, args.repeat)}
     shutil.rmtree(d)
     for k, v in rss.items():
-        print(f"peak RSS of epicycle simulate --crack-length 60 {k:14s} "
-              f"{'n/a' if v is None else f'{v:.1f} MiB ({v * 1.048576:.0f} MB decimal)'}")
-    if rss["with --out"] is not None:
-        print(f"(target <= 200 MB with --out, read as MiB like every earlier report: "
-              f"{'met' if rss['with --out'] <= 200 else 'NOT met'})")
+        print(f"peak RSS of epicycle simulate --crack-length 60 {k:31s} "
+              f"{'n/a' if v is None else f'{v:.1f} MiB = {v * 1.048576:.1f} MB decimal'}")
+    v = rss["with --out"]
+    if v is not None:
+        saved = f"; the probe skipped saves {rss[baseline] - v:.1f} MiB" if rss[baseline] is not None else ""
+        print(f"(target <= 200 MB with --out, in MiB and in decimal MB: "
+              f"{'met' if v * 1.048576 <= 200 else 'NOT met'}{saved})")
+    for k, v in wall.items():
+        print(f"wall time of epicycle simulate --crack-length 60 {k:31s} {v:.2f} s (median of {args.repeat})")
     print(json.dumps({"numpy_s": numpy_s, "preset_list_s": preset_s, "ratio": preset_s / numpy_s, "heavy": heavy,
-                      "first_simulate_s": first, "first_dataset_s": dataset, "peak_rss_mb": rss}))
+                      "first_simulate_s": first, "first_dataset_s": dataset, "peak_rss_mib": rss,
+                      "simulate_wall_s": wall}))
 
 
 if __name__ == "__main__":

@@ -66,11 +66,12 @@ def test_boolean_attribute_is_refused(tmp_path):
 
 
 def test_simulate_out_imports_no_xarray(tmp_path):
-    """The CLI's simulate --out path: the file is written, and xarray, pandas and dask never load."""
+    """The CLI's simulate --out path: the file is written, and xarray, pandas and dask never load,
+    nor scipy.linalg (numba's BLAS probe, which the command skips: epicycle._numba_start)."""
     code = ("import sys\nfrom epicycle.cli import main\n"
             f"try:\n    main(['simulate', '--crack-length', '60', '--duration', '0.05', '--out', {str(tmp_path / 'r.nc')!r}])\n"
             "except SystemExit:\n    pass\n"
-            "print('LOADED:' + ','.join(m for m in ('xarray', 'pandas', 'dask') if m in sys.modules))")
+            "print('LOADED:' + ','.join(m for m in ('xarray', 'pandas', 'dask', 'scipy.linalg') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "LOADED:"
     assert load_result(tmp_path / "r.nc").status.ok
