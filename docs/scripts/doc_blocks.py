@@ -2,21 +2,56 @@
 
 from __future__ import annotations
 
+import math
+import re
 
-def write_or_check(path, block, new, label, check, on_write=None) -> int:
+# a number standing on its own (not part of a name such as fig11 or f_c): sign, digits with
+# thousands commas, decimals, exponent
+NUMBER = re.compile(r"(?<![\w.])[+\-\u2212]?\d[\d,]*(?:\.\d+)?(?:[eE][+\-]?\d+)?(?![\w])")
+
+
+def _value(token: str) -> float:
+    return float(token.replace(",", "").replace("\u2212", "-"))
+
+
+def differences(old: str, new: str, rtol: float, atol: float) -> list[str]:
+    """What differs between two generated blocks when every word must agree and every number
+    within ``rtol`` (relative to the larger size) or ``atol``: an empty list when they agree."""
+    old_text, new_text = NUMBER.split(old), NUMBER.split(new)
+    if old_text != new_text:
+        lines = [f"  text: {a!r} -> {b!r}" for a, b in zip(old_text, new_text) if a != b]
+        return lines or [f"  text: {len(old_text) - 1} numbers -> {len(new_text) - 1}"]
+    out = []
+    for a, b in zip(NUMBER.findall(old), NUMBER.findall(new)):
+        x, y = _value(a), _value(b)
+        if not math.isclose(x, y, rel_tol=rtol, abs_tol=atol):
+            out.append(f"  number: {a} -> {b}")
+    return out
+
+
+def write_or_check(path, block, new, label, check, on_write=None, tolerance=None) -> int:
     """Replace the ``block`` (a compiled regex) of ``path`` with ``new``, or with ``check`` compare them.
 
-    Returns the exit code: 0 (written, or matching), 1 (``check`` and the block differs).
-    ``on_write`` runs after writing (the figures).
+    ``tolerance``: None, the block must match digit for digit; ``(rtol, atol)``, every word and
+    verdict must match and every number agree within ``rtol`` or ``atol`` (the sections built from
+    irregular runs, whose numbers change with the build: docs/model.md, "Floating-point
+    reproducibility").  Returns the exit code: 0 (written, or matching), 1 (``check`` and the block
+    differs).  ``on_write`` runs after writing (the figures).
     """
     text = path.read_text()
     if not block.search(text):
         raise SystemExit(f"{path.name} has no {label} block ({block.pattern})")
     if check:
-        if block.search(text).group(0) != new:
-            print(f"{path.name}'s {label} section differs from a fresh run:\n" + new)
+        old = block.search(text).group(0)
+        if tolerance is None:
+            diff = [] if old == new else ["  (digit for digit)"]
+        else:
+            diff = differences(old, new, *tolerance)
+        if diff:
+            print(f"{path.name}'s {label} section differs from a fresh run:\n" + "\n".join(diff) + "\n" + new)
             return 1
-        print(f"{path.name}'s {label} section matches a fresh run")
+        within = "" if tolerance is None else f" (words exactly, numbers within {tolerance[0]:.0%} or {tolerance[1]:g})"
+        print(f"{path.name}'s {label} section matches a fresh run{within}")
         return 0
     path.write_text(block.sub(lambda _: new, text))
     if on_write is not None:

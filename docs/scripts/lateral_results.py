@@ -12,7 +12,11 @@ criterion: a feature *tracks the crack length* when at every torque its rank cor
 length is at least 0.9 in size (one sign) and it changes from 0 to 145 mm by more than 10 % of the
 larger end value; it *depends on the torque* when, at 60 mm, 25 % and 100 % torque differ by more
 than 10 %.  Without ``--check`` the
-figures docs/figures/lateral_*.png are rewritten.  The slow test tier runs ``--check``.
+figures docs/figures/lateral_*.png are rewritten.  The slow test tier runs ``--check``: the
+imposed-shift lateral runs are irregular, so their numbers change with the build (docs/model.md,
+"Floating-point reproducibility": their spectral lines scatter by percent), and the check holds
+every word and verdict exactly and every number within ``TOLERANCE`` (15 % or 0.05 absolute, for
+the rank correlations); the verdicts are what the section claims.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ DOCS = Path(__file__).resolve().parents[1]
 RESULTS = DOCS / "results.md"
 FIGURES = DOCS / "figures"
 BLOCK = re.compile(r"<!-- lateral:begin -->.*?<!-- lateral:end -->", re.S)
+TOLERANCE = (0.15, 0.05)         # (rtol, atol) of --check's numbers; words and verdicts exactly
 LENGTHS = (0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0, 145.0)
 TORQUES = (25.0, 50.0, 75.0, 100.0)
 FEATURES = (("A_channel", "N f_c of the measured channel"), ("A_fc", "1 x f_c of the measured channel"))
@@ -144,7 +149,8 @@ def main(argv=None):
     args = script_args(__doc__, argv)
     curves, sims = run(args.workers)
     new = section(curves, sims)
-    return write_or_check(RESULTS, BLOCK, new, "lateral", args.check, lambda: _figures(curves, sims))
+    return write_or_check(RESULTS, BLOCK, new, "lateral", args.check, lambda: _figures(curves, sims),
+                          tolerance=TOLERANCE)
 
 
 if __name__ == "__main__":

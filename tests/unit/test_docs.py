@@ -127,3 +127,55 @@ def test_results_detection_section_matches_the_study():
     import sys
     script = SCRIPT.parent / "detection_results.py"
     assert subprocess.run([sys.executable, str(script), "--check"], timeout=5400).returncode == 0
+
+
+@pytest.mark.slow
+def test_model_reproducibility_section_matches_the_script():
+    """docs/model.md's floating-point reproducibility table (fresh compile against cache load, with and
+    without reassociation; four fresh compiles in cache directories of their own, about 3 minutes)."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "build_reproducibility.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=3600).returncode == 0
+
+
+def test_model_reproducibility_block_exists():
+    """Quick tier: the block the script writes is in docs/model.md, filled."""
+    text = (SCRIPT.parents[1] / "model.md").read_text()
+    block = text.split("<!-- reproducibility:begin -->")[1].split("<!-- reproducibility:end -->")[0]
+    assert "| as shipped, compiled fresh |" in block and "* lateral:" in block
+
+
+def _doc_blocks():
+    spec = importlib.util.spec_from_file_location("doc_blocks", SCRIPT.parent / "doc_blocks.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_tolerant_check_holds_words_exactly_and_numbers_within_the_tolerance():
+    """Analytic tier: the comparison of sections built from irregular runs (doc_blocks.differences)."""
+    db = _doc_blocks()
+    old = "| lateral | N f_c [m/s²] | 117.5 → 3.2 | +0.95 / −0.91 | yes | +302 % (depends) | fig11 1,234"
+    assert db.differences(old, old, 0.15, 0.05) == []
+    assert db.differences(old, old.replace("117.5", "110.0").replace("1,234", "1,300"), 0.15, 0.05) == []
+    assert db.differences(old, old.replace("+0.95", "+0.91"), 0.15, 0.05) == []          # within atol
+    assert db.differences(old, old.replace("117.5", "99.0"), 0.15, 0.05) == ["  number: 117.5 -> 99.0"]
+    assert db.differences(old, old.replace("| yes |", "| no |"), 0.15, 0.05)             # a verdict
+    assert db.differences(old, old.replace("(depends)", "(within 10 %)"), 0.15, 0.05)    # a verdict, a number more
+    assert db.differences(old, old.replace("fig11", "fig12"), 0.15, 0.05)                # names are words
+    assert db.NUMBER.findall(old) == ["117.5", "3.2", "+0.95", "−0.91", "+302", "1,234"]
+
+
+def test_tolerant_check_exit_codes(tmp_path):
+    """write_or_check: exact by default, tolerant with a tolerance; 1 when the block differs."""
+    import re
+    db = _doc_blocks()
+    doc = tmp_path / "d.md"
+    doc.write_text("x\n<!-- b:begin -->\nA 1.00 yes\n<!-- b:end -->\ny\n")
+    block = re.compile(r"<!-- b:begin -->.*?<!-- b:end -->", re.S)
+    new = "<!-- b:begin -->\nA 1.05 yes\n<!-- b:end -->"
+    assert db.write_or_check(doc, block, new, "b", check=True) == 1
+    assert db.write_or_check(doc, block, new, "b", check=True, tolerance=(0.1, 0.0)) == 0
+    assert db.write_or_check(doc, block, new.replace("yes", "no"), "b", check=True, tolerance=(0.1, 0.0)) == 1
+    assert db.write_or_check(doc, block, new, "b", check=False) == 0 and "1.05" in doc.read_text()
