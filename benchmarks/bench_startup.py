@@ -13,7 +13,8 @@ Each command runs in a fresh process; the median of ``--repeat`` runs is reporte
 * Peak resident memory (`/usr/bin/time -v`, "Maximum resident set size" in KiB) of
   `epicycle simulate --crack-length 60` with and without `--out` (target <= 200 MB with it, met only
   when it holds both in MiB and in decimal MB), and with `--out` but numba's BLAS probe left in
-  (the baseline of epicycle._numba_start), with the command's wall time in both ways.
+  (the baseline of epicycle._numba_start), with the command's wall time in both ways; then the
+  `--out` path step by step in one process, with the resident memory after each step.
 """
 
 from __future__ import annotations
@@ -80,6 +81,39 @@ WITH_PROBE = ("import sys\nimport epicycle._numba_start as start\nstart.skip_bla
               "from epicycle.cli import main\nsys.exit(main(sys.argv[1:]))")
 
 
+STAGES = """
+import sys, tempfile, warnings
+from pathlib import Path
+def rss(label):
+    d = dict(line.split(":", 1) for line in open("/proc/self/status"))
+    print("STAGE", label, int(d["VmRSS"].split()[0]) / 1024, int(d["VmHWM"].split()[0]) / 1024)
+rss("python")
+import epicycle; rss("import epicycle")
+from epicycle._numba_start import skip_blas_probe; skip_blas_probe(); rss("numba, its BLAS probe skipped")
+warnings.simplefilter("ignore")
+cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0})
+sim = epicycle.simulate(cfg); rss("simulate() (numba's target, the cached kernels, the run)")
+sim.arrays; rss("the result's arrays")
+sim.summary(); rss("summary()")
+from epicycle.sensor import sensor_arrays
+sensor_arrays(sim, cfg.sensor); rss("the sensor channels")
+import netCDF4; rss("import netCDF4 (HDF5)")
+with tempfile.TemporaryDirectory() as d:
+    sim.to_netcdf(Path(d) / "run.nc", sensor=cfg.sensor)
+rss("to_netcdf()")
+"""
+
+
+def rss_stages():
+    """[(stage, RSS [MiB], peak RSS so far [MiB])] of the command's --out path, step by step in one
+    fresh process (Linux /proc/self/status; [] elsewhere)."""
+    if not Path("/proc/self/status").exists():
+        return []
+    out = subprocess.run([sys.executable, "-c", STAGES], capture_output=True, text=True).stdout.splitlines()
+    rows = [ln.split()[1:] for ln in out if ln.startswith("STAGE")]
+    return [(" ".join(r[:-2]), float(r[-2]), float(r[-1])) for r in rows]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=5)
@@ -114,9 +148,16 @@ def main():
               f"{'met' if v * 1.048576 <= 200 else 'NOT met'}{saved})")
     for k, v in wall.items():
         print(f"wall time of epicycle simulate --crack-length 60 {k:31s} {v:.2f} s (median of {args.repeat})")
+    stages = rss_stages()
+    if stages:
+        print("the --out path step by step in one process (RSS after the step, peak so far, MiB):")
+    prev = 0.0
+    for label, now, peak in stages:
+        print(f"  {label:58s} {now:6.1f} ({now - prev:+6.1f})  peak {peak:6.1f}")
+        prev = now
     print(json.dumps({"numpy_s": numpy_s, "preset_list_s": preset_s, "ratio": preset_s / numpy_s, "heavy": heavy,
                       "first_simulate_s": first, "first_dataset_s": dataset, "peak_rss_mib": rss,
-                      "simulate_wall_s": wall}))
+                      "simulate_wall_s": wall, "rss_stages_mib": stages}))
 
 
 if __name__ == "__main__":
