@@ -13,7 +13,9 @@ of the package whose kernels are compiled without reassociation (``reassoc`` rem
 planet 1 and the verdicts they support (two runs agree when both are equal exactly), and the
 2 s run's time in both builds (best of 3, loaded from the cache; not part of the section); the section between
 ``<!-- reproducibility:begin -->`` and ``<!-- reproducibility:end -->`` of docs/model.md is
-generated.  The slow test tier runs ``--check``.  About 3 minutes (four fresh compiles).
+generated.  Last, ``epicycle compile`` in a cache directory of its own, then the case: a process
+after it runs what a plain cache load runs.  The slow test tier runs ``--check``.  About 7 minutes
+(the compiles).
 """
 
 from __future__ import annotations
@@ -73,6 +75,7 @@ print(json.dumps(out))
 
 STATES = (("compiled fresh", "plain"), ("loaded from the cache", "timed"), ("loaded again", "plain"),
           ("loaded, the entry compiled first by another function", "entry-first"))
+AFTER_COMPILE = "loaded, after epicycle compile"
 
 
 def _run(preset, mode, cache, pythonpath=None):
@@ -110,6 +113,13 @@ def run():
                 for state, mode in states:
                     out[(build, state, family)] = _run(preset, mode, cache, path)
                     print(f"{build:22s} {family:9s} {state:55s} {out[(build, state, family)]}", file=sys.stderr)
+        # `epicycle compile` first (its own process), then the run: a cache load like any other
+        cache = tmp / "cache-after-compile"
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+        subprocess.run([sys.executable, "-m", "epicycle.cli", "compile", "--workers", "1", "--no-progress"],
+                       check=True, capture_output=True, env=env, timeout=3600)
+        for family, preset in PRESETS.items():
+            out[("as shipped", AFTER_COMPILE, family)] = _run(preset, "plain", cache)
     return out
 
 
@@ -142,6 +152,7 @@ def section(res) -> str:
         return _key(res[a + (family,)]) == _key(res[b + (family,)])
 
     fresh, cached, again, entry = (("as shipped", s) for s, _ in STATES)
+    compiled = ("as shipped", AFTER_COMPILE)
     nofresh, nocached = (("without reassociation", s) for s, _ in STATES[:2])
     for family in PRESETS:
         lines.append(
@@ -149,7 +160,8 @@ def section(res) -> str:
             f"two cache loads {'agree' if same(cached, again, family) else 'differ'}; a cache load after another "
             f"function compiled the entry {'agrees with' if same(cached, entry, family) else 'differs from'} a plain "
             f"one; without reassociation fresh compile and cache load "
-            f"{'agree' if same(nofresh, nocached, family) else 'differ'}.")
+            f"{'agree' if same(nofresh, nocached, family) else 'differ'}; after `epicycle compile` a run "
+            f"{'agrees with' if same(cached, compiled, family) else 'differs from'} the plain cache load.")
     lines.append("<!-- reproducibility:end -->")
     return "\n".join(lines)
 

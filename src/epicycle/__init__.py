@@ -41,6 +41,7 @@ module                   owns
 ``spectrum``             amplitude and order spectra, characteristic lines
 ``carrier``              the carrier plate's static finite elements (Table 4 for any carrier; a package)
 ``plotting``             figures (with ``carrier.plotting``, the only modules that import matplotlib)
+``precompile``           ``epicycle compile``: every kernel specialisation compiled once, in parallel
 ``cli``                  the ``epicycle`` command (``cli_parser``: its subcommands and flags;
                          ``_numba_start``: numba started without its scipy.linalg probe)
 ======================== ========================================================================

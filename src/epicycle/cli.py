@@ -455,6 +455,11 @@ def _cmd_carrier_fe(args):
     return run_carrier_fe(args, _load, _grid, _print, _check_out)
 
 
+def _cmd_compile(args):
+    from .precompile import run_compile_command
+    return run_compile_command(args, _print)
+
+
 def _cmd_frequencies(args):
     from .references import cite
     from .train import characteristic_frequencies
@@ -584,7 +589,7 @@ def main(argv=None) -> int:
                "diagnose": _cmd_diagnose, "sweep-speed": _cmd_sweep_speed, "periodic": _cmd_periodic,
                "reproduce": _cmd_reproduce, "indicators": _cmd_indicators,
                "sweep": _cmd_sweep, "stability-map": _cmd_stability_map, "detect": _cmd_detect,
-               "carrier-fe": _cmd_carrier_fe}[args.command]
+               "carrier-fe": _cmd_carrier_fe, "compile": _cmd_compile}[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("always", EpicycleWarning)
         warnings.showwarning = _show_warning

@@ -217,6 +217,13 @@ def build_parser():
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("compile", help="compile every kernel once, in parallel (what a first run after install "
+                       "would do step by step); later runs load numba's cache")
+    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("frequencies", help="ratios and characteristic frequencies (Table 1, Eq. 1-3)")
     _source_args(p)
     p.add_argument("--sun-speed", type=float, metavar="RPM", help="sun speed [r/min]")

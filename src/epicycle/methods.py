@@ -182,6 +182,11 @@ class RK4Variational:
                                     *_kernel_args(system, self.specialised))
         return traj, Phi
 
+    def warm_up(self, system):
+        """Compile (or load from numba's cache) the kernel for ``system``'s array types (4 steps)."""
+        from dataclasses import replace
+        replace(self, steps=4).integrate(system, np.zeros(2 * system.n_dof))
+
 
 METHODS = {"dopri5": Dopri5, "rk4": RK4}
 

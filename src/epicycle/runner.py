@@ -16,7 +16,9 @@ scheduler's cost is per task, and on a machine whose cores all run workers it is
 ``timings`` (a dict, optional) receives the seconds of the start-up (cluster, kernels warmed on
 every worker while ``prepare``, e.g. the sweep's store creation, runs in this process), of the cases (first submission to last result) and of the shut-down.  A case that
 raises is recorded as a failure with its message, not fatal to the batch.  Results do not depend
-on where a case ran: the same compiled code runs on the same inputs.
+on where a case ran when every process loads the kernels from numba's cache (after ``epicycle
+compile``): a process that compiled a kernel itself can round an irregular run differently
+(docs/model.md, "Floating-point reproducibility").
 """
 
 from __future__ import annotations

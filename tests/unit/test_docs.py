@@ -13,11 +13,22 @@ import pytest
 SCRIPT = Path(__file__).resolve().parents[2] / "docs" / "scripts" / "make_tutorial.py"
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("make_tutorial", SCRIPT)
+def _module(name):
+    """A script of docs/scripts, imported by its file name."""
+    spec = importlib.util.spec_from_file_location(name, SCRIPT.parent / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _script():
+    return _module("make_tutorial")
+
+
+def _generated_block(document, label):
+    """The text between ``<!-- label:begin -->`` and ``<!-- label:end -->`` of docs/``document``."""
+    text = (SCRIPT.parents[1] / document).read_text()
+    return text.split(f"<!-- {label}:begin -->")[1].split(f"<!-- {label}:end -->")[0]
 
 
 def _drift(quick, tmp_path):
@@ -93,23 +104,19 @@ def test_results_carrier_fe_section_matches_the_script():
 
 def test_results_carrier_fe_block_exists():
     """Quick tier: the block the script writes is in the document, filled."""
-    text = (SCRIPT.parents[1] / "results.md").read_text()
-    block = text.split("<!-- carrier-fe:begin -->")[1].split("<!-- carrier-fe:end -->")[0]
+    block = _generated_block("results.md", "carrier-fe")
     assert "computed / Table 4" in block and "observed order" in block and "3-D solid" in block
 
 
 def test_results_lateral_block_exists():
     """Quick tier: the block the script writes is in the document, filled."""
-    text = (SCRIPT.parents[1] / "results.md").read_text()
-    block = text.split("<!-- lateral:begin -->")[1].split("<!-- lateral:end -->")[0]
+    block = _generated_block("results.md", "lateral")
     assert "| lateral | compliant-post |" in block and "tracks length" in block
 
 
 def test_results_number_markers_are_all_known():
     """Quick tier: the document's markers and the script's names are checked by substitute()."""
-    spec = importlib.util.spec_from_file_location("results_numbers", SCRIPT.parent / "results_numbers.py")
-    rn = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(rn)
+    rn = _module("results_numbers")
     text = rn.RESULTS.read_text()
     values = {m.group("name"): m.group("text") for m in rn.MARK.finditer(text)}
     assert len(values) > 40
@@ -141,21 +148,13 @@ def test_model_reproducibility_section_matches_the_script():
 
 def test_model_reproducibility_block_exists():
     """Quick tier: the block the script writes is in docs/model.md, filled."""
-    text = (SCRIPT.parents[1] / "model.md").read_text()
-    block = text.split("<!-- reproducibility:begin -->")[1].split("<!-- reproducibility:end -->")[0]
+    block = _generated_block("model.md", "reproducibility")
     assert "| as shipped, compiled fresh |" in block and "* lateral:" in block
-
-
-def _doc_blocks():
-    spec = importlib.util.spec_from_file_location("doc_blocks", SCRIPT.parent / "doc_blocks.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def test_tolerant_check_holds_words_exactly_and_numbers_within_the_tolerance():
     """Analytic tier: the comparison of sections built from irregular runs (doc_blocks.differences)."""
-    db = _doc_blocks()
+    db = _module("doc_blocks")
     old = "| lateral | N f_c [m/s²] | 117.5 → 3.2 | +0.95 / −0.91 | yes | +302 % (depends) | fig11 1,234"
     assert db.differences(old, old, 0.15, 0.05) == []
     assert db.differences(old, old.replace("117.5", "110.0").replace("1,234", "1,300"), 0.15, 0.05) == []
@@ -170,7 +169,7 @@ def test_tolerant_check_holds_words_exactly_and_numbers_within_the_tolerance():
 def test_tolerant_check_exit_codes(tmp_path):
     """write_or_check: exact by default, tolerant with a tolerance; 1 when the block differs."""
     import re
-    db = _doc_blocks()
+    db = _module("doc_blocks")
     doc = tmp_path / "d.md"
     doc.write_text("x\n<!-- b:begin -->\nA 1.00 yes\n<!-- b:end -->\ny\n")
     block = re.compile(r"<!-- b:begin -->.*?<!-- b:end -->", re.S)
