@@ -1,8 +1,8 @@
-"""Start numba without its BLAS probe: 11-13 MiB and about 0.14 s less for a command line run.
+"""Start numba without its BLAS probe: a command line run without all of scipy.linalg.
 
 When numba first compiles or loads a kernel, its target imports ``numba.np.arraymath``, which
 probes for BLAS by importing ``scipy.linalg.cython_blas`` and therefore all of ``scipy.linalg``
-(about 13 MiB resident and 0.14 s on the benchmark machine, ``benchmarks/bench_startup.py``).  The
+(``benchmarks/bench_startup.py`` prints the command's peak memory with and without it).  The
 probe's answer decides one thing only: whether ``np.correlate`` / ``np.convolve`` of floats in
 compiled code use BLAS's dot or a plain loop.  Every real BLAS or LAPACK use (``np.dot``, ``@``,
 ``np.linalg``) calls numba's ``ensure_blas`` / ``ensure_lapack`` when it is compiled, and that

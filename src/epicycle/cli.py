@@ -132,7 +132,7 @@ def _cmd_simulate(args, cfg=None):
         raise ConfigError(f"sensor.fs_hz = {cfg.sensor.fs:g} Hz differs from solver.fs_hz = {cfg.solver.fs:g} Hz: "
                           "a netCDF result holds one time axis (set them equal, or leave sensor.fs_hz unset)")
     from ._numba_start import skip_blas_probe
-    skip_blas_probe()                 # numba without its scipy.linalg import: 11-13 MiB, 0.14 s
+    skip_blas_probe()                 # numba without importing all of scipy.linalg (bench_startup.py)
     from .solve import simulate
     kind = getattr(args, "initial_state", None)
     if kind is not None and kind not in ("zero", "static", "random"):
