@@ -4,7 +4,7 @@ numba compiles a kernel for each combination of argument types that reaches it, 
 and methods make twelve: the torsional and the lateral model, each with its specialised and its
 generic (reference) right-hand side, for each of the three steppers (DOPRI5, RK4, RK4 with the
 variational equations), plus the element responses.  The first run of each after an install
-compiles it (up to a minute each on the benchmark machine); later runs load numba's on-disk cache
+compiles it (tens of seconds each; the command prints the seconds per stepper); later runs load numba's on-disk cache
 (next to the kernels' sources).  :func:`compile_kernels` runs one :class:`CompileCase` per stepper
 on the case runner, so that the compiles share the cores, and reports per stepper how many
 specialisations were compiled and how many loaded from the cache.
