@@ -85,6 +85,17 @@ def _warm_worker():
     return True
 
 
+def _connect(Client, scheduler: str):
+    """A client of the Dask scheduler at ``scheduler``; a malformed or unreachable address is a
+    one-line :class:`~epicycle.errors.ConfigError` naming it."""
+    from .errors import ConfigError
+    try:
+        return Client(scheduler)
+    except (ValueError, OSError, TimeoutError) as exc:
+        raise ConfigError(f"scheduler = {scheduler!r}: no Dask scheduler reached ({exc}; accepted: the address "
+                          "of a running scheduler, e.g. tcp://host:8786)") from None
+
+
 def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, desc: str = "cases", on_result: Callable[[CaseOutcome], None] | None = None,
               threads: bool = False, retries: int = 2, initial: int = 0, total: int | None = None,
@@ -173,7 +184,7 @@ def _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, t
     cluster = None
     try:
         if scheduler:
-            client = Client(scheduler)
+            client = _connect(Client, scheduler)
         else:
             cluster = LocalCluster(n_workers=1 if threads else workers, threads_per_worker=workers if threads else 1,
                                    processes=not threads, dashboard_address=None, silence_logs=logging.ERROR)

@@ -37,3 +37,15 @@ def test_bad_workers_is_a_one_line_error(argv):
     out = subprocess.run([sys.executable, "-m", "epicycle.cli", *argv], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1 and "workers" in out.stderr, out.stderr
+
+
+def test_a_malformed_scheduler_address_is_a_one_line_error():
+    """The case runner's connection (every command with --scheduler): no traceback."""
+    out = subprocess.run([sys.executable, "-m", "epicycle.cli", "compile", "--scheduler", "foo", "--no-progress"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    line = out.stderr.strip().splitlines()
+    assert len(line) == 1 and "scheduler = 'foo'" in line[0] and "--scheduler" in line[0], out.stderr
+    from epicycle.runner import run_cases
+    with pytest.raises(ConfigError, match="no Dask scheduler reached"):
+        run_cases([CompileCase("rk4")], scheduler="foo", progress=False)
