@@ -547,8 +547,9 @@ _FLAGS = {"operating.sun_speed_rpm": "--sun-speed", "operating.input_torque_Nm":
           "crack.post": "--crack-post", "solver.duration_s": "--duration", "solver.lead_time_s": "--lead-time",
           "solver.fs_hz": "--fs", "solver.rtol": "--rtol", "sensor.angle_deg": "--sensor-angle",
           "sensor.noise_snr_db": "--noise-snr", "periodic.n_periods": "--period", "diagnose.feature": "--feature",
-          "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers", "scheduler": "--scheduler",
-          "operating.input_torque": "--torque", "crack.model": "--crack-model", "model.formulation": "--formulation",
+          "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers",
+          "scheduler": "--scheduler", "operating.input_torque": "--torque", "crack.model": "--crack-model",
+          "model.formulation": "--formulation",
           "solver.method": "--method", "sensor.seed": "--seed", "solver.attractor_starts": "--attractor-starts",
           "crack.shift_table": "--shift-table", "carrier.crack_post": "--crack-post",
           "carrier.mesh_size_mm": "--mesh-size", "carrier.tip_size_mm": "--tip-size"}

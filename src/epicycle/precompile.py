@@ -4,13 +4,14 @@ numba compiles a kernel for each combination of argument types that reaches it, 
 and methods make twelve: the torsional and the lateral model, each with its specialised and its
 generic (reference) right-hand side, for each of the three steppers (DOPRI5, RK4, RK4 with the
 variational equations), plus the element responses.  The first run of each after an install
-compiles it (tens of seconds each; the command prints the seconds per stepper); later runs load numba's on-disk cache
-(next to the kernels' sources).  :func:`compile_kernels` runs one :class:`CompileCase` per stepper
+compiles it (tens of seconds each; the command prints the seconds per stepper); later runs load
+numba's on-disk cache (next to the kernels' sources).  :func:`compile_kernels` runs one :class:`CompileCase` per stepper
 on the case runner, so that the compiles share the cores, and reports per stepper how many
 specialisations were compiled and how many loaded from the cache.
 
-One case per stepper: numba keeps one cache index per compiled function, and two processes
-adding entries to the same index at once can lose one of them.
+One case per stepper: numba keeps one cache index per compiled function, which a process adding
+an entry reads, extends and rewrites; one case per stepper keeps two processes from rewriting the
+same index at once.
 
 Run it as a command (or in a process of its own) before the runs whose numbers must agree: a
 process that compiled a kernel itself runs different compiled copies of its callees than a process
@@ -27,14 +28,12 @@ import numpy as np
 
 __all__ = ["CompileCase", "STEPPERS", "compile_kernels"]
 
-#: the compiled entry points, in the order of their cost (the longest first on the runner)
-STEPPERS = ("dopri5", "rk4-variational", "rk4", "element-response")
+#: each stepper's method class (:mod:`epicycle.methods`; None: no method, the element responses)
+#: and its compiled entry point (:mod:`epicycle._kernels`), the longest compile first on the runner
+_ENTRIES = {"dopri5": ("Dopri5", "dopri5_solve"), "rk4-variational": ("RK4Variational", "rk4_monodromy"),
+            "rk4": ("RK4", "rk4_solve"), "element-response": (None, "element_response")}
+STEPPERS = tuple(_ENTRIES)
 _FAMILIES = {"torsional": "fan2016", "lateral": "fan2016_lateral"}
-
-
-def _method(stepper: str, specialised: bool):
-    from .methods import RK4, Dopri5, RK4Variational
-    return {"dopri5": Dopri5, "rk4": RK4, "rk4-variational": RK4Variational}[stepper](specialised=specialised)
 
 
 @dataclass(frozen=True)
@@ -51,20 +50,20 @@ class CompileCase:
             raise ConfigError(f"compile: stepper {self.stepper!r} not known (accepted: {', '.join(STEPPERS)})")
 
     def run(self) -> dict:
-        from . import _kernels as K
+        from . import _kernels, methods
         from .config import load_preset
         from .equations import System
-        kernel = {"dopri5": K.dopri5_solve, "rk4": K.rk4_solve, "rk4-variational": K.rk4_monodromy,
-                  "element-response": K.element_response}[self.stepper]
+        method_name, kernel_name = _ENTRIES[self.stepper]
+        kernel = getattr(_kernels, kernel_name)
         hits, misses = _counts(kernel)
         t0 = time.perf_counter()
         for preset in _FAMILIES.values():
             system = System.from_config(load_preset(preset), warn=False)     # the warnings: not the point here
-            if self.stepper == "element-response":
+            if method_name is None:
                 system.element_response(np.zeros(1), np.zeros((1, 2 * system.n_dof)))
-                continue
-            for specialised in (True, False):
-                _method(self.stepper, specialised).warm_up(system)
+            else:
+                for specialised in (True, False):
+                    getattr(methods, method_name)(specialised=specialised).warm_up(system)
         hits2, misses2 = _counts(kernel)
         return {"stepper": self.stepper, "compiled": misses2 - misses, "loaded": hits2 - hits,
                 "seconds": time.perf_counter() - t0}

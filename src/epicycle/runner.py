@@ -85,9 +85,11 @@ def _warm_worker():
     return True
 
 
-def _connect(Client, scheduler: str):
+def _connect(scheduler: str):
     """A client of the Dask scheduler at ``scheduler``; a malformed or unreachable address is a
     one-line :class:`~epicycle.errors.ConfigError` naming it."""
+    from dask.distributed import Client
+
     from .errors import ConfigError
     try:
         return Client(scheduler)
@@ -184,7 +186,7 @@ def _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, t
     cluster = None
     try:
         if scheduler:
-            client = _connect(Client, scheduler)
+            client = _connect(scheduler)
         else:
             cluster = LocalCluster(n_workers=1 if threads else workers, threads_per_worker=workers if threads else 1,
                                    processes=not threads, dashboard_address=None, silence_logs=logging.ERROR)
