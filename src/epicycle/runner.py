@@ -87,15 +87,25 @@ def _warm_worker():
 
 def _connect(scheduler: str):
     """A client of the Dask scheduler at ``scheduler``; a malformed or unreachable address is a
-    one-line :class:`~epicycle.errors.ConfigError` naming it."""
+    one-line :class:`~epicycle.errors.ConfigError` naming it.  The address is checked by Dask's own
+    parser before a client is made: a client whose start failed stays the process's default one
+    (xarray's locks, for one, would then try to reach the bad address)."""
     from dask.distributed import Client
+    from distributed.comm.addressing import get_address_host_port
 
     from .errors import ConfigError
+
+    def refused(why):
+        return ConfigError(f"scheduler = {scheduler!r}: no Dask scheduler reached ({why}; accepted: the address "
+                           "of a running scheduler, e.g. tcp://host:8786)")
+    try:
+        get_address_host_port(scheduler)
+    except ValueError as exc:
+        raise refused(exc) from None
     try:
         return Client(scheduler)
     except (ValueError, OSError, TimeoutError) as exc:
-        raise ConfigError(f"scheduler = {scheduler!r}: no Dask scheduler reached ({exc}; accepted: the address "
-                          "of a running scheduler, e.g. tcp://host:8786)") from None
+        raise refused(exc) from None
 
 
 def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,

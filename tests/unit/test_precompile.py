@@ -46,6 +46,10 @@ def test_a_malformed_scheduler_address_is_a_one_line_error():
     assert out.returncode == 2, out.stderr
     line = out.stderr.strip().splitlines()
     assert len(line) == 1 and "scheduler = 'foo'" in line[0] and "--scheduler" in line[0], out.stderr
+    import dask
+
     from epicycle.runner import run_cases
+    before = dask.config.get("scheduler", None)
     with pytest.raises(ConfigError, match="no Dask scheduler reached"):
         run_cases([CompileCase("rk4")], scheduler="foo", progress=False)
+    assert dask.config.get("scheduler", None) == before      # refused before a client was made
