@@ -52,13 +52,15 @@ def _same(ds, ref_ds):
     assert (ds.done.values == 1).all()
 
 
-def test_kills_at_random_moments_including_creation_lose_nothing(ref, tmp_path):
+def test_kills_at_random_moments_including_creation_lose_nothing(tmp_path):
     """24 SIGKILLs, seeded, at 0-1.5 s after the process starts (import, store creation, the first
     cases): after each, a resume (or a fresh start if no store was made) continues; at the end every
-    case is there once and equals the uninterrupted run bit for bit."""
-    d, spec, ref_ds = ref
+    case is there once and equals the uninterrupted run bit for bit.  Its cases run 30 revolutions
+    (about 0.7 s each here), so that a process cannot finish the sweep inside the kill window: with
+    2-revolution cases a fast machine finished it in fewer than 20 rounds (CI, once)."""
     spec_path = tmp_path / "spec.toml"
-    spec_path.write_text(SPEC)
+    spec_text = SPEC.replace("revolutions = 2", "revolutions = 30")
+    ref_ds = run_sweep(_spec(spec_path, spec_text), tmp_path / "ref.zarr", workers=1, progress=False)
     store = tmp_path / "k.zarr"
     rng = random.Random(17)
     kills, created_at_kill = 0, []
