@@ -8,7 +8,8 @@ temporary directory, in order, so later commands see the files earlier ones wrot
 the block is replaced by what the command printed (stderr and stdout, in order; ``(exit code N)``
 when it is not 0).  A comment ``<!-- output: head H, tail T -->`` before a block keeps only the
 first H and last T lines (with ``...`` between).  Timings (``123.4 ms``, ``1.2 s``) are masked when
-comparing, nothing else: every other number must be printed exactly as the docs show it.
+comparing, and residuals at the level of rounding (below 1e-6) agree within a factor of 3 (:func:`agree`);
+every other number must be printed exactly as the docs show it.
 ``tests/unit/test_docs.py`` re-runs the quick blocks in the default tier and all blocks in the slow tier.
 """
 
@@ -36,6 +37,32 @@ SLOW = ("features", "diagnose", "sweep-speed", "reproduce", "stability-map", "ca
 
 def mask(text: str) -> str:
     return TIMING.sub("<time>", text)
+
+
+#: a number printed in scientific notation with a negative exponent below 1e-6: a residual at the
+#: level of rounding (a periodicity check's agreement, a torque balance), whose digits change with
+#: the build (docs/model.md, "Floating-point reproducibility")
+ROUNDING_LEVEL = 1e-6
+
+
+def agree(doc: str, got: str) -> bool:
+    """True when a fresh output matches the docs' one: timings masked, every word exactly, every
+    number as printed, except rounding-level residuals (magnitude below :data:`ROUNDING_LEVEL`),
+    which must agree within a factor of 3 (they are measured, not predicted, to one digit)."""
+    import math
+    if str(Path(__file__).parent) not in sys.path:
+        sys.path.insert(0, str(Path(__file__).parent))
+    from doc_blocks import NUMBER, _value
+    a, b = mask(doc), mask(got)
+    if NUMBER.split(a) != NUMBER.split(b):
+        return False
+    for x, y in zip(NUMBER.findall(a), NUMBER.findall(b)):
+        if x == y:
+            continue
+        u, v = abs(_value(x)), abs(_value(y))
+        if not (0 < u < ROUNDING_LEVEL and 0 < v < ROUNDING_LEVEL and abs(math.log10(u / v)) <= math.log10(3)):
+            return False
+    return True
 
 
 def blocks(text: str):
@@ -108,7 +135,7 @@ def main():
     results = RESULTS.read_text()
     new_results = FITS.sub(fits, results) if fits else results
     if args.check:
-        bad = [c for c, (doc, got) in fresh.items() if mask(doc) != mask(got)]
+        bad = [c for c, (doc, got) in fresh.items() if not agree(doc, got)]
         if fits and mask(new_results) != mask(results):
             bad.append("docs/results.md fits")
         for c in bad:

@@ -63,16 +63,15 @@ def attractor_check(system, options, t0, t_sec, Y_sec, main_per, main_note) -> A
     """Compare the main run (its sections ``Y_sec`` at ``t_sec`` and verdict ``main_per``) with
     ``options.attractor_starts`` runs from random initial states (seeds ``initial_seed + 1 ...``,
     size ``options.attractor_scale`` [rad])."""
-    from .solve import periodicity
+    from .solve import periodicity, random_state
     method = options.method
     n = system.n_dof
     starts, verdicts, secs, pers = [main_note], [main_per.verdict], [_sections(system, t_sec, Y_sec)], [main_per]
     t_end = float(t_sec[-1]) + 1e-12
     for j in range(1, options.attractor_starts + 1):
         seed = options.initial_seed + j
-        rng = np.random.default_rng(seed)
         s = options.attractor_scale
-        y0 = np.concatenate([rng.normal(0.0, s, n), rng.normal(0.0, s * system.omega_m, n)])
+        y0 = random_state(system, seed, s)
         raw = method.integrate(system, y0, t_end, t_sec, t0=t0, max_steps=options.max_steps,
                                divergence_limit=options.divergence_limit)
         ok = np.all(np.isfinite(raw.y), axis=1)

@@ -99,12 +99,15 @@ def _as_arrays(obj):
 
 
 def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:
-    """Solver options for feature runs: one revolution of lead time, ``revolutions`` kept."""
+    """Solver options for feature runs: one revolution of lead time, ``revolutions`` kept, and the
+    configuration's initial state (``solver.initial_state``, its seed and scale) honoured."""
     from .train import characteristic_frequencies
     f_c = characteristic_frequencies(config.train, config.operating.sun_speed_rpm).f_c
     base = config.solver
     return SolverOptions(method=base.method, duration=(revolutions + 0.5 / fs * f_c) / f_c, lead_time=1 / f_c,
-                         fs=fs, max_steps=base.max_steps, divergence_limit=base.divergence_limit)
+                         fs=fs, max_steps=base.max_steps, divergence_limit=base.divergence_limit,
+                         initial_state=base.initial_state, initial_seed=base.initial_seed,
+                         initial_scale=base.initial_scale)
 
 
 #: the per-case scalar outputs of a feature case (:meth:`FeatureCase.run`), defined once: the feature

@@ -388,27 +388,48 @@ def plot_roc(result, condition=None, crack_model=None, detectors=4, ax=None):
 
 
 def plot_pod(result, far=None, detectors=4):
-    """POD against crack length at false-alarm rate ``far`` (default: the first), a panel per
-    (condition, crack model), the best ``detectors`` by AUC with Wilson 95 % intervals and the
-    0.9 level."""
+    """POD against crack length (log axis) at false-alarm rate ``far`` (default: the first), a
+    panel per (condition, crack model): the detector chosen on the training part and the next
+    best by test AUC, the test part's hit fractions with Clopper-Pearson 95 % intervals, the
+    MIL-HDBK-1823A hit/miss fit with its lower 95 % bound where there is one, and the 0.9 level."""
+    from .pod import PODFit
     ds = result.dataset
     f = float(ds.far.values[0]) if far is None else float(far)
     panels = [(c, m) for c in ds.condition.values for m in ds.crack_model.values]
     fig = Figure(figsize=(5.2 * len(panels), 4.2), layout="constrained")
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     L = ds.length_mm.values
+    grid = np.geomspace(L.min(), L.max(), 200)
     for ax, (c, m) in zip(axes, panels):
-        for det in _top_detectors(ds, c, m, detectors):
+        chosen = str(ds.chosen_detector.sel(condition=c, crack_model=m, far=f).values)
+        dets = [chosen] + [d for d in _top_detectors(ds, c, m, detectors) if d != chosen][:max(detectors - 1, 0)]
+        for det in dets:
             sub = ds.sel(detector=det, condition=c, crack_model=m, far=f)
             p = sub.pod.values
             err = np.vstack([p - sub.pod_lo.values, sub.pod_hi.values - p])
-            a9 = float(sub.a90)
-            ax.errorbar(L, p, yerr=err, marker="o", capsize=3,
-                        label=f"{det} (a90 {'not reached' if not math.isfinite(a9) else f'{a9:.1f} mm'})")
+            text = result.a90_text(str(sub.hm_status.values), float(sub.hm_a90), float(sub.hm_a90_95),
+                                   float(sub.hm_bracket_lo), float(sub.hm_bracket_hi))
+            mark = " (chosen)" if det == chosen else ""
+            bars = ax.errorbar(L, p, yerr=err, marker="o", capsize=3, ls="none", label=f"{det}{mark}: a90 {text}")
+            if str(sub.hm_status.values) == "fitted":
+                fit = _fit_from(ds, sub, PODFit)
+                ax.plot(grid, fit.pod(grid), color=bars[0].get_color(), lw=1.2)
+                ax.plot(grid, fit.pod_lower(grid), color=bars[0].get_color(), lw=0.8, ls=":")
         ax.axhline(0.9, ls="--", color="0.4", lw=1)
+        ax.set_xscale("log")
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("crack length [mm]")
-        ax.set_ylabel(f"POD at false-alarm rate {f:g}")
+        ax.set_ylabel(f"POD at false-alarm rate {f:g} (test part)")
         ax.set_title(f"{c:g} % torque, {m}", fontsize=10)
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=7, loc="upper left")
     return fig
+
+
+def _fit_from(ds, sub, PODFit):
+    """The hit/miss fit of ``sub`` rebuilt from its a50 and a90 (a logit curve) and, for the lower
+    bound, from the covariance the statistics kept."""
+    a50, a90 = float(sub.hm_a50), float(sub.hm_a90)
+    mu = math.log(a50)
+    sigma = (math.log(a90) - mu) / math.log(9.0)
+    cov = np.asarray(sub.hm_cov.values) if "hm_cov" in sub else np.zeros((2, 2))
+    return PODFit("hit/miss", "logit", "fitted", mu, sigma, tuple(map(tuple, cov)), (), (), 0)

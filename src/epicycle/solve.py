@@ -18,7 +18,7 @@ from .options import SolverOptions
 from .result import Periodicity, Simulation, build_dataset
 from .train import characteristic_frequencies
 
-__all__ = ["simulate", "periodicity", "sample_times", "initial_state", "state_of"]
+__all__ = ["simulate", "periodicity", "sample_times", "initial_state", "state_of", "random_state", "rigid_body_modes"]
 
 
 def sample_times(system: System, options: SolverOptions):
@@ -48,10 +48,33 @@ def initial_state(system: System, options: SolverOptions):
             raise ConfigError("solver.initial_state = 'static': at this load some meshes are out of contact in the "
                               "static equilibrium (use 'zero' or 'random')") from None
         return np.concatenate([q, np.zeros(n)]), "static equilibrium (mean stiffness, every mesh in contact)"
-    rng = np.random.default_rng(options.initial_seed)
     s = options.initial_scale
-    y0 = np.concatenate([rng.normal(0.0, s, n), rng.normal(0.0, s * system.omega_m, n)])
-    return y0, f"random (seed {options.initial_seed}, {s:g} rad on the angles, {s:g} x omega_m on the rates)"
+    return (random_state(system, options.initial_seed, s),
+            f"random (seed {options.initial_seed}, {s:g} rad on the angles, {s:g} x omega_m on the rates, "
+            "no rigid-body velocity)")
+
+
+def rigid_body_modes(system: System) -> np.ndarray:
+    """The motions that load no spring (columns, orthonormal): the null space of the mean stiffness
+    matrix, the train's free rotation (the torques drive it, no spring holds it)."""
+    from scipy.linalg import null_space
+    return null_space(np.asarray(system.mean_stiffness_matrix, dtype=float), rcond=1e-9)
+
+
+def random_state(system: System, seed: int, scale: float) -> np.ndarray:
+    """A seeded random initial state: Gaussian angles of ``scale`` [rad] and rates of
+    ``scale`` x omega_m [rad/s], the rates' rigid-body part removed (projected out in the
+    kinetic-energy inner product, so that no free rotation drifts the run towards the divergence
+    limit: a start perturbs the meshes, not the train's speed)."""
+    n = system.n_dof
+    rng = np.random.default_rng(seed)
+    q, v = rng.normal(0.0, scale, n), rng.normal(0.0, scale * system.omega_m, n)
+    R = rigid_body_modes(system)
+    if R.size:
+        M = np.asarray(system.M, dtype=float)
+        MR = M @ R
+        v = v - R @ np.linalg.solve(R.T @ MR, MR.T @ v)
+    return np.concatenate([q, v])
 
 
 def state_of(sim):

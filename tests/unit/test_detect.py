@@ -16,8 +16,8 @@ import xarray as xr
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from epicycle.detect import DETECTORS, detect, load_study, open_study, run_study
-from epicycle.detection_stats import a90, auc, detection_statistics, robust_scores, threshold, wilson
+from epicycle.detect import DETECTORS, EXTRAS, detect, load_study, open_study, run_study
+from epicycle.detection_stats import auc, auc_null_band, detection_statistics, robust_scores, threshold
 from epicycle.errors import ConfigError
 
 SMALL = """
@@ -34,7 +34,7 @@ revolutions = 2
 [conditions]
 torque_percent = [50]
 [nuisance]
-snr_db = [20, 20]
+noise_rms = [200, 400]
 torque_scatter_percent = 2
 speed_fluctuation_percent = 2
 speed_fluctuation_hz = [0.5, 2]
@@ -46,69 +46,92 @@ bootstrap = 20
 """
 
 
-def _dataset(healthy, cracked, detector="fm4"):
-    """A study store's Dataset with one condition: ``healthy`` values and ``cracked``
-    ({length: values}) of one detector (the others NaN)."""
-    lengths = [0.0] * len(healthy) + [L for L, v in cracked.items() for _ in v]
-    values = list(healthy) + [x for v in cracked.values() for x in v]
+def _dataset(healthy, cracked, detector="fm4", test_healthy=None, test_cracked=None):
+    """A study store's Dataset with one condition and one crack model: ``healthy`` training values,
+    ``cracked`` ({length: values}) training values, and the same again for the test part (by
+    default the same values) of one detector (the others NaN)."""
+    test_healthy = healthy if test_healthy is None else test_healthy
+    test_cracked = cracked if test_cracked is None else test_cracked
+    lengths, values, split = [], [], []
+    for part, (h, c) in enumerate(((healthy, cracked), (test_healthy, test_cracked))):
+        lengths += [0.0] * len(h) + [L for L, v in c.items() for _ in v]
+        values += list(h) + [x for v in c.values() for x in v]
+        split += [part] * (len(h) + sum(len(v) for v in c.values()))
     n = len(values)
     data = {d: (("case",), np.full(n, np.nan)) for d in DETECTORS}
     data[detector] = (("case",), np.array(values, dtype=float))
     data.update({"done": (("case",), np.ones(n, dtype=np.int8)), "condition": (("case",), np.zeros(n, dtype=np.int16)),
-                 "crack_model": (("case",), np.array([0 if L == 0 else 1 for L in lengths], dtype=np.int8)),
+                 "crack_model": (("case",), np.zeros(n, dtype=np.int8)), "split": (("case",), np.array(split, dtype=np.int8)),
                  "length_mm": (("case",), np.array(lengths)), "periodicity": (("case",), np.full(n, 2, dtype=np.int8))})
-    attrs = {"condition_torque_percent": [50.0], "crack_model_meaning": "0 healthy, 1 imposed-shift",
+    attrs = {"condition_torque_percent": [50.0], "crack_model_meaning": "0 imposed-shift",
              "detectors": ",".join(DETECTORS)}
     return xr.Dataset(data, coords={"case": np.arange(n)}, attrs=attrs)
 
 
-def test_healthy_against_healthy_gives_auc_one_half_within_its_band():
-    rng = np.random.default_rng(5)
-    ds = _dataset(rng.normal(size=400), {1.0: rng.normal(size=200), 2.0: rng.normal(size=200)})
-    r = detection_statistics(ds, (0.01,), bootstrap=200).dataset.sel(detector="fm4", condition=50.0,
-                                                                      crack_model="imposed-shift")
-    assert float(r.auc_lo) <= 0.5 <= float(r.auc_hi)
-    assert abs(float(r.auc) - 0.5) < 0.05
-    assert np.all(r.pod.values < 0.05)                   # at FAR 0.01 a healthy "crack" is rarely flagged
-
-
-def test_a_detector_equal_to_the_crack_length_gives_auc_one():
-    ds = _dataset(np.zeros(200), {L: np.full(20, L) for L in (2.5, 5.0, 10.0)})
-    r = detection_statistics(ds, (0.01, 0.001), bootstrap=50).dataset.sel(detector="fm4", condition=50.0,
+def _one(ds, fars=(0.01,), bootstrap=50):
+    return detection_statistics(ds, fars, bootstrap=bootstrap).dataset.sel(detector="fm4", condition=50.0,
                                                                            crack_model="imposed-shift")
+
+
+def test_healthy_against_healthy_gives_auc_one_half_within_its_null_band():
+    rng = np.random.default_rng(5)
+    ds = _dataset(rng.normal(size=400), {1.0: rng.normal(size=200), 2.0: rng.normal(size=200)},
+                  test_healthy=rng.normal(size=400), test_cracked={1.0: rng.normal(size=200), 2.0: rng.normal(size=200)})
+    r = _one(ds, bootstrap=200)
+    assert float(r.auc_null_lo) <= float(r.auc) <= float(r.auc_null_hi)
+    assert float(r.auc_lo) <= 0.5 <= float(r.auc_hi)
+    # the null band is the Mann-Whitney statistic's: 0.5 +/- 1.96 sqrt((n_h + n_c + 1) / (12 n_h n_c))
+    assert float(r.auc_null_hi) == pytest.approx(0.5 + 1.959964 * math.sqrt(801 / (12 * 400 * 400)))
+    # the threshold set on the training part holds its false-alarm rate on the held-out part
+    assert float(r.far_test_lo.sel(far=0.01)) <= 0.01 <= float(r.far_test_hi.sel(far=0.01))
+    assert np.all(r.pod.sel(far=0.01).values < 0.05)
+
+
+def test_a_detector_equal_to_the_crack_length_is_found_at_every_length():
+    ds = _dataset(np.zeros(200), {L: np.full(20, L) for L in (2.5, 5.0, 10.0)})
+    r = _one(ds, (0.05, 0.001))
     assert float(r.auc) == 1.0 and float(r.auc_lo) == 1.0
-    assert np.all(r.pod.sel(far=0.01).values == 1.0)                 # empirical threshold: the healthy 0
-    assert float(r.a90.sel(far=0.01)) == 2.5 and int(r.a90_bound.sel(far=0.01)) == -1
-    # 200 healthy cases cannot set a 0.001 threshold empirically: the normal fit's z = 3.29 on the
-    # unit scale of a constant healthy population leaves the 2.5 mm cases below it
-    assert str(r.threshold_method.sel(far=0.001).values) == "normal fit"
+    assert np.all(r.pod.sel(far=0.05).values == 1.0)                 # empirical threshold: the healthy 0
+    assert str(r.hm_status.sel(far=0.05).values) == "all hits"       # no fit, and none forced
+    assert str(r.threshold_method.sel(far=0.05).values) == "empirical"
+    # 200 held-out healthy cases cannot measure 0.001 (< 3 / 200): the normal tail model's
+    # z = 3.29 on the unit scale of a constant healthy population, marked as such
+    assert str(r.threshold_method.sel(far=0.001).values) == "normal tail model"
+    assert float(r.threshold.sel(far=0.001)) == pytest.approx(3.2905, abs=1e-4)
     assert r.pod.sel(far=0.001).values.tolist() == [0.0, 1.0, 1.0]
+    assert str(r.hm_status.sel(far=0.001).values) == "separated"
+    assert (float(r.hm_bracket_lo.sel(far=0.001)), float(r.hm_bracket_hi.sel(far=0.001))) == (2.5, 5.0)
 
 
-def test_pod_at_a_threshold_equals_a_hand_count():
-    healthy = np.arange(10.0)                            # median 4.5, MAD 2.5: z = |x - 4.5| / 3.7065
-    cracked = {5.0: [4.0, 11.0, 12.0, 20.0], 10.0: [-3.0, 13.0, 14.0, 30.0]}
-    ds = _dataset(healthy, cracked)
-    res = detection_statistics(ds, (0.1,), bootstrap=20).dataset.sel(detector="fm4", condition=50.0,
-                                                                      crack_model="imposed-shift", far=0.1)
-    scale = 1.4826 * 2.5
-    hz = np.sort(np.abs(healthy - 4.5) / scale)
-    thr = hz[9]                                          # 10 cases x 0.1 = 1: empirical, the 'higher' 0.9 quantile
+def test_threshold_from_training_false_alarms_and_pod_from_the_test_part_by_hand():
+    train_h = np.arange(100.0)                            # median 49.5, MAD 25: z = |x - 49.5| / 37.065
+    test_h = np.arange(100.0) + 0.5
+    cracked = {5.0: [4.0, 200.0, 210.0, 220.0], 10.0: [-300.0, 230.0, 240.0, 250.0]}
+    ds = _dataset(train_h, {5.0: [0.0] * 4, 10.0: [0.0] * 4}, test_healthy=test_h, test_cracked=cracked)
+    res = _one(ds, (0.05,)).sel(far=0.05)
+    scale = 1.4826 * 25.0
+    hz = np.sort(np.abs(train_h - 49.5) / scale)
+    thr = hz[95]                                          # the 'higher' 0.95 quantile of 100 training scores
     assert float(res.threshold) == pytest.approx(thr) and str(res.threshold_method.values) == "empirical"
-    # by hand: |x - 4.5| / scale > |9 - 4.5| / scale, i.e. x > 9 or x < 0
+    # by hand: the 0.95 quantile of |x - 49.5| over 0..99 is 47.5, so the test part's 0.5, 1.5 and
+    # 97.5, 98.5, 99.5 are its false alarms
+    assert thr * scale == pytest.approx(47.5)
+    assert float(res.far_test) == 5 / 100
+    from scipy.stats import beta
+    assert float(res.far_test_lo) == pytest.approx(beta.ppf(0.025, 5, 96))       # Clopper-Pearson
+    assert float(res.far_test_hi) == pytest.approx(beta.ppf(0.975, 6, 95))
     assert res.pod.values.tolist() == [3 / 4, 4 / 4]
-    lo, hi = wilson(3, 4)
-    assert float(res.pod_lo.sel(length_mm=5.0)) == pytest.approx(lo)
-    assert float(res.a90) == pytest.approx(5.0 + (0.9 - 0.75) / 0.25 * 5.0)    # linear between 5 and 10 mm
+    assert float(res.pod_lo.sel(length_mm=5.0)) == pytest.approx(beta.ppf(0.025, 3, 2))
 
 
 def test_statistics_building_blocks():
     assert auc([0, 1, 2], [3, 4]) == 1.0 and auc([0, 1], [0, 1]) == 0.5
-    assert threshold(np.arange(50.0) / 100, 0.001) == (pytest.approx(3.2905, abs=1e-4), "normal fit")
-    assert threshold(np.arange(50.0), 0.001) == (49.0, "healthy maximum")
-    assert threshold(np.arange(1000.0), 0.001) == (999.0, "empirical")
-    assert math.isnan(a90([1, 2], [0.1, 0.5])[0]) and a90([1, 2], [0.1, 0.5])[1] == 1
+    assert threshold(np.arange(50.0) / 100, 0.001, 50) == (pytest.approx(3.2905, abs=1e-4), "normal tail model")
+    assert threshold(np.arange(1000.0), 0.01, 1000) == (990.0, "empirical")
+    assert threshold(np.arange(1000.0), 0.01, 200)[1] == "normal tail model"      # 0.01 < 3 / 200
     assert robust_scores([1.0], [1.0, 1.0]).tolist() == [0.0]        # a constant healthy population
+    lo, hi = auc_null_band(10, 10)
+    assert hi - 0.5 == pytest.approx(0.5 - lo) == pytest.approx(1.959964 * math.sqrt(21 / 1200))
 
 
 def _spec(tmp_path, text=SMALL, name="s.toml"):
@@ -119,16 +142,18 @@ def _spec(tmp_path, text=SMALL, name="s.toml"):
 
 @pytest.mark.parametrize("change,field", [
     ("healthy = 4", "study.healthy = 1"),
+    ("cracked = 2", "study.cracked = 3"),
     ("posts = [1, 2]", "study.posts = 9"),
     ('crack_models = ["imposed-shift"]', "study.crack_models"),
-    ("snr_db = [20, 20]", "nuisance.snr_db"),
+    ("noise_rms = [200, 400]", "nuisance.snr_db"),
     ("speed_fluctuation_percent = 2", "nuisance.speed_fluctuation_percent = 90"),
     ("bootstrap = 20", "detect.bootstrap = 3"),
     ("torque_percent = [50]", "conditions.torque_percent = -5"),
 ])
 def test_bad_specs_name_the_field_and_exit_2(tmp_path, change, field, capsys):
     bad = {"healthy = 4": "healthy = 1", "posts = [1, 2]": "posts = [1, 9]",
-           'crack_models = ["imposed-shift"]': 'crack_models = ["cracked"]', "snr_db = [20, 20]": "snr_db = [30, 10]",
+           'crack_models = ["imposed-shift"]': 'crack_models = ["cracked"]', "cracked = 2": "cracked = 3",
+           "noise_rms = [200, 400]": "snr_db = [20, 20]",
            "speed_fluctuation_percent = 2": "speed_fluctuation_percent = 90", "bootstrap = 20": "bootstrap = 3",
            "torque_percent = [50]": "torque_percent = [-5]"}[change]
     path = _spec(tmp_path, SMALL.replace(change, bad))
@@ -146,7 +171,8 @@ _VALUES = st.one_of(st.integers(-5, 10 ** 7), st.floats(allow_nan=True, allow_in
 
 @settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.sampled_from(["study", "nuisance", "detect", "conditions"]),
-       st.sampled_from(["seed", "healthy", "cracked", "lengths_mm", "posts", "revolutions", "fs_hz", "snr_db",
+       st.sampled_from(["seed", "healthy", "cracked", "lengths_mm", "posts", "revolutions", "fs_hz", "noise_rms", "sensor_gain_db",
+                        "repeat_records", "tone_hz", "crack_models", "phasing",
                         "torque_scatter_percent", "speed_fluctuation_hz", "half_backlash_um", "bootstrap",
                         "false_alarm_rates", "torque_percent", "initial_state_scale_rad", "nonsense"]), _VALUES)
 def test_any_spec_value_is_accepted_or_refused_in_one_line(tmp_path_factory, section, key, value):
@@ -186,7 +212,8 @@ def test_a_small_study_end_to_end_with_a_user_detector(tmp_path):
         assert ds.length_mm.values[i] == c.length_mm and ds.post.values[i] == c.post
         assert ds.torque_percent.values[i] == c.changes["operating.input_torque_percent"]
     r = res.dataset
-    assert "peak" in r.detector.values and r.n_healthy.values.tolist() == [4]
+    assert "peak" in r.detector.values and r.n_healthy_train.values.tolist() == [[2]]
+    assert r.n_healthy_test.values.tolist() == [[2]]
     assert int(r.census.sum()) == spec.n_cases
 
 
@@ -219,7 +246,7 @@ def test_sigkills_lose_no_case_and_repeat_none(tmp_path):
     ds = run_study(load_study(spec_path), store, workers=1, progress=False, resume=store.exists())
     assert ds.attrs["last_run_cases"] == len(ref.case) - before
     assert (ds.done.values == 1).all()
-    for v in DETECTORS + ("periodicity",):
+    for v in DETECTORS + EXTRAS + ("periodicity",):
         np.testing.assert_array_equal(ds[v].values, ref[v].values, err_msg=v)
 
 
@@ -231,7 +258,7 @@ def test_a_truncated_chunk_is_found_and_its_cases_recomputed(tmp_path):
     shutil.copytree(tmp_path / "ref.zarr", store)
     (store / "fc" / "0").write_bytes((store / "fc" / "0").read_bytes()[:7])
     from epicycle.sweep_store import verify
-    flags, damaged = verify(store, (spec.n_cases,), spec.detectors + ("periodicity", "message", "seconds"))
+    flags, damaged = verify(store, (spec.n_cases,), spec.detectors + EXTRAS + ("periodicity", "message", "seconds"))
     assert damaged and {d[1] for d in damaged} == {"fc"} and (flags == 0).all()
     ds = run_study(spec, store, workers=1, progress=False, resume=True)
     assert ds.attrs["last_run_cases"] == spec.n_cases
@@ -251,9 +278,70 @@ def test_a_lateral_study_records_the_accelerometer(tmp_path):
     def unit(sig, config):
         seen.append(sig.units)
         return float(np.std(sig.x))
-    text = SMALL.replace('preset = "fan2016"', 'preset = "fan2016_lateral"').replace("healthy = 4", "healthy = 2")
+    text = SMALL.replace('preset = "fan2016"', 'preset = "fan2016_lateral"')
     spec = load_study(_spec(tmp_path, text))
     detect(spec, tmp_path / "out", workers=1, progress=False, detectors={"spread": unit})
     ds = open_study(tmp_path / "out" / "study.zarr")
     assert (ds.done.values == 1).all() and np.all(np.isfinite(ds.spread.values))
     assert set(seen) == {"m/s^2"}
+
+
+NULL = SMALL.replace("healthy = 4", "healthy = 24").replace("cracked = 2", "cracked = 24").replace(
+    "lengths_mm = [11.15, 44.6]", "lengths_mm = [0.0001]").replace(
+    'crack_models = ["imposed-shift"]', 'crack_models = ["imposed-shift", "compliant-post"]').replace(
+    "posts = [1, 2]", "posts = [1, 2, 3, 4, 5]").replace("[nuisance]", "[nuisance]\npin_position_error_um = [-5, 5]")
+
+
+def test_a_null_population_is_not_detected_against_its_matched_healthy_one(tmp_path):
+    """Study design, point 1: a 1e-4 mm "crack" against its own crack model's healthy population
+    gives, for every detector and crack model, an AUC inside the null band (family-wise: the band's
+    z Bonferroni-corrected for the 2 x 19 AUCs), and no detector is chosen with a fitted a90."""
+    from scipy.stats import norm
+    spec = load_study(_spec(tmp_path, NULL))
+    res = detect(spec, tmp_path / "out", workers=2, progress=False).dataset
+    k = res.sizes["detector"] * res.sizes["crack_model"]
+    z = float(norm.ppf(1 - 0.025 / k))
+    n_h, n_c = int(res.n_healthy_test.values.min()), int(res.n_cracked_test.values.min())
+    assert n_h == n_c == 12
+    lo, hi = auc_null_band(n_h, n_c, z)
+    a = res.auc.sel(condition=50.0).values
+    assert np.all(np.isfinite(a)) and np.all((a >= lo) & (a <= hi)), (lo, hi, a)
+
+
+def test_the_noise_floor_does_not_know_the_crack(tmp_path):
+    """Study design, point 3: the noise a case adds has the rms it drew, whatever its record (a
+    145 mm imposed shift or a healthy train), and that draw is the same whatever the label."""
+    from dataclasses import replace as dc_replace
+    text = SMALL.replace("lengths_mm = [11.15, 44.6]", "lengths_mm = [145.0]").replace("cracked = 2", "cracked = 4")
+    spec = load_study(_spec(tmp_path, text))
+    healthy, cracked = spec.case(0), spec.case(spec.healthy)
+    assert cracked.length_mm == 145.0 and healthy.length_mm == 0.0
+    for case in (healthy, cracked):
+        noisy, _ = case.signal()
+        clean, _ = dc_replace(case, noise=dict(case.noise, rms=0.0)).signal()
+        added = noisy.x - clean.x
+        assert np.std(added) == pytest.approx(case.noise["rms"], rel=0.03)
+    rms = np.array([spec.case(i).noise["rms"] for i in range(spec.n_cases)])
+    assert np.all((rms >= 200) & (rms <= 400))
+
+
+def test_two_seeds_of_a_non_periodic_case_give_different_records(tmp_path):
+    """Study design, point 3: the initial state a case draws is the one it runs (a seed that
+    changes nothing is a bug); random starts carry no rigid-body velocity."""
+    from dataclasses import replace as dc_replace
+    spec = load_study(_spec(tmp_path))
+    case = spec.case(0)
+    a, sim = case.signal()
+    assert sim.periodicity.verdict == "not periodic"
+    other = dc_replace(case, changes=dict(case.changes, **{"solver.initial_state_seed": case.changes[
+        "solver.initial_state_seed"] + 1}))
+    b, _ = other.signal()
+    assert a.x.size == b.x.size and not np.array_equal(a.x, b.x)
+    from epicycle.equations import System
+    from epicycle.solve import random_state, rigid_body_modes
+    system = System.from_config(case.config(), warn=False)
+    y0 = random_state(system, 3, 1e-4)
+    R = rigid_body_modes(system)
+    n = system.n_dof
+    assert R.shape[1] == 1
+    assert abs(float(R[:, 0] @ system.M @ y0[n:])) < 1e-12 * np.linalg.norm(system.M @ y0[n:])
