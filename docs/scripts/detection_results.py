@@ -3,10 +3,12 @@
     python docs/scripts/detection_results.py [--study-dir DIR]           # run (or resume) the study, rewrite the section
     python docs/scripts/detection_results.py --check [--study-dir DIR]   # exit 1 if the section differs
 
-The study (2,008 cases, about 15 minutes on 2 cores) is written to DIR (default: a temporary
+The study (2,352 cases, see benchmarks/RESULTS.md for its time on 2 cores) is written to DIR (default: a temporary
 directory; give a directory to keep it, a finished one is only verified).  The section between
-``<!-- detection:begin -->`` and ``<!-- detection:end -->`` is generated: the best detectors, the
-AUC and a90 of the paper's feature and of the 1 x f_c line, and the attractor census.  Without
+``<!-- detection:begin -->`` and ``<!-- detection:end -->`` is generated: the chosen detectors with their
+out-of-sample false alarms and MIL-HDBK-1823A a90 and a90/95, the AUC of the paper's feature, the 1 x f_c
+line and the rms against their null bands, the null test at the shortest length, the attractor census and
+the regime.  Without
 ``--check`` the figures docs/figures/detection_roc_*.png and detection_pod.png are rewritten.  The
 slow test tier runs ``--check``.
 """
@@ -28,57 +30,69 @@ SPEC = DOCS / "studies" / "fan2016_detection.toml"
 BLOCK = re.compile(r"<!-- detection:begin -->.*?<!-- detection:end -->", re.S)
 
 
-def _a90(sub):
-    a, lo, hi, b = float(sub.a90), float(sub.a90_lo), float(sub.a90_hi), int(sub.a90_bound)
-    if not math.isfinite(a):
-        return "not reached"
-    iv = f" ({lo:.1f}-{hi:.1f})" if math.isfinite(lo) and math.isfinite(hi) else " (interval open)"
-    return ("≤ " if b == -1 else "") + f"{a:.1f} mm" + iv
-
-
 def section(res, ds_store) -> str:
+    """The generated section: the chosen detectors with their out-of-sample FAR and MIL-HDBK-1823A
+    a90 / a90/95, the paper's feature and the 1 f_c line, the null population (the shortest length)
+    against its band, the census and the regime; every sentence built from the numbers."""
     ds = res.dataset
     n = int(ds_store.sizes["case"])
     failed = int((ds_store.done.values == 2).sum())
+    top = float(ds.length_mm.values.max())
     lines = ["<!-- detection:begin -->",
-             f"{n} cases ({int(ds.n_healthy.sum())} healthy, {failed} failed); a90 = the crack length detected "
-             "with 90 % probability (95 % bootstrap interval).", "",
-             res.table(), "",
-             "| torque | crack model | AUC of N f_c (`nfc`) | AUC of 1 f_c (`fc`) | a90 of `fc` at 0.01 | a90 of `nfc` at 0.01 |",
-             "|---|---|---|---|---|---|"]
+             f"{n} cases ({int(ds.n_healthy_train.sum() + ds.n_healthy_test.sum())} healthy, {failed} failed; "
+             f"mesh phasing {ds.attrs.get('phasing', '')}). Detector chosen on the training gearboxes; FAR, POD and "
+             "a90 from the held-out ones.", "",
+             res.table(), ""]
     far = float(ds.far.values[0])
+    lines += [f"At a false-alarm rate of {far:g} (training threshold), per detector of interest:", "",
+              "| torque | crack model | detector | AUC (95 % bootstrap) | AUC null band | measured FAR | "
+              "hit/miss a90 (a90/95) [mm] |", "|---|---|---|---|---|---|---|"]
     for c in ds.condition.values:
         for m in ds.crack_model.values:
-            s = ds.sel(condition=c, crack_model=m)
-            auc = {d: f"{float(s.auc.sel(detector=d)):.3f} ({float(s.auc_lo.sel(detector=d)):.3f}-"
-                      f"{float(s.auc_hi.sel(detector=d)):.3f})" for d in ("nfc", "fc")}
-            lines.append(f"| {c:g} % | {m} | {auc['nfc']} | {auc['fc']} | {_a90(s.sel(detector='fc', far=far))} | "
-                         f"{_a90(s.sel(detector='nfc', far=far))} |")
+            for d in ("nfc", "fc", "rms"):
+                s = ds.sel(condition=c, crack_model=m, detector=d)
+                f = s.sel(far=far)
+                hm = res.a90_text(str(f.hm_status.values), float(f.hm_a90), float(f.hm_a90_95),
+                                  float(f.hm_bracket_lo), float(f.hm_bracket_hi))
+                lines.append(f"| {c:g} % | {m} | {d} | {float(s.auc):.3f} ({float(s.auc_lo):.3f}-{float(s.auc_hi):.3f}) | "
+                             f"{float(s.auc_null_lo):.3f}-{float(s.auc_null_hi):.3f} | {float(f.far_test):.3f} | {hm} |")
     lines += [""]
+    L0 = float(ds.length_mm.values.min())
+    a0 = ds.auc_length.sel(length_mm=L0)
+    lo0, hi0 = ds.auc_length_null_lo.sel(length_mm=L0), ds.auc_length_null_hi.sel(length_mm=L0)
+    outside = ((a0 < lo0) | (a0 > hi0)).sum().item()
+    total = int(np.isfinite(a0.values).sum())
+    lines.append(f"* At the shortest crack ({L0:g} mm) {outside} of {total} detector, condition and crack-model AUCs "
+                 "lie outside their 95 % null band (expected by chance: about "
+                 f"{0.05 * total:.0f}); the largest is {float(a0.max()):.3f} "
+                 f"({str(ds.detector.values[int(np.nanargmax(a0.values.max(axis=(1, 2))))])}).")
     for m in ds.crack_model.values:
-        s = ds.sel(crack_model=m, far=far)
-        reached = np.isfinite(s.a90.values)
-        if reached.any():
-            best = [(float(s.a90.sel(condition=c).min()), str(ds.detector.values[int(np.nanargmin(
-                np.where(np.isfinite(s.a90.sel(condition=c).values), s.a90.sel(condition=c).values, np.inf)))]), c)
-                for c in ds.condition.values if np.isfinite(s.a90.sel(condition=c).values).any()]
-            lines.append(f"* {m}: at a false-alarm rate of {far:g} the smallest a90 is " + "; ".join(
-                f"{a:.1f} mm ({d}, {c:g} % torque)" for a, d, c in best) + ".")
-        else:
-            auc = s.auc.values
-            i = np.unravel_index(np.nanargmax(auc), auc.shape)
-            lines.append(f"* {m}: no detector reaches POD 0.9 up to {float(ds.length_mm.values[-1]):g} mm at a false-alarm "
-                         f"rate of {far:g}; the largest AUC is {float(auc[i]):.3f} ({ds.detector.values[i[0]]}, "
-                         f"{float(ds.condition.values[i[1]]):g} % torque).")
+        parts = []
+        for c in ds.condition.values:
+            det = str(ds.chosen_detector.sel(condition=c, crack_model=m, far=far).values)
+            f = ds.sel(condition=c, crack_model=m, far=far, detector=det)
+            st = str(f.hm_status.values)
+            if st == "fitted" and float(f.hm_a90) <= top:
+                parts.append(f"{float(f.hm_a90):.3g} mm, a90/95 {float(f.hm_a90_95):.3g} mm ({det}, {c:g} % torque)")
+            elif st == "separated":
+                parts.append(f"between {float(f.hm_bracket_lo):.3g} and {float(f.hm_bracket_hi):.3g} mm, not resolved "
+                             f"by the grid ({det}, {c:g} % torque)")
+            else:
+                parts.append(f"not reached within {top:g} mm ({det}, {c:g} % torque: {st})")
+        lines.append(f"* {m} against its own healthy population, at a false-alarm rate of {far:g}: a90 " + "; ".join(parts) + ".")
     nfc = ds.auc.sel(detector="nfc").values
     lines.append(f"* The paper's feature N f_c (`nfc`) has AUC {np.nanmin(nfc):.3f} to {np.nanmax(nfc):.3f} over "
                  "conditions and crack models.")
-    lines += ["", "Attractor census (periodicity verdict of each case's steady state, random initial states):", ""]
+    lines += ["", "Attractor census (periodicity verdicts, random initial states) and regime (medians: ring-mesh "
+              "force spread over its mean, share of samples off the drive flank):", ""]
     for c in ds.condition.values:
         for pop in ds.population.values:
             counts = ds.census.sel(condition=c, population=pop)
             text = ", ".join(f"{v} {int(k)}" for v, k in zip(ds.verdict.values, counts.values) if k)
-            lines.append(f"* {c:g} %, {pop}: {text}")
+            dlf = float(ds.dynamic_load_factor.sel(condition=c, population=pop))
+            loss = float(ds.contact_loss_fraction.sel(condition=c, population=pop))
+            rattle = " (rattle regime)" if loss > float(ds.attrs["rattle_contact_loss"]) else ""
+            lines.append(f"* {c:g} %, {pop}: {text}; spread/mean {dlf:.2f}, contact loss {loss:.2f}{rattle}")
     lines.append("<!-- detection:end -->")
     return "\n".join(lines)
 

@@ -34,7 +34,9 @@ module                   owns
 ``sweep_store``          the store's life: atomic creation, writer lock, spec digest, per-case checksums
 ``stability``            parametric-instability maps (LTP and orbit Floquet multipliers over a grid)
 ``detect``               detection studies: populations under nuisance scatter, every detector, a crash-safe store
-``detection_stats``      ROC with bootstrap bands, AUC, POD against crack length, a90, attractor census
+``detection_spec``       a detection study's spec: matched populations, label-blind scatter, train/test split
+``detection_stats``      held-out false alarms, AUC with null bands, ROC, POD fits, chosen detector, census
+``pod``                  POD after MIL-HDBK-1823A: hit/miss and censored a-hat-vs-a fits, a50, a90, a90/95
 ``detect_cli``           ``epicycle detect``: the study's files (store, statistics, figures, tables)
 ``indicators``           TSA, regular/residual/difference, condition indicators, planetary methods
 ``reproduce``            every table and figure of the paper with verdicts; ``report``: the HTML page

@@ -2,8 +2,8 @@
 store, statistics, figures and tables.
 
 DIR receives ``study.zarr`` (every case, resumable), ``detection.nc`` (the statistics of
-:mod:`epicycle.detection_stats`), ``best_detectors.csv`` and ``best_detectors.md`` (the best detector per
-condition, crack model and false-alarm rate), ``roc_<torque>_<model>.png`` and ``pod_far<rate>.png``.
+:mod:`epicycle.detection_stats`), ``best_detectors.csv`` and ``best_detectors.md`` (the detector chosen on the
+training part per condition, crack model and false-alarm rate, with its held-out results), ``roc_<torque>_<model>.png`` and ``pod_far<rate>.png``.
 """
 
 from __future__ import annotations
@@ -39,7 +39,14 @@ def run_detect(args, print_result, check_out) -> int:
     summary = {"cases": int(store.sizes["case"]), "failed": failed, "best": res.best(), "census": census,
                "files": files}
     lines = [res.table(), "", "attractor census (periodicity verdicts of the cases, random initial states):"]
+    rattle = [str(p) for c in ds.condition.values for p in ds.population.values
+              if float(ds.contact_loss_fraction.sel(condition=c, population=p)) > float(ds.attrs["rattle_contact_loss"])]
     lines += [f"  {k}: " + ", ".join(f"{v} {n}" for v, n in counts.items()) for k, counts in census.items()]
+    if rattle:
+        lines.append(f"warning: rattle regime (median share of samples off the drive flank above "
+                     f"{float(ds.attrs['rattle_contact_loss']):g}) in {', '.join(sorted(set(rattle)))}: the detectors "
+                     "see impacts as much as the crack")
+    summary["rattle_regime"] = sorted(set(rattle))
     if failed:
         msgs = sorted({bytes(m).decode(errors="replace").rstrip("\x00") for m in store.message.values[store.done.values == 2]})
         lines.append(f"{failed} cases failed (left out of the statistics), e.g.: {msgs[0]}")

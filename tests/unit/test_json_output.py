@@ -82,12 +82,13 @@ def test_stability_map(capsys, tmp_path):
 
 
 def test_detect_json_is_strict_and_names_its_nulls(capsys, tmp_path):
-    """A tiny study (4 healthy, 2 cracked at one length): a90 may be unreached (NaN in the
-    dataset): the JSON says null with a reason, never NaN."""
+    """A tiny study (4 healthy, 2 cracked at one length): a90 is not fitted (NaN in the dataset):
+    the JSON says null with a reason, never NaN."""
     spec = tmp_path / "d.toml"
     spec.write_text('[base]\npreset = "fan2016"\n[study]\nhealthy = 4\ncracked = 2\nlengths_mm = [2.5]\n'
                     'revolutions = 2\n[detect]\nbootstrap = 10\n')
     d = _json(capsys, "detect", str(spec), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress")
     assert d["cases"] == 6 and d["failed"] == 0 and len(d["best"]) == 2
-    assert set(d["census"]) == {"50 % healthy", "50 % imposed-shift"}
+    assert set(d["census"]) == {"50 % imposed-shift healthy", "50 % imposed-shift cracked"}
+    assert all(r["a90_mm"] is None for r in d["best"]) and "null_reasons" in d
     assert all(r["auc"] is not None for r in d["best"])
