@@ -3,15 +3,16 @@
     python benchmarks/bench_long_records.py [--sizes 1e6,1e7] [--no-cli]
 
 A synthetic sensor channel at 20 kHz (the fan2016 train's carrier and mesh orders, a 1 x f_c line,
-white noise) with exact tach pulses; `diagnose` is given a calibration curve (its model runs are
-not what is measured here).  Prints wall time and peak traced memory (tracemalloc: the analysis's
+white noise) with exact tach pulses; `diagnose` is given a stand-in calibration population (its
+model runs are not what is measured here: the record's processing is, the domain checks, the
+decision and the estimate).  Prints wall time and peak traced memory (tracemalloc: the analysis's
 working memory, the record itself excluded) per size, and the growth from the smaller size to the
 larger (10 per decade = linear).
 
 Then the command line on the same signal written as a 2-channel float32 WAV file (signal, tach):
-`epicycle indicators` and `epicycle diagnose` (its calibration computed once beforehand, so that the
-timed run reads it from the cache), wall time and peak resident memory (``/usr/bin/time -v``: the
-whole process, imports and the record included).
+`epicycle indicators`, wall time and peak resident memory (``/usr/bin/time -v``: the whole process,
+imports and the record included).  (`epicycle diagnose` on the command line calibrates on model
+populations of the recorded operating point, which the synthetic record does not come from.)
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 import epicycle
-from epicycle.diagnose import Calibration, diagnose
+from epicycle.diagnose import DiagnosisCalibration, diagnose
 from epicycle.indicators import indicator_table
 from epicycle.io import Signal
 
@@ -79,13 +80,23 @@ def cli_rows(sizes, cfg):
             path = Path(tmp) / f"rec{n}.wav"
             scipy.io.wavfile.write(path, int(sig.fs), np.stack([sig.x.astype(np.float32), tach], axis=1))
             del sig, tach
-            base = [str(path), "--tach", "1", "--scale", "1", "--no-progress"]
-            cli(["diagnose"] + base + ["--workers", "1"], env)            # computes and caches the calibration
-            rows[n] = cli(["indicators", str(path), "--tach", "1", "--scale", "1"], env) + \
-                cli(["diagnose"] + base, env)
+            rows[n] = cli(["indicators", str(path), "--tach", "1", "--scale", "1"], env)
             print(f"{n:>10,d} samples, WAV file: epicycle indicators {rows[n][0]:6.2f} s, peak RSS "
-                  f"{rows[n][1]:6.0f} MiB; epicycle diagnose {rows[n][2]:6.2f} s, peak RSS {rows[n][3]:6.0f} MiB")
+                  f"{rows[n][1]:6.0f} MiB")
         return rows
+
+
+def stand_in_calibration():
+    """A calibration population without model runs: 200 healthy and 2 x 6 x 10 cracked records, levels
+    wide enough for any record."""
+    rng = np.random.default_rng(0)
+    grid = np.repeat(np.geomspace(1, 145, 6), 10)
+    length = np.concatenate([np.zeros(200), grid, grid])
+    model = np.concatenate([np.zeros(260), np.ones(60)]).astype(int)
+    fc = 10.0 * (1 + length) * rng.lognormal(0, 0.3, length.size)
+    levels = np.geomspace(1e-3, 1e9, length.size)
+    return DiagnosisCalibration({"fc": fc, "nfc": fc.copy(), "record_rms": levels, "mesh_line": levels}, model, length,
+                                np.arange(length.size) % 2, ("imposed-shift", "compliant-post"), "N", "bench")
 
 
 def main():
@@ -94,12 +105,12 @@ def main():
     ap.add_argument("--no-cli", action="store_true", help="skip the command-line rows")
     args = ap.parse_args()
     cfg = epicycle.load_preset("fan2016")
-    cal = Calibration(tuple(np.linspace(0, 145, 30)), tuple(np.linspace(10.0, 8e5, 30)), "fc", "bench", "")
+    cal = stand_in_calibration()
     tr = cfg.train
     rows = {}
     for n in (int(float(v)) for v in args.sizes.split(",")):
         sig = signal(n, cfg)
-        d_wall, d_mem = measure(lambda: diagnose(sig, cfg, "fc", calib=cal, progress=False))
+        d_wall, d_mem = measure(lambda: diagnose(sig, cfg, "fc", far=0.05, calibration=cal))
         i_wall, i_mem = measure(lambda: indicator_table(sig, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring,
                                                         tr.n_planets, records=2))
         rows[n] = (d_wall, d_mem, i_wall, i_mem)
@@ -115,7 +126,7 @@ def main():
                       for k, v in rows.items()}))
     if not args.no_cli:
         out = cli_rows(sizes, cfg)
-        print(json.dumps({str(k): dict(zip(("indicators_s", "indicators_RSS_MiB", "diagnose_s", "diagnose_RSS_MiB"), v))
+        print(json.dumps({str(k): dict(zip(("indicators_s", "indicators_RSS_MiB"), v))
                           for k, v in out.items()}))
 
 

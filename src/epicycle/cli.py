@@ -258,26 +258,53 @@ def _recorded_operating_point(args, cfg, rec):
 
 
 def _cmd_diagnose(args):
-    from .diagnose import diagnose
+    from .diagnose import blind_config, diagnose
+    from .errors import check_int, check_range
     from .io import read_signal
+    far = check_range("--far", args.far, 0, 0.5, lo_open=True)
+    healthy = check_int("--calibration-healthy", args.calibration_healthy, 8, 10 ** 6)
+    cracked = check_int("--calibration-cracked", args.calibration_cracked, 2, 10 ** 6)
+    if healthy % 4 or cracked % 2:
+        raise ConfigError(f"--calibration-healthy {healthy} / --calibration-cracked {cracked}: expected multiples of 4 "
+                          "and 2 (half of each population is held out)")
     sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach, scale=args.scale)
     rec = sig.recorded
     cfg = _load(args)
+    notes = []
     if "config_toml" in rec:                                     # the file says which train made it
         import tomllib
 
         from .config import Config
         own = Config(tomllib.loads(rec["config_toml"]), f"the configuration recorded in {args.signal}")
+        if not args.use_file_config:
+            own = blind_config(own)
         if args.config is None and args.preset is None:
             cfg = _load(args, base=own)
-        elif (own.train, own.mesh) != (cfg.train, cfg.mesh):
+            notes.append("using the file's whole recorded configuration (its crack model, post, pin errors, phases: "
+                         "not a blind diagnosis)" if args.use_file_config else
+                         "from the file's recorded configuration only its train, operating point and sensor were taken "
+                         "(blind; --use-file-config takes all of it)")
+        elif own.train != cfg.train:
             given = f"--config {args.config}" if args.config else f"--preset {args.preset}"
-            raise ConfigError(f"{given}: its train or meshes differ from those recorded in {args.signal} "
+            raise ConfigError(f"{given}: its train differs from the one recorded in {args.signal} "
                               f"({own.name}); omit {given.split()[0]} to use the file's")
+    elif args.use_file_config:
+        raise ConfigError(f"--use-file-config: {args.signal} records no configuration")
     cfg = _recorded_operating_point(args, cfg, rec)
     angle = None if args.sensor_angle is None else math.radians(args.sensor_angle)
-    d = diagnose(sig, cfg, feature=args.feature, sensor_angle=angle, workers=args.workers,
-                 progress=not args.no_progress)
+    opts = {"healthy": healthy, "cracked": cracked}
+    if args.crack_model in ("imposed-shift", "compliant-post"):
+        opts["crack_models"] = (args.crack_model,)
+    elif args.use_file_config and "crack" in cfg.data:
+        opts["crack_models"] = (cfg.crack.model,)
+    if args.use_file_config:
+        opts["phasing"] = cfg.phasing                  # what the file's run used (in-phase unless it says)
+    if args.crack_post is not None:
+        opts["posts"] = (check_int("--crack-post", args.crack_post, 1, cfg.train.n_planets),)
+    d = diagnose(sig, cfg, detector=args.detector, far=far, sensor_angle=angle, workers=args.workers,
+                 progress=not args.no_progress, calibration_options=opts)
+    from dataclasses import replace
+    d = replace(d, messages=d.messages + tuple(notes))
     from .references import references_of_config
     _print(dict(d.to_dict(), references=_refs(references_of_config(cfg.replace({"crack.length_mm": 60.0}), sensor=True))),
            args.json, d.text())
@@ -546,7 +573,7 @@ _FLAGS = {"operating.sun_speed_rpm": "--sun-speed", "operating.input_torque_Nm":
           "operating.input_torque_percent": "--torque", "crack.length_mm": "--crack-length",
           "crack.post": "--crack-post", "solver.duration_s": "--duration", "solver.lead_time_s": "--lead-time",
           "solver.fs_hz": "--fs", "solver.rtol": "--rtol", "sensor.angle_deg": "--sensor-angle",
-          "sensor.noise_snr_db": "--noise-snr", "periodic.n_periods": "--period", "diagnose.feature": "--feature",
+          "sensor.noise_snr_db": "--noise-snr", "periodic.n_periods": "--period", "diagnose.detector": "--detector", "diagnose.far": "--far",
           "indicators.records": "--records", "features.revolutions": "--revolutions", "workers": "--workers",
           "scheduler": "--scheduler", "operating.input_torque": "--torque", "crack.model": "--crack-model",
           "model.formulation": "--formulation",

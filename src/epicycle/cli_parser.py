@@ -107,16 +107,27 @@ def build_parser():
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
 
-    p = sub.add_parser("diagnose", help="estimate crack length, severity and cracked post from a sensor signal")
+    p = sub.add_parser("diagnose", help="decide whether a sensor signal shows a carrier-plate crack at a stated "
+                       "false-alarm rate, then estimate its length and post")
     p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV or WAV")
     _source_args(p)
     _operating_args(p)
-    p.add_argument("--crack-post", type=int, metavar="K", help="post used for the calibration runs (default 1)")
-    p.add_argument("--crack-model", choices=["imposed-shift", "compliant-post"], help="crack model of the calibration")
+    p.add_argument("--far", type=float, default=0.05, metavar="RATE", help="false-alarm rate of the decision (default 0.05)")
+    p.add_argument("--detector", "--feature", dest="detector", default="fc", metavar="NAME",
+                   help="detector of the decision (default fc, the 1 x f_c line; nfc = the paper's N x f_c; any "
+                        "detector of epicycle detect)")
+    p.add_argument("--use-file-config", action="store_true",
+                   help="take the file's whole recorded configuration (crack model, post, scatter): not blind")
+    p.add_argument("--calibration-healthy", type=int, default=100, metavar="N",
+                   help="healthy calibration records per crack model, half held out (default 100)")
+    p.add_argument("--calibration-cracked", type=int, default=10, metavar="N",
+                   help="cracked calibration records per crack model and length (default 10)")
+    p.add_argument("--crack-post", type=int, metavar="K", help="calibrate cracks on this post only (default: every post)")
+    p.add_argument("--crack-model", choices=["imposed-shift", "compliant-post"],
+                   help="calibrate this crack model only (default: both)")
     p.add_argument("--fs", type=float, metavar="HZ", help="sampling rate [Hz] (CSV without a time column)")
     p.add_argument("--channel", help="signal column / variable / WAV channel")
     p.add_argument("--tach", metavar="COLUMN", help="tach column (CSV name or index, WAV index)")
-    p.add_argument("--feature", choices=["fc", "nfc"], default="fc", help="calibrated feature (default fc; nfc = the paper's)")
     p.add_argument("--scale", type=float, metavar="N_PER_UNIT",
                    help="the model's unit (N; m/s^2 for the accelerometer) per unit of the file (required for WAV)")
     p.add_argument("--sensor-angle", type=float, metavar="DEG", help="sensor position [deg] (default: the configuration's)")

@@ -147,18 +147,23 @@ class DetectionCase:
 
 def record_features(sig, n_planets, teeth_ring) -> dict:
     """``nfc``, ``fc`` (the amplitudes at N f_c and 1 f_c over whole revolutions from the tach), and
-    the record's domain: ``record_rms``, ``mesh_line`` (the amplitude at the mesh order z_r) and
-    ``mesh_line_db`` (that line over the rms of its off-order neighbours, dB)."""
+    the record's domain: ``record_rms``, ``mesh_line`` (the largest amplitude of the mesh group,
+    the carrier orders z_r - N ... z_r + N: with mesh phasing the line itself may cancel and its
+    planet-pass sidebands carry the mesh) and ``mesh_line_db`` (that line over the rms of its
+    off-order neighbours, dB)."""
     from .spectrum import neighbour_amplitudes, order_amplitudes
     f_c = 1.0 / float(np.mean(np.diff(sig.tach_times)))
     start = max(0, int(round((sig.tach_times[0] - sig.t0) * sig.fs)))
     x = np.asarray(sig.x[start:], dtype=float)
     t0 = float(sig.tach_times[0])
-    a, K = order_amplitudes(x, sig.fs, f_c, [n_planets, 1, teeth_ring], t0=t0)
-    nb = neighbour_amplitudes(x, sig.fs, f_c, teeth_ring)[0] if K > 1 else np.array([np.nan])
+    group = [teeth_ring + k for k in range(-n_planets, n_planets + 1)]
+    a, K = order_amplitudes(x, sig.fs, f_c, [n_planets, 1] + group, t0=t0)
+    j = int(np.argmax(a[2:]))
+    line = float(a[2 + j])
+    nb = neighbour_amplitudes(x, sig.fs, f_c, group[j])[0] if K > 1 else np.array([np.nan])
     floor = float(np.sqrt(np.mean(nb ** 2)))
-    return {"nfc": float(a[0]), "fc": float(a[1]), "mesh_line": float(a[2]),
-            "mesh_line_db": float(20 * np.log10(a[2] / floor)) if floor > 0 and a[2] > 0 else math.nan,
+    return {"nfc": float(a[0]), "fc": float(a[1]), "mesh_line": line,
+            "mesh_line_db": float(20 * np.log10(line / floor)) if floor > 0 and line > 0 else math.nan,
             "record_rms": float(np.std(x))}
 
 

@@ -1,27 +1,38 @@
-"""Diagnosis, the inverse problem: crack length (with an interval), severity and cracked post.
+"""Diagnosis of a recording: first a decision at a stated false-alarm rate, then an estimate.
 
-1. The feature of the measured signal: the amplitude of one carrier order over whole carrier
-   revolutions (:func:`epicycle.spectrum.order_amplitudes`).  ``feature="fc"`` (default) uses
-   order 1, ``feature="nfc"`` the paper's order N.  Why the default is not the paper's: with
-   equally spaced planets the N-th carrier order of the windowed sum adds all planets in phase,
-   so its mean-force part is (sum of the planets' mean forces) x (window coefficient), and the
-   sum is fixed by the torque balance N r_bs <F_sp> = T_D whatever the load sharing.  A crack
-   redistributes load among planets; that shows at the other orders (docs/results.md).
-2. Its uncertainty: the RMS amplitude at the off-order points o +/- j/K (K revolutions) next to
-   the feature order, the noise floor of that estimate.
-3. A calibration curve feature(l) computed by the model for this train and operating point over
-   0-145 mm, cached on disk keyed by a hash of everything that enters it.
-4. Inversion: every crack length whose calibrated feature lies within +/- 2 sigma (plus the
-   calibration's interpolation error) of the measured one.
-5. With a tach (once per carrier revolution, planet 1 at angle 0): the time-synchronous average
-   over revolutions, split into the N planet passes of the sensor; the pass whose mean departs
-   most from the others' median is the cracked post.
+1. **Domain.**  The record must be one of this train at this operating point: in the model
+   sensor's unit, with a mesh line (the largest of the carrier orders z_r - N ... z_r + N, the mesh
+   frequency and its planet-pass sidebands) standing at least :data:`MIN_MESH_LINE_DB` above its
+   off-order neighbours, and with a level (rms and mesh line) inside the calibration
+   population's range (within a factor :data:`LEVEL_FACTOR`).  A record that is not (a sine at
+   f_c, white noise, a record in µN, an accelerometer read as newtons) is refused with the reason.
+2. **Calibration on populations** (:func:`diagnosis_calibration`): a detection study
+   (:mod:`epicycle.detect`) for this train and operating point, with the scatter of a fleet (the
+   nuisance of docs/studies/fan2016_detection.toml about this operating point), a healthy
+   population per crack model and cracked ones over 0.5-145 mm; stored, resumable, under
+   :func:`cache_dir`, keyed by everything that enters it.
+3. **Decision.**  The detector's robust score against the calibration's training healthy records
+   (every crack model's, pooled: the crack model is not known), its threshold a nonparametric 95 %
+   tolerance bound for the false-alarm rate ``far`` (:meth:`DiagnosisCalibration.decision_rule`: the
+   rate is at most ``far`` with 95 % confidence, not only on average); the rate the threshold gives
+   is measured on the held-out healthy records (Clopper-Pearson interval) and reported.  A rate the
+   records cannot bound or measure is refused.
+4. **Estimate, only when detected.**  Every length of every crack model whose population's 95 %
+   prediction interval of the detector (Student's t from its calibration records, interpolated in
+   ln length between the calibrated lengths) holds the value: the interval covers the fleet's
+   scatter and the crack-model uncertainty; per crack model the point estimate is the length whose population
+   median is nearest, in units of its band, and the reported length their geometric mean.  With a tach (planet 1 at the tach, posts numbered from it), the
+   planet pass that departs most is the cracked post.
+
+Blind by default: the command line takes from a file's recorded configuration only what an
+engineer knows of a gearbox (:func:`blind_config`: the train, the operating point, the sensor),
+never what made the fault or the scatter.
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -29,133 +40,33 @@ from pathlib import Path
 
 import numpy as np
 
-from .crack import severity
-from .errors import SignalError
+from .errors import ConfigError, SignalError
 from .io import Signal
-from .spectrum import neighbour_amplitudes, order_amplitudes
 from .strict_json import dumps
 from .train import characteristic_frequencies
 
-__all__ = ["FEATURES", "Calibration", "calibration", "Diagnosis", "diagnose", "locate_post", "cache_dir"]
+__all__ = ["Diagnosis", "diagnose", "DiagnosisCalibration", "diagnosis_calibration", "blind_config", "locate_post",
+           "cache_dir", "MIN_MESH_LINE_DB", "LEVEL_FACTOR", "CALIBRATION_NUISANCE"]
 
-FEATURES = {"fc": "amplitude at 1 x f_c of the sensor channel",
-            "nfc": "amplitude at N x f_c of the sensor channel (the paper's feature)"}
+#: the mesh line must stand this far above its off-order neighbours [dB]
+MIN_MESH_LINE_DB = 10.0
+#: a record's rms and mesh line must lie within this factor of the calibration population's range
+LEVEL_FACTOR = 3.0
+#: the fleet scatter of a calibration (as docs/studies/fan2016_detection.toml; speed about the
+#: operating point's, +/- 2 %)
+CALIBRATION_NUISANCE = {
+    "noise_rms": [200.0, 400.0], "sensor_gain_db": [-1.0, 1.0], "tone_hz": [40.0, 60.0], "tone_amplitude": [0.0, 300.0],
+    "torque_scatter_percent": 5.0, "speed_fluctuation_percent": 2.0, "speed_fluctuation_hz": [0.5, 2.0],
+    "error_amplitude_um": [8.0, 12.0], "error_phase_deg": [0.0, 360.0], "half_backlash_um": [9.0, 11.0],
+    "pin_position_error_um": [-5.0, 5.0], "initial_state_scale_rad": 1e-4}
+#: keys of a recorded configuration that describe the fault or the scatter, not the gearbox
+_SCATTER_MESH_KEYS = ("error_phase_sun_planet_deg", "error_phase_ring_planet_deg", "pin_position_error_um",
+                      "stiffness_phase_sun_planet_deg", "stiffness_phase_ring_planet_deg")
 
 
 def cache_dir() -> Path:
     """``$EPICYCLE_CACHE`` or ``~/.cache/epicycle``."""
     return Path(os.environ.get("EPICYCLE_CACHE", Path.home() / ".cache" / "epicycle"))
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """Model feature values [the sensor's unit: N or m/s^2] at crack lengths [mm] for one train and operating point."""
-
-    lengths_mm: tuple
-    values: tuple
-    feature: str
-    key: str
-    config_toml: str = ""
-
-    def as_arrays(self):
-        return np.asarray(self.lengths_mm), np.asarray(self.values)
-
-
-def _order(feature, n_planets):
-    if feature not in FEATURES:
-        raise SignalError(f"diagnose.feature = {feature!r}: not known (accepted: {', '.join(FEATURES)})")
-    return 1 if feature == "fc" else n_planets
-
-
-def calibration(config, feature="fc", lengths=None, sensor=None, revolutions=10, workers=None,
-                progress=True, use_cache=True) -> Calibration:
-    """The calibration curve of ``feature`` for ``config`` (its train, torque, speed, crack post).
-
-    Cached as JSON under :func:`cache_dir`, keyed by a SHA-256 of the configuration TOML, the
-    feature, the lengths, the sensor and the epicycle version.
-    """
-    from . import __version__
-    from .features import feature_curves
-
-    lengths = np.linspace(0.0, 145.0, 30) if lengths is None else np.asarray(lengths, dtype=float)
-    sensor = sensor or config.sensor
-    sensor_key = (sensor.angle, sensor.width, sensor.kind, list(sensor.terms), sensor.path_mass)
-    blob = dumps([config.to_toml(), feature, list(map(float, lengths)), sensor_key, revolutions, __version__])
-    key = hashlib.sha256(blob.encode()).hexdigest()[:20]
-    path = cache_dir() / f"calibration-{key}.json"
-    if use_cache and path.is_file():
-        d = json.loads(path.read_text())
-        return Calibration(tuple(d["lengths_mm"]), tuple(d["values"]), d["feature"], key, d.get("config_toml", ""))
-    # the calibration is noise-free: the model's own feature
-    from dataclasses import replace
-    fc = feature_curves(config, lengths=lengths, torques_percent=None, sensor=replace(sensor, noise_snr_db=None),
-                        revolutions=revolutions, workers=workers, progress=progress)
-    var = "A_fc" if feature == "fc" else "A_channel"
-    values = fc.dataset[var].values[0]
-    if not np.all(np.isfinite(values)):
-        bad = [s for s in fc.dataset.status.values[0] if s != "success"]
-        raise SignalError(f"calibration: {len(bad)} model runs failed ({bad[0]})")
-    cal = Calibration(tuple(map(float, lengths)), tuple(map(float, values)), feature, key, config.to_toml())
-    if use_cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(dumps({"lengths_mm": cal.lengths_mm, "values": cal.values, "feature": feature,
-                                    "config_toml": cal.config_toml}))
-    return cal
-
-
-@dataclass(frozen=True)
-class Diagnosis:
-    """Result of :func:`diagnose`."""
-
-    length_mm: float
-    interval_mm: tuple
-    severity: str
-    post: int | None
-    post_confidence: float | None
-    feature: str
-    value: float
-    sigma: float
-    revolutions: int
-    candidates: tuple = ()
-    messages: tuple = ()
-    calibration_key: str = ""
-    extra: dict = field(default_factory=dict)
-    calibration: Calibration | None = None
-    unit: str = "N"
-
-    def plot(self, ax=None):
-        """The calibration curve, the measured feature and the estimate; returns the figure
-        (delegates to :func:`epicycle.plotting.plot_diagnosis`)."""
-        from .plotting import plot_diagnosis
-        return plot_diagnosis(self, ax=ax)
-
-    def to_dict(self):
-        d = dict(self.__dict__)
-        cal = d.pop("calibration")
-        if cal is not None:
-            d["calibration"] = {"lengths_mm": list(cal.lengths_mm), "values": list(cal.values), "key": cal.key}
-        d["interval_mm"] = list(self.interval_mm)
-        d["candidates"] = [list(c) for c in self.candidates]
-        d["messages"] = list(self.messages)
-        return d
-
-    def text(self):
-        lo, hi = self.interval_mm
-        lines = [f"crack length: {self.length_mm:.1f} mm (interval {lo:.1f} - {hi:.1f} mm), severity: {self.severity}"]
-        lines.append(f"cracked post: {self.post}" + (f" (anomaly {self.post_confidence:.1f}x the next planet's)"
-                                                    if self.post_confidence else "") if self.post else
-                     "cracked post: unknown (no tach channel)")
-        lines.append(f"feature {self.feature} ({FEATURES[self.feature]}): {self.value:.4g} +/- {self.sigma:.2g} {self.unit} over "
-                     f"{self.revolutions} carrier revolutions")
-        lines += list(self.messages)
-        return "\n".join(lines)
-
-
-def _check_signal(sig: Signal, f_c, f_m):
-    if sig.duration < 1 / f_c:
-        raise SignalError(f"signal: {sig.duration:.9g} s is shorter than one carrier revolution ({1 / f_c:.9g} s)")
-    if sig.fs < 2.5 * f_m:
-        raise SignalError(f"signal: sampled at {sig.fs:g} Hz, below 2.5 f_m = {2.5 * f_m:.1f} Hz (accepted: >= 2.5 f_m)")
 
 
 def locate_post(sig: Signal, n_planets, sensor_angle=0.0, points_per_rev=None):
@@ -181,71 +92,371 @@ def locate_post(sig: Signal, n_planets, sensor_angle=0.0, points_per_rev=None):
     return int(order[0]) + 1, ratio
 
 
-def diagnose(sig: Signal, config, feature="fc", calib: Calibration | None = None, sensor_angle=None,
-             workers=None, progress=True) -> Diagnosis:
-    """Estimate the crack from a measured signal for the train and operating point of ``config``.
+def blind_config(config):
+    """What an engineer knows of a gearbox, from a (recorded) configuration: the train, the
+    operating point, the model and the sensor's kind and place; the mesh's design values (per-planet
+    lists by their mean).  Dropped: the crack (model, length, post, law), the pin errors, the error
+    and stiffness phases, the sensor's noise and every solver start option."""
+    from .config import Config
+    d = copy.deepcopy(config.data)
+    d.pop("crack", None)
+    d.pop("carrier", None)
+    mesh = d.get("mesh", {})
+    for k in _SCATTER_MESH_KEYS:
+        mesh.pop(k, None)
+    mesh.pop("phasing", None)
+    for k, v in list(mesh.items()):
+        if isinstance(v, list):
+            mesh[k] = float(np.mean(v))
+    sensor = d.get("sensor", {})
+    for k in ("noise_snr_db", "seed"):
+        sensor.pop(k, None)
+    solver = d.get("solver", {})
+    for k in list(solver):
+        if k.startswith(("initial_state", "attractor")):
+            solver.pop(k)
+    return Config(d, f"{config.source} (blind: train, operating point and sensor only)")
 
-    The signal must be in the model sensor's unit (N for the mesh-force sensor, m/s^2 for the
-    accelerometer, :func:`epicycle.sensor.sensor_unit`): a WAV file's samples need a ``scale``
-    (:func:`epicycle.io.read_signal`), else this refuses with one line.
+
+@dataclass(frozen=True)
+class DiagnosisCalibration:
+    """The populations a diagnosis is calibrated on (a detection study's store, loaded): per case
+    its crack model, length, split, every detector's value and the record's level."""
+
+    values: dict            # detector or extra -> (cases,) array
+    model: np.ndarray       # population index per case
+    length: np.ndarray      # [mm], 0 for healthy
+    split: np.ndarray       # 0 training, 1 test
+    models: tuple
+    units: str
+    key: str
+    store: str = ""
+
+    @classmethod
+    def from_study(cls, ds, key="", store=""):
+        """From a detection study store's Dataset (:func:`epicycle.detect.open_study`)."""
+        done = ds.done.values == 1
+        names = [n for n in ds.data_vars if ds[n].dims == ("case",) and ds[n].dtype.kind == "f"]
+        models = tuple(s.split(" ", 1)[1] for s in str(ds.attrs["crack_model_meaning"]).split(", "))
+        return cls({n: ds[n].values[done] for n in names}, ds.crack_model.values[done], ds.length_mm.values[done],
+                   ds.split.values[done], models, str(ds.attrs.get("units", "N")), key, store)
+
+    def _healthy(self, detector, split):
+        x = self.values[detector]
+        sel = (self.length == 0) & (self.split == split) & np.isfinite(x)
+        return x[sel]
+
+    def decision_rule(self, detector, far, confidence=0.95):
+        """(location, scale, score threshold, measured FAR, its Clopper-Pearson interval, n_train,
+        n_test) at false-alarm rate ``far``.
+
+        The threshold is a nonparametric tolerance bound on the training healthy scores: the
+        smallest order statistic s_(j) with P(FAR > far) <= 1 - ``confidence`` (F(s_(j)) is
+        Beta(j, n - j + 1) distributed whatever the scores' distribution), so that the decision's
+        false-alarm rate is at most ``far`` with that confidence, not only on average.  Refused when
+        the training records cannot bound ``far`` (n < ln(1 - confidence) / ln(1 - far)) or the
+        held-out ones cannot measure it (far < 3 / n_test)."""
+        from scipy.stats import beta
+
+        from .detection_stats import robust_location_scale, robust_scores
+        from .pod import clopper_pearson
+        if detector not in self.values or detector in _NOT_DETECTORS:
+            raise ConfigError(f"diagnose.detector = {detector!r}: not in the calibration (accepted: "
+                              f"{', '.join(sorted(k for k in self.values if k not in _NOT_DETECTORS))})")
+        tr, te = self._healthy(detector, 0), self._healthy(detector, 1)
+        need = math.ceil(math.log(1 - confidence) / math.log(1 - far))
+        if tr.size < need or far * te.size < 3:
+            raise ConfigError(f"diagnose.far = {far:g}: the calibration's {tr.size} training and {te.size} held-out "
+                              f"healthy records cannot bound and measure it (needs >= {need} and >= {math.ceil(3 / far)}); "
+                              "give a larger --far or a larger calibration (--calibration-healthy)")
+        loc, scale = robust_location_scale(tr)
+        scores = np.sort(robust_scores(tr, None, (loc, scale)))
+        n = scores.size
+        j = np.arange(1, n + 1)
+        ok = beta.cdf(1 - far, j, n - j + 1) <= 1 - confidence
+        thr = float(scores[int(np.flatnonzero(ok)[0])])
+        k = int(np.sum(robust_scores(te, None, (loc, scale)) > thr))
+        return loc, scale, thr, k / te.size, clopper_pearson(k, te.size), tr.size, te.size
+
+    def bands(self, detector):
+        """{crack model: [(length, low, median, high)]}: per calibrated length the 95 % prediction
+        interval of the detector for one more record of that population, m +/- t_(0.975, n-1) s
+        sqrt(1 + 1/n) (Student's t; in ln of the detector when it is positive), m and s the mean and
+        standard deviation of its cracked records."""
+        from scipy.stats import t as student
+        x = self.values[detector]
+        out = {}
+        for mi, m in enumerate(self.models):
+            rows = []
+            for L in np.unique(self.length[(self.model == mi) & (self.length > 0)]):
+                v = x[(self.model == mi) & (self.length == L) & np.isfinite(x)]
+                if v.size < 2:
+                    continue
+                log = bool(np.all(v > 0))
+                u = np.log(v) if log else v
+                half = float(student.ppf(0.975, v.size - 1)) * float(np.std(u, ddof=1)) * math.sqrt(1 + 1 / v.size)
+                lo, mid, hi = float(u.mean()) - half, float(u.mean()), float(u.mean()) + half
+                rows.append((float(L),) + tuple(math.exp(q) if log else q for q in (lo, mid, hi)))
+            out[m] = rows
+        return out
+
+    def level_range(self, name):
+        v = self.values[name]
+        v = v[np.isfinite(v)]
+        return float(v.min()), float(v.max()), int(v.size)
+
+
+_NOT_DETECTORS = ("record_rms", "mesh_line", "mesh_line_db", "dynamic_load_factor", "contact_loss_fraction",
+                  "seconds", "torque_percent", "length_mm", "noise_rms", "sensor_gain", "sun_speed_rpm",
+                  "fluctuation_hz")
+
+
+def diagnosis_calibration(config, revolutions=10, fs=20000.0, healthy=100, cracked=10, lengths=None,
+                          crack_models=("imposed-shift", "compliant-post"), posts=None, nuisance=None, seed=0,
+                          phasing=None, workers=None, progress=True, folder=None) -> DiagnosisCalibration:
+    """The calibration populations for the train and operating point of ``config``: a detection
+    study (:mod:`epicycle.detect`) run once into ``folder`` (default: under :func:`cache_dir`, named
+    by a SHA-256 of everything that enters it), resumed after a kill, read back afterwards.
+
+    ``healthy`` per crack model (half of them held out), ``cracked`` per crack model and length
+    (``lengths``: default 12 geometric lengths 0.5-145 mm), records of ``revolutions`` carrier
+    revolutions at ``fs``; ``nuisance``: the scatter (default :data:`CALIBRATION_NUISANCE`, the speed
+    +/- 2 % about the configuration's); ``phasing``: the mesh phasing (default: the configuration's
+    ``mesh.phasing`` if it sets one, else the tooth counts', :mod:`epicycle.detection_spec`).
     """
+    import tomli_w
+
+    from . import __version__
+    from .detect import load_study, run_study
+    from .detection_spec import default_lengths
+    pct = config.operating.torque_percent
+    if pct is None:
+        raise ConfigError("diagnose: the calibration needs operating.rated_torque_Nm (its populations are drawn at "
+                          "a torque in % of rated)")
+    speed = config.operating.sun_speed_rpm
+    nz = dict(CALIBRATION_NUISANCE if nuisance is None else nuisance)
+    nz.setdefault("sun_speed_rpm", [0.98 * speed, 1.02 * speed])
+    if config.sensor.kind == "accelerometer" and nuisance is None:      # the floor in m/s^2, the tone likewise
+        nz.update({"noise_rms": [1.0, 2.0], "tone_amplitude": [0.0, 1.0]})
+    study = {"base": {"config": "base.toml"},
+             "study": {"seed": int(seed), "healthy": int(healthy), "cracked": int(cracked),
+                       "lengths_mm": [float(v) for v in (lengths or default_lengths())],
+                       "posts": list(posts or range(1, config.train.n_planets + 1)), "crack_models": list(crack_models),
+                       "revolutions": int(revolutions), "fs_hz": float(fs)},
+             "conditions": {"torque_percent": [float(pct)]}, "nuisance": nz, "detect": {"false_alarm_rates": [0.05]}}
+    if phasing is not None:
+        study["study"]["phasing"] = phasing
+    base_toml = config.to_toml()
+    study_toml = tomli_w.dumps(study)
+    key = hashlib.sha256(dumps([base_toml, study_toml, __version__]).encode()).hexdigest()[:20]
+    folder = Path(folder) if folder is not None else cache_dir() / f"diagnosis-{key}"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "base.toml").write_text(base_toml)
+    (folder / "study.toml").write_text(study_toml)
+    spec = load_study(folder / "study.toml")
+    store = folder / "study.zarr"
+    ds = run_study(spec, store, workers=workers, progress=progress, resume=store.exists())
+    failed = int((ds.done.values == 2).sum())
+    if failed > 0.05 * ds.sizes["case"]:
+        raise SignalError(f"calibration: {failed} of {ds.sizes['case']} model runs failed (store {store})")
+    return DiagnosisCalibration.from_study(ds, key, str(store))
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """Result of :func:`diagnose`: the decision (``detected`` at ``far`` with ``detector``), and only
+    when detected the estimate (``length_mm``, ``interval_mm``, ``estimates`` per crack model,
+    ``severity``, ``post``)."""
+
+    detected: bool
+    far: float
+    detector: str
+    value: float
+    unit: str
+    healthy_median: float
+    healthy_scale: float
+    score: float
+    threshold_score: float
+    far_measured: float
+    far_interval: tuple
+    n_healthy_train: int
+    n_healthy_test: int
+    length_mm: float | None = None
+    interval_mm: tuple | None = None
+    estimates: dict = field(default_factory=dict)
+    severity: str | None = None
+    post: int | None = None
+    post_confidence: float | None = None
+    revolutions: int = 0
+    messages: tuple = ()
+    calibration_key: str = ""
+    calibration: DiagnosisCalibration | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def decision(self) -> str:
+        head = "crack detected" if self.detected else "no crack detected"
+        lo, hi = self.far_interval
+        return (f"{head} at false-alarm rate <= {self.far:g} (95 % confidence; detector {self.detector}: "
+                f"{self.value:.4g} {self.unit}, score "
+                f"{self.score:.3g} against the threshold {self.threshold_score:.3g}; the rate measured on "
+                f"{self.n_healthy_test} held-out healthy records: {self.far_measured:.3f} [{lo:.3f}, {hi:.3f}])")
+
+    def text(self):
+        lines = [f"decision: {self.decision}"]
+        if self.detected:
+            if self.length_mm is None:
+                lines.append("crack length: not estimated (no calibrated crack population holds this value)")
+            else:
+                lo, hi = self.interval_mm
+                per = ", ".join(f"{m} {v:.3g} mm" for m, v in self.estimates.items())
+                lines.append(f"crack length: {self.length_mm:.3g} mm (interval {lo:.3g} - {hi:.3g} mm over the crack "
+                             f"models' scattered populations; {per}), severity: {self.severity}")
+            if self.post:
+                lines.append(f"cracked post: {self.post} (numbered from the tach; anomaly {self.post_confidence:.1f}x "
+                             "the next planet's)")
+            else:
+                lines.append("cracked post: unknown (no tach channel)")
+        lines += list(self.messages)
+        return "\n".join(lines)
+
+    def to_dict(self):
+        d = {k: v for k, v in self.__dict__.items() if k != "calibration"}
+        d["decision"] = self.decision
+        d["far_interval"] = list(self.far_interval)
+        d["interval_mm"] = None if self.interval_mm is None else list(self.interval_mm)
+        d["messages"] = list(self.messages)
+        return d
+
+    def plot(self, ax=None):
+        """The calibration populations' bands against length, the healthy band, the threshold and
+        the measured value (:func:`epicycle.plotting.plot_diagnosis`)."""
+        from .plotting import plot_diagnosis
+        return plot_diagnosis(self, ax=ax)
+
+
+def _check_mesh_line(feats, z_r, f_m):
+    db = feats["mesh_line_db"]
+    if not (math.isfinite(db) and db >= MIN_MESH_LINE_DB):
+        raise SignalError(f"signal: not consistent with this train: no mesh line at carrier orders z_r +/- N about "
+                          f"z_r = {z_r} (f_m = {f_m:.1f} Hz): {db:.1f} dB over its neighbouring bins (accepted: >= "
+                          f"{MIN_MESH_LINE_DB:g} dB over at least 2 whole revolutions; a wrong speed, train or channel?)")
+
+
+def _check_level(feats, cal, unit):
+    for name, label in (("record_rms", "rms"), ("mesh_line", "mesh line")):
+        lo, hi, n = cal.level_range(name)
+        v = feats[name]
+        if not (lo / LEVEL_FACTOR <= v <= hi * LEVEL_FACTOR):
+            raise SignalError(f"signal: not consistent with the calibration: its {label} {v:.4g} {unit} lies outside "
+                              f"the {n} calibrated records' {lo:.4g}-{hi:.4g} {unit} (accepted: within a factor "
+                              f"{LEVEL_FACTOR:g}; a unit or scale mismatch, another sensor or operating point?)")
+
+
+def diagnose(sig: Signal, config, detector="fc", far=0.05, calibration: DiagnosisCalibration | None = None,
+             sensor_angle=None, workers=None, progress=True, calibration_options=None) -> Diagnosis:
+    """Decide whether ``sig`` shows a crack at false-alarm rate ``far``, and only then estimate it
+    (see the module docstring).
+
+    Parameters
+    ----------
+    sig : Signal
+        The record, in the model sensor's unit (N, or m/s^2 for the accelerometer).
+    config : Config
+        The train, operating point and sensor (give :func:`blind_config` of a recorded one).
+    detector : str
+        A detector of :data:`epicycle.detect.DETECTORS` (default ``fc``, the 1 x f_c line).
+    far : float
+        The false-alarm rate of the decision.
+    calibration : DiagnosisCalibration or None
+        Default: :func:`diagnosis_calibration` of ``config`` with records as long as ``sig``'s.
+    """
+    from .detect import record_features
     from .sensor import sensor_unit
     unit = sensor_unit(config.sensor)
     if str(sig.units) != unit and not str(sig.units).startswith("scaled"):
         raise SignalError(f"signal {sig.source!r}: its samples are in {sig.units}, the model's features in {unit} "
                           f"(sensor.kind = {config.sensor.kind!r}); give the scale ({unit} per unit of the file: "
                           "--scale on the command line) or the matching sensor")
+    if not (isinstance(far, (int, float)) and 0 < far <= 0.5):
+        raise ConfigError(f"diagnose.far = {far!r}: expected a rate in (0, 0.5]")
     fr = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     f_c = fr.f_c
     msgs = []
-    if sig.tach_times is not None and len(sig.tach_times) >= 2:
-        f_tach = 1.0 / float(np.mean(np.diff(sig.tach_times)))
+    tach = sig.tach_times
+    has_tach = tach is not None and len(tach) >= 2
+    if has_tach:
+        f_tach = 1.0 / float(np.mean(np.diff(tach)))
         if abs(f_tach - f_c) > 0.01 * f_c:
             msgs.append(f"warning: the tach gives f_c = {f_tach:.4f} Hz, the configuration {f_c:.4f} Hz; using the tach")
             f_c = f_tach
-    _check_signal(sig, f_c, fr.f_m * f_c / fr.f_c)
-    N = config.train.n_planets
-    order = _order(feature, N)
-    t0 = float(sig.tach_times[0]) if sig.tach_times is not None and len(sig.tach_times) else sig.t0
-    start = max(0, int(round((t0 - sig.t0) * sig.fs)))
-    x = sig.x[start:]
-    if x.size < sig.fs / f_c:
-        x, t0 = sig.x, sig.t0
-    vals, K = order_amplitudes(x, sig.fs, f_c, [order], t0=t0)
-    value = float(vals[0])
-    noise = neighbour_amplitudes(x, sig.fs, f_c, order)[0] if K > 1 else np.array([0.0])
-    sigma = float(np.sqrt(np.mean(noise ** 2)))
-    calib = calib or calibration(config, feature, workers=workers, progress=progress)
-    L, V = calib.as_arrays()
-    # interpolation error of the calibration: half the largest jump between neighbouring points' midpoints
-    interp_err = 0.0 if L.size < 3 else float(np.max(np.abs(V[1:-1] - (V[:-2] + V[2:]) / 2)) / 2)
-    tol = 2 * sigma + interp_err
-    fine = np.linspace(L.min(), L.max(), 2901)
-    vf = np.interp(fine, L, V)
-    inside = np.abs(vf - value) <= tol
-    candidates = []
-    if inside.any():
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(int), [0]])))
-        for a, b in zip(edges[::2], edges[1::2]):
-            seg = fine[a:b]
-            best = seg[np.argmin(np.abs(vf[a:b] - value))]
-            candidates.append((float(best), float(seg[0]), float(seg[-1])))
-    if not candidates:
-        j = int(np.argmin(np.abs(vf - value)))
-        candidates.append((float(fine[j]), float(fine[j]), float(fine[j])))
-        msgs.append(f"warning: the feature {value:.4g} {unit} lies outside the calibrated range "
-                    f"[{vf.min():.4g}, {vf.max():.4g}] {unit}; the nearest length is reported")
-    if len(candidates) > 1:
-        msgs.append("warning: the calibration curve is not monotonic here; candidate lengths: " +
-                    ", ".join(f"{c[0]:.1f} mm [{c[1]:.1f}, {c[2]:.1f}]" for c in candidates))
-    best = min(candidates, key=lambda c: abs(np.interp(c[0], L, V) - value))
-    post, conf = None, None
-    if sig.tach_times is not None:
-        angle = config.sensor.angle if sensor_angle is None else sensor_angle
-        post, conf = locate_post(Signal(x, sig.fs, t0, sig.tach_times), N, angle)
-        if best[0] <= 0.5 * (L[1] - L[0]):
-            msgs.append("no crack detected: the post estimate is not meaningful")
-            post, conf = None, None
-    sev = severity(max(best[0], 0.0)) if best[0] > 0.5 * (L[1] - L[0]) else "crack-free"
-    return Diagnosis(best[0], (best[1], best[2]), sev, post, conf, feature, value, sigma, K,
-                     tuple(candidates), tuple(msgs), calib.key, calibration=calib, unit=unit)
+    else:
+        n_rev = int(math.floor(sig.duration * f_c))
+        tach = sig.t0 + np.arange(n_rev + 1) / f_c
+        msgs.append("no tach: whole revolutions taken at the configuration's carrier speed, the post not located")
+    if sig.duration < 1 / f_c:
+        raise SignalError(f"signal: {sig.duration:.9g} s is shorter than one carrier revolution ({1 / f_c:.9g} s)")
+    f_m = fr.f_m * f_c / fr.f_c
+    if sig.fs < 2.5 * f_m:
+        raise SignalError(f"signal: sampled at {sig.fs:g} Hz, below 2.5 f_m = {2.5 * f_m:.1f} Hz (accepted: >= 2.5 f_m)")
+    timed = Signal(np.asarray(sig.x, dtype=float), sig.fs, sig.t0, np.asarray(tach, dtype=float), sig.source,
+                   sig.channel, units=sig.units)
+    tr = config.train
+    feats = record_features(timed, tr.n_planets, tr.teeth_ring)
+    revolutions = int(len(tach) - 1)
+    _check_mesh_line(feats, tr.teeth_ring, f_m)            # before any calibration runs
+    if calibration is None:
+        opts = dict(calibration_options or {})
+        n_half = opts.get("healthy", 100) * len(opts.get("crack_models", ("imposed-shift", "compliant-post"))) // 2
+        need = max(math.ceil(math.log(0.05) / math.log(1 - far)), math.ceil(3 / far))
+        if n_half < need:                    # refused before the calibration runs, not after
+            raise ConfigError(f"diagnose.far = {far:g}: a calibration with {n_half} training and {n_half} held-out "
+                              f"healthy records cannot bound and measure it (needs >= {need} each); give a larger "
+                              "--far or a larger calibration (--calibration-healthy)")
+        opts.setdefault("revolutions", max(2, min(revolutions, 12)))
+        opts.setdefault("fs", float(sig.fs) if sig.fs <= 50000 else 20000.0)
+        calibration = diagnosis_calibration(config, workers=workers, progress=progress, **opts)
+    _check_level(feats, calibration, unit)
+    if detector in feats:
+        value = feats[detector]
+    else:
+        from .indicators import indicator_table
+        table = indicator_table(timed, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets,
+                                sensor_angle=config.sensor.angle)
+        if detector not in table:
+            raise ConfigError(f"diagnose.detector = {detector!r}: not known")
+        value = float(table[detector])
+    loc, scale, thr, far_m, far_ci, n_tr, n_te = calibration.decision_rule(detector, far)
+    score = abs(value - loc) / scale
+    detected = bool(score > thr)
+    out = dict(detected=detected, far=float(far), detector=detector, value=float(value), unit=unit,
+               healthy_median=float(loc), healthy_scale=float(scale), score=float(score), threshold_score=float(thr),
+               far_measured=float(far_m), far_interval=far_ci, n_healthy_train=n_tr, n_healthy_test=n_te,
+               revolutions=revolutions, calibration_key=calibration.key, calibration=calibration)
+    if detected:
+        from .crack import severity
+        fits, estimates = [], {}
+        for m, rows in calibration.bands(detector).items():
+            if len(rows) < 2:
+                continue
+            L, lo, med, hi = (np.array(c) for c in zip(*rows))
+            # the bands between the calibrated lengths: linear in ln(length)
+            fine = np.geomspace(L[0], L[-1], 800)
+            lo_f, med_f, hi_f = (np.interp(np.log(fine), np.log(L), q) for q in (lo, med, hi))
+            inside = (lo_f <= value) & (value <= hi_f)
+            if inside.any():
+                edges = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(int), [0]])))
+                fits += [(float(fine[a]), float(fine[b - 1]), m) for a, b in zip(edges[::2], edges[1::2])]
+                dist = np.where(inside, np.abs(value - med_f) / np.maximum(hi_f - lo_f, 1e-300), np.inf)
+                estimates[m] = float(fine[int(np.argmin(dist))])
+        if fits:
+            point = math.exp(float(np.mean(np.log(list(estimates.values())))))     # the models' geometric mean
+            out.update(length_mm=point, interval_mm=(min(f[0] for f in fits), max(f[1] for f in fits)),
+                       estimates={m: float(v) for m, v in estimates.items()}, severity=severity(point))
+            if len(fits) > 1:
+                msgs.append("note: the lengths consistent with the value form separate ranges: " + "; ".join(
+                    f"{a:.3g}-{b:.3g} mm ({m})" for a, b, m in sorted(fits)))
+        if has_tach:
+            angle = config.sensor.angle if sensor_angle is None else sensor_angle
+            out["post"], out["post_confidence"] = locate_post(timed, tr.n_planets, angle)
+    out["messages"] = tuple(msgs)
+    return Diagnosis(**out)

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from .spectrum import amplitude_spectrum
 
 __all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves", "plot_speed_sweep",
-           "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_diagnosis", "plot_stability_map",
+           "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_inversion", "plot_diagnosis", "plot_stability_map",
            "plot_roc", "plot_pod"]
 
 
@@ -308,9 +308,9 @@ def plot_modes(result, ax=None, include_rigid=False):
     return fig
 
 
-def plot_diagnosis(diagnosis, ax=None):
-    """The calibration curve of a :class:`~epicycle.diagnose.Diagnosis`, the measured feature with its
-    2 sigma band, and the estimated length with its interval."""
+def plot_inversion(diagnosis, ax=None):
+    """The noise-free calibration curve of a :class:`~epicycle.feature_inversion.Inversion`, the
+    measured feature with its 2 sigma band, and the length read off the curve with its interval."""
     fig, axs = _axes(ax, (1, 1), (8, 4.5))
     ax = axs[0, 0]
     cal = diagnosis.calibration
@@ -325,6 +325,32 @@ def plot_diagnosis(diagnosis, ax=None):
     ax.axvline(diagnosis.length_mm, color="C2", lw=1.0, label=f"estimate {diagnosis.length_mm:.1f} mm")
     ax.set(xlabel="crack length [mm]", ylabel=f"feature amplitude [{diagnosis.unit}]",
            title=f"diagnosis: {diagnosis.severity}, feature {diagnosis.feature}")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def plot_diagnosis(diagnosis, ax=None):
+    """A :class:`~epicycle.diagnose.Diagnosis`: per crack model the central 95 % band and median of
+    the detector over the calibration's cracked populations against length (log axis), the healthy
+    fleet's threshold, and the measured value."""
+    fig, axs = _axes(ax, (1, 1), (8, 4.5))
+    ax = axs[0, 0]
+    d = diagnosis
+    cal = d.calibration
+    if cal is not None:
+        for m, rows in cal.bands(d.detector).items():
+            if rows:
+                L, lo, med, hi = (np.array(c) for c in zip(*rows))
+                line, = ax.plot(L, med, "o-", ms=3, lw=0.8, label=f"{m}: median of the scattered population")
+                ax.fill_between(L, lo, hi, color=line.get_color(), alpha=0.15, lw=0, label=f"{m}: central 95 %")
+        ax.set_xscale("log")
+    top = d.healthy_median + d.threshold_score * d.healthy_scale
+    ax.axhline(top, color="0.3", ls="--", lw=1, label=f"healthy threshold at false-alarm rate {d.far:g}")
+    ax.axhline(d.value, color="C3", lw=1.2, label=f"measured {d.value:.4g} {d.unit}")
+    if d.interval_mm is not None:
+        ax.axvspan(*d.interval_mm, color="C3", alpha=0.1, label="length interval")
+    ax.set(xlabel="crack length [mm]", ylabel=f"{d.detector} [{d.unit}]",
+           title=("crack detected" if d.detected else "no crack detected") + f" (detector {d.detector})")
     ax.legend(fontsize=7)
     return fig
 

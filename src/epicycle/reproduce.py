@@ -55,7 +55,7 @@ def diagnosis_round_trip(fan, quick=False, workers=None, truth_mm=60.0, torque_p
     """Simulate noisy signals of a known crack on each post, diagnose them with the N f_c and 1 f_c
     features, and say whether each feature recovers the length (inside the interval, the interval at
     most ``max_width_mm`` wide) and the post, every time.  ``quick``: one post, coarse calibration."""
-    from .diagnose import Calibration, diagnose
+    from .feature_inversion import Calibration, invert
     from .equations import System
     from .features import feature_curves, feature_options
     from .io import Signal
@@ -80,7 +80,7 @@ def diagnosis_round_trip(fan, quick=False, workers=None, truth_mm=60.0, torque_p
         sig = Signal(s.total.values, float(s.attrs["fs_hz"]), float(s.time.values[0]), np.asarray(s.attrs["tach_times_s"]),
                      units=str(s.attrs["units"]))
         for f, cal in cals.items():
-            d = diagnose(sig, cal_cfg, feature=f, calib=cal, progress=False)
+            d = invert(sig, cal_cfg, feature=f, calib=cal, progress=False)
             rows.append({"feature": f, "post": post, "truth_mm": truth_mm, "length_mm": d.length_mm,
                          "interval_mm": d.interval_mm, "found_post": d.post})
     verdicts = {}

@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 import epicycle
 from epicycle.cli import main
 from epicycle.config import SCHEMA
-from epicycle.diagnose import Calibration, diagnose
+from epicycle.diagnose import DiagnosisCalibration, diagnose
+from epicycle.feature_inversion import Calibration, invert
 from epicycle.equations import System
 from epicycle.errors import ConfigError, SignalError
 from epicycle.indicators import indicator_table
@@ -122,11 +123,34 @@ def _analyse(sig):
         assert all(math.isfinite(v) for v in table.values() if isinstance(v, float) and not math.isnan(v))
     cal = Calibration(tuple(np.linspace(0, 145, 12)), tuple(np.linspace(1.0, 1e5, 12)), "fc", "fuzz", "")
     try:
-        d = diagnose(sig, FAN, "fc", calib=cal, progress=False)
+        d = invert(sig, FAN, "fc", calib=cal, progress=False)
     except SignalError as exc:
         _one_line(exc)
     else:
         assert math.isfinite(d.value) and math.isfinite(d.sigma) and math.isfinite(d.length_mm)
+    try:
+        d = diagnose(sig, FAN, "fc", far=0.05, calibration=_WIDE)
+    except SignalError as exc:
+        _one_line(exc)
+    else:
+        assert math.isfinite(d.value) and math.isfinite(d.score)
+        assert d.length_mm is None or (math.isfinite(d.length_mm) and d.interval_mm[0] <= d.interval_mm[1])
+
+
+def _wide_calibration():
+    """A stand-in calibration population (no model runs): 200 healthy and 2 x 6 x 10 cracked records
+    with levels from 1e-3 to 1e9, so that only the signal's own checks can refuse it."""
+    rng = np.random.default_rng(0)
+    length = np.concatenate([np.zeros(200), np.repeat(np.geomspace(1, 145, 6), 10), np.repeat(np.geomspace(1, 145, 6), 10)])
+    model = np.concatenate([np.zeros(200), np.zeros(60), np.ones(60)]).astype(int)
+    split = np.arange(length.size) % 2
+    fc = np.where(length > 0, 10.0 * (1 + length), 10.0) * rng.lognormal(0, 0.3, length.size)
+    values = {"fc": fc, "nfc": fc.copy(), "record_rms": np.geomspace(1e-3, 1e9, length.size),
+              "mesh_line": np.geomspace(1e-3, 1e9, length.size)}
+    return DiagnosisCalibration(values, model, length, split, ("imposed-shift", "compliant-post"), "N", "fuzz")
+
+
+_WIDE = _wide_calibration()
 
 
 CSV_CELL = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.integers().map(str),
@@ -198,7 +222,7 @@ def test_generated_wav_files(tmp_path_factory, channels, dtype, channel, tach):
     if sig is not None:
         assert sig.units == "WAV sample units"
         with pytest.raises(SignalError, match="give the scale"):
-            diagnose(sig, FAN, "fc", calib=Calibration((0.0, 1.0), (0.0, 1.0), "fc", "k", ""), progress=False)
+            diagnose(sig, FAN, "fc", calibration=_WIDE)
 
 
 # ---- the classes found from outside, as named cases ---------------------------------------------
@@ -265,7 +289,7 @@ def test_result_of_another_preset_is_diagnosed_with_its_own_train(tmp_path, caps
     sim.to_netcdf(tmp_path / "al.nc", sensor=al.sensor)
     assert main(["diagnose", str(tmp_path / "al.nc"), "--preset", "fan2016", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "differ from those recorded" in err[0]
+    assert len(err) == 1 and "differs from the one recorded" in err[0]
 
 
 @pytest.mark.slow

@@ -71,8 +71,9 @@ def test_sweep_indicators_and_diagnose(capsys, tmp_path):
     assert main(["simulate", "--duration", "1", "--crack-length", "60", "--crack-post", "2", "--out", str(nc)]) == 0
     ind = _json(capsys, "indicators", str(nc))
     assert ind["rms"] > 0 and ind["references"]
-    d = _json(capsys, "diagnose", str(nc), "--workers", "2", "--no-progress")
-    assert d["post"] == 2 and d["references"]
+    d = _json(capsys, "diagnose", str(nc), "--workers", "2", "--no-progress", "--calibration-healthy", "60",
+              "--calibration-cracked", "4", "--far", "0.1")
+    assert d["detected"] and d["post"] == 2 and d["references"] and d["far_interval"][0] <= d["far_interval"][1]
 
 
 def test_stability_map(capsys, tmp_path):

@@ -7,7 +7,7 @@ import pytest
 
 import epicycle
 from epicycle.cli import main
-from epicycle.diagnose import diagnose, calibration
+from epicycle.feature_inversion import calibration, invert
 from epicycle.features import crack_feature, feature_curves, feature_options
 from epicycle.io import Signal, read_signal, write_signal_csv
 from epicycle.mesh import parker_lin_phases, phasing_class
@@ -165,8 +165,9 @@ def calib_cache(tmp_path_factory):
 
 
 @pytest.mark.model_warnings("the half backlash")
-def test_diagnosis_round_trip_every_post(fan, calib_cache):
-    """60 mm crack at 43 % torque (a torque of no preset grid), 20 dB SNR: the estimate's interval
+def test_paper_inversion_round_trip_every_post(fan, calib_cache):
+    """The paper's inversion (a length read off the noise-free feature curve, not a diagnosis):
+    60 mm crack at 43 % torque (a torque of no preset grid), 20 dB SNR: the estimate's interval
     contains 60 mm, the class is moderate, and the tach finds the cracked post for each post."""
     cfg = fan.replace({"operating.input_torque_percent": 43.0})
     cal = calibration(cfg, "fc", revolutions=8, workers=2, progress=False)
@@ -177,27 +178,31 @@ def test_diagnosis_round_trip_every_post(fan, calib_cache):
         sim = epicycle.simulate(c, feature_options(c, revolutions=8))
         s = sim.sensor(Sensor(noise_snr_db=20.0, seed=post))
         sig = Signal(s.total.values, s.attrs["fs_hz"], float(s.time[0]), np.asarray(s.attrs["tach_times_s"]))
-        d = diagnose(sig, cfg, calib=cal)
+        d = invert(sig, cfg, calib=cal)
         lo, hi = d.interval_mm
         assert lo <= 60.0 <= hi and hi - lo < 10, d
         assert d.severity == "moderate" and d.post == post, d
 
 
 def test_cli_diagnose_on_simulated_file(capsys, tmp_path, calib_cache):
+    """A 60 mm crack on post 3, diagnosed blind from its file: detected, its interval holds 60 mm,
+    post 3; the same record as CSV with a tach column gives the same decision and post."""
     nc = tmp_path / "c3.nc"
     assert main(["simulate", "--crack-length", "60", "--crack-post", "3", "--torque", "50%", "--noise-snr", "20",
                  "--duration", "1.0", "--out", str(nc)]) == 0
     capsys.readouterr()
-    assert main(["diagnose", str(nc), "--torque", "50%", "--json", "--no-progress"]) == 0
+    small = ["--calibration-healthy", "60", "--calibration-cracked", "4", "--far", "0.1", "--workers", "2"]
+    assert main(["diagnose", str(nc), "--torque", "50%", "--json", "--no-progress", *small]) == 0
     import json
     d = json.loads(capsys.readouterr().out)
-    assert d["severity"] == "moderate" and d["post"] == 3 and d["interval_mm"][0] <= 60 <= d["interval_mm"][1]
+    assert d["detected"] and d["post"] == 3 and d["interval_mm"][0] <= 60 <= d["interval_mm"][1], d
+    assert any("blind" in m for m in d["messages"])
     # the same signal as CSV with a tach column
     sig = read_signal(nc)
     csv = write_signal_csv(tmp_path / "c3.csv", sig.x, sig.fs, sig.t0, sig.tach_times, name="accel")
-    assert main(["diagnose", str(csv), "--torque", "50%", "--json", "--no-progress"]) == 0
+    assert main(["diagnose", str(csv), "--torque", "50%", "--json", "--no-progress", *small]) == 0
     d2 = json.loads(capsys.readouterr().out)
-    assert d2["post"] == 3 and abs(d2["length_mm"] - d["length_mm"]) < 2
+    assert d2["detected"] and d2["post"] == 3 and d2["interval_mm"] == d["interval_mm"]
 
 
 @pytest.mark.parametrize("content,fs,field", [
