@@ -83,6 +83,27 @@ def section(res, ds_store) -> str:
     nfc = ds.auc.sel(detector="nfc").values
     lines.append(f"* The paper's feature N f_c (`nfc`) has AUC {np.nanmin(nfc):.3f} to {np.nanmax(nfc):.3f} over "
                  "conditions and crack models.")
+    lines += ["", "The decision rule of `epicycle diagnose` on this study (detector `fc`, the healthy records of both "
+              "crack models pooled, a 95 % tolerance threshold from the training half at a false-alarm rate of "
+              "0.05; the held-out half measures it; POD: the share of held-out cracked records above it):", ""]
+    from epicycle.diagnose import DiagnosisCalibration
+    from epicycle.errors import ConfigError
+    for ci, c in enumerate(ds.condition.values):
+        cal = DiagnosisCalibration.from_study(ds_store, condition=ci)
+        try:
+            loc, scale, thr, far_m, (lo, hi), n_tr, n_te = cal.decision_rule("fc", 0.05)
+        except ConfigError as exc:
+            lines.append(f"* {c:g} %: {exc}")
+            continue
+        x = cal.values["fc"]
+        hit = (np.abs(x - loc) / scale > thr) & (cal.split == 1) & (cal.length > 0)
+        test = (cal.split == 1) & (cal.length > 0)
+        pods = []
+        for L in np.unique(cal.length[test]):
+            sel = test & (cal.length == L)
+            pods.append(f"{L:g} mm {hit[sel].mean():.2f}")
+        lines.append(f"* {c:g} %: false alarms {far_m:.3f} ({lo:.3f}-{hi:.3f}) on {n_te} held-out healthy records; "
+                     "POD " + ", ".join(pods))
     lines += ["", "Attractor census (periodicity verdicts, random initial states) and regime (medians: ring-mesh "
               "force spread over its mean, share of samples off the drive flank):", ""]
     for c in ds.condition.values:

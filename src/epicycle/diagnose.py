@@ -133,9 +133,10 @@ class DiagnosisCalibration:
     store: str = ""
 
     @classmethod
-    def from_study(cls, ds, key="", store=""):
-        """From a detection study store's Dataset (:func:`epicycle.detect.open_study`)."""
-        done = ds.done.values == 1
+    def from_study(cls, ds, key="", store="", condition=0):
+        """From a detection study store's Dataset (:func:`epicycle.detect.open_study`): the cases of
+        its ``condition`` (index)."""
+        done = (ds.done.values == 1) & (ds.condition.values == condition)
         names = [n for n in ds.data_vars if ds[n].dims == ("case",) and ds[n].dtype.kind == "f"]
         models = tuple(s.split(" ", 1)[1] for s in str(ds.attrs["crack_model_meaning"]).split(", "))
         return cls({n: ds[n].values[done] for n in names}, ds.crack_model.values[done], ds.length_mm.values[done],

@@ -52,7 +52,8 @@ def write_report(rep, out_dir) -> Path:
              "<h1>Fan et al. (2016), reproduced by epicycle</h1>",
              f"<p>epicycle {html.escape(__version__)}; Lagrangian formulation unless a claim says otherwise"
              + ("; <b>lateral model</b> (fan2016_lateral, housing accelerometer in m/s^2, supports assumed: "
-                "docs/model.md section 13)" if getattr(rep, "model", "torsional") == "lateral" else "") + ". "
+                "docs/model.md section 13)" if getattr(rep, "model", "torsional") == "lateral" else "")
+             + (f"; {html.escape(rep.phasing_note)}" if getattr(rep, "phasing_note", "") else "") + ". "
              "Verdicts are computed from this run's numbers. Model, derivation and discussion: docs/model.md and "
              "docs/results.md.</p>", "<h2>Claims</h2><table><tr><th>item</th><th>the paper</th><th>epicycle</th>"
              "<th>verdict</th><th>criterion and why</th></tr>"]

@@ -41,6 +41,19 @@ class Reproduction:
     warnings: list = field(default_factory=list)    # the models' warnings met on the way
     references: list = field(default_factory=list)  # epicycle.references.Reference of every model used
     model: str = "torsional"                        # the model family the steps ran on
+    phasing_note: str = ""                          # which mesh phasing the steps ran with, and why
+
+
+def phasing_note(config) -> str:
+    """Which mesh phasing a reproduction runs with and whether the train's tooth counts allow it."""
+    tr = config.train
+    whole = tr.teeth_ring % tr.n_planets == 0 and tr.teeth_sun % tr.n_planets == 0
+    text = f"mesh phasing {config.phasing} (the paper's)"
+    if config.phasing == "in-phase" and not whole:
+        text += (f", which this train's tooth counts ({tr.teeth_sun} sun, {tr.teeth_ring} ring teeth, {tr.n_planets} "
+                 "planets) do not allow: detection studies and diagnose use the tooth counts' phasing "
+                 "(parker-lin) instead")
+    return text
 
 
 def _pct(a, b):
@@ -140,6 +153,7 @@ def _reproduce(quick, workers, progress, model="torsional") -> Reproduction:
     lateral = model == "lateral"
     fan = load_preset("fan2016_lateral" if lateral else "fan2016")
     tors = load_preset("fan2016")                     # the printed equations are the torsional model's
+    rep.phasing_note = phasing_note(fan)
 
     def done(name, t0):
         rep.timings[name] = time.perf_counter() - t0

@@ -345,3 +345,15 @@ def test_two_seeds_of_a_non_periodic_case_give_different_records(tmp_path):
     n = system.n_dof
     assert R.shape[1] == 1
     assert abs(float(R[:, 0] @ system.M @ y0[n:])) < 1e-12 * np.linalg.norm(system.M @ y0[n:])
+
+
+def test_studies_default_to_the_tooth_counts_phasing_and_the_reproduction_says_why_not(tmp_path):
+    spec = load_study(_spec(tmp_path))
+    assert spec.phasing == "parker-lin" and spec.case(0).config().phasing == "parker-lin"
+    own = load_study(_spec(tmp_path, SMALL.replace("revolutions = 2\n", 'revolutions = 2\nphasing = "in-phase"\n', 1),
+                           "own.toml"))
+    assert own.phasing == "in-phase"
+    from epicycle.config import load_preset
+    from epicycle.reproduce import phasing_note
+    assert "do not allow" in phasing_note(load_preset("fan2016"))
+    assert "do not allow" not in phasing_note(load_preset("fan2016").replace({"mesh.phasing": "parker-lin"}))
