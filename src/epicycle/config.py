@@ -440,6 +440,17 @@ class Config:
                 table[key] = value
         return Config(data, self.source)
 
+    def input_files(self) -> list:
+        """The files this configuration reads (``crack.shift_table``), resolved as the model
+        builder resolves them: what a store's digest must cover by content."""
+        c = self.data.get("crack", {})
+        if "shift_table" not in c:
+            return []
+        path = Path(c["shift_table"])
+        if not path.is_absolute() and self.source not in ("<dict>",) and not self.source.startswith("preset:"):
+            path = Path(self.source).parent / path
+        return [path.resolve()]
+
     def to_toml(self) -> str:
         """The configuration as TOML text (what results store in their attributes)."""
         return tomli_w.dumps(self.data)

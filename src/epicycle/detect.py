@@ -190,7 +190,7 @@ def _template(spec: StudySpec):
 
     from . import __version__
     from .strict_json import dumps
-    from .sweep_store import checksum_width, spec_digest
+    from .sweep_store import checksum_width, spec_digest, spec_input_files
     n = spec.n_cases
     cases = [spec.case(i) for i in range(n)]
     models = spec.crack_models
@@ -221,6 +221,7 @@ def _template(spec: StudySpec):
              "epicycle_version": __version__, "condition_torque_percent": list(spec.torques),
              "crack_model_meaning": ", ".join(f"{i} {m}" for i, m in enumerate(models)),
              "crack_model_changes_json": dumps({p.name: dict(p.changes) for p in spec.populations_}),
+             "input_files_json": dumps(spec_input_files(spec)),
              "healthy_meaning": "length_mm = 0: the crack model's own healthy population",
              "split_meaning": "0 training (thresholds, detector choice), 1 test (false alarms, POD); by gearbox",
              "done_meaning": "0 missing, 1 done, 2 failed",
@@ -259,12 +260,22 @@ def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False
                 raise ConfigError(f"study store {store!r}: not readable ({type(exc).__name__}); remove it to start "
                                   "again") from None
             from . import __version__
+            from .sweep_store import changed_input
+            if attrs.get("spec_sha256") != spec_digest(spec) and (changed := changed_input(
+                    attrs.get("input_files_json"), spec)):
+                raise ConfigError(f"study store {store!r}: the input file {changed!r} changed since the store was "
+                                  "made (its content hash differs), so its cases would mix two inputs; not resumed")
             if attrs.get("spec_sha256") != spec_digest(spec) or attrs.get("epicycle_version") != __version__:
                 raise ConfigError(f"study store {store!r}: made by another study spec or epicycle version, "
                                   "cannot resume it with this one")
         else:
             template = _template(spec)
             create_store(store, template, {v: {"chunks": (min(_CHUNK, spec.n_cases),)} for v in template.data_vars})
+        if resume:
+            from .sweep_store import repair_static, verify_static
+            static_bad = verify_static(store)
+            if static_bad:                    # the draw written at creation gone or altered: rewrite it
+                repair_static(store, _template(spec), static_bad)
         flags, damaged = verify(store, (spec.n_cases,), _variables(spec))
         if damaged:
             clear_damaged_chunks(store, damaged)

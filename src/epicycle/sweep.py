@@ -45,8 +45,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
-from .sweep_store import (CaseWriter, StoreLock, check_metadata, checksum_width, create_store, open_group,
-                          spec_digest, verify)
+from .strict_json import dumps
+from .sweep_store import (CaseWriter, StoreLock, changed_input, check_metadata, checksum_width, create_store,
+                          open_group, repair_static, spec_digest, spec_input_files, verify, verify_static)
 
 __all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", "OUTPUTS"]
 
@@ -210,6 +211,7 @@ def _template(spec: SweepSpec) -> xr.Dataset:
     from . import __version__
     attrs = {"config_toml": spec.base.to_toml(), "done_meaning": "0 missing, 1 done, 2 failed",
              "spec_sha256": spec_digest(spec), "epicycle_version": __version__,
+             "input_files_json": dumps(spec_input_files(spec)),
              "checksum_variables": ",".join(case_variables(spec)),
              "checksum_meaning": "per case: BLAKE2b of its stored values, then 2 bytes per variable (epicycle.sweep_store)",
              "periodicity_meaning": ", ".join(f"{i} {v}" for i, v in enumerate(PERIODICITY)),
@@ -274,27 +276,29 @@ def run_sweep(spec: SweepSpec, store, workers=None, scheduler=None, resume=False
 
 
 def _check_resumable(spec, store):
-    import xarray as xr
+    """Refuse a resume of a store made by another spec, input or version.  Read from the Zarr
+    group's own metadata (the attributes and the ``done`` layout), not through xarray, which decodes
+    the coordinates and would fail on a damaged coordinate chunk that the resume can rewrite."""
     try:
-        have = xr.open_zarr(store, consolidated=False)
+        have = open_group(store)
+        dims, shape, names = _stored_layout(store)
     except Exception as exc:  # noqa: BLE001
-        try:
-            _, _, names = _stored_layout(store)
-        except Exception:  # noqa: BLE001 - no layout: the generic message below
-            names = None
-        if names is not None:
-            check_metadata(store, names)            # names the variable when its metadata is the cause
         raise ConfigError(f"sweep store {store!r}: not a readable Zarr store ({type(exc).__name__}); "
                           "remove it to start again") from None
+    check_metadata(store, names)                    # names the variable when its metadata is the cause
     digest, version = have.attrs.get("spec_sha256"), have.attrs.get("epicycle_version")
     from . import __version__
     if digest != spec_digest(spec):
+        changed = changed_input(have.attrs.get("input_files_json"), spec)
+        if changed:
+            raise ConfigError(f"sweep store {store!r}: the input file {changed!r} changed since the store was made "
+                              "(its content hash differs), so its cases would mix two inputs; not resumed")
         raise ConfigError(f"sweep store {store!r}: made by another sweep spec (its content digest differs), "
                           "cannot resume it with this one")
     if version != __version__:
         raise ConfigError(f"sweep store {store!r}: written by epicycle {version}, this is {__version__}; "
                           "results would not be bit-identical, so it is not resumed")
-    if any(d not in have.sizes for d in spec.dims) or tuple(have.sizes[d] for d in spec.dims) != spec.shape:
+    if list(dims) != list(spec.dims) or tuple(shape) != tuple(spec.shape):
         raise ConfigError(f"sweep store {store!r}: made by another sweep spec (dimensions differ), cannot resume it")
 
 
@@ -319,6 +323,9 @@ def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress,
             writer = CaseWriter(store)
     else:
         _check_resumable(spec, store)
+        static_bad = verify_static(store)
+        if static_bad:                        # coordinates or case draws gone or altered: rewrite them
+            repair_static(store, _template(spec), static_bad)
         flags, damaged = verify(store, shape, case_variables(spec))
         todo = [idx for idx in itertools.product(*(range(n) for n in shape))
                 if flags[idx] == 0 or (retry_failed and flags[idx] == 2)]
@@ -406,6 +413,9 @@ def sweep_status(store) -> dict:
     dims, (flags, damaged) = _damage(store)
     out = {"total": int(flags.size), "done": int((flags == 1).sum()), "failed": int((flags == 2).sum()),
            "missing": int((flags == 0).sum()), "damaged": len(damaged)}
+    static_bad = verify_static(store)
+    if static_bad:
+        out["damaged_arrays"] = [f"{name}: {why} (resume the sweep to rewrite it)" for name, why in static_bad]
     if damaged:
         out["first_damaged"] = _describe(dims, damaged[0]) + " (resume the sweep to recompute it)"
     if out["failed"]:

@@ -3,12 +3,13 @@
 * **Creation** is crash-consistent from the first byte: the skeleton is written under a hidden
   temporary name beside the store and renamed into place (an atomic directory rename), so a store
   either does not exist or is complete; temporaries left by a killed creator are removed.
-* **Lock**: ``<store>.lock`` beside the store, created exclusively, holds the writer's host and pid.
-  A second writer is refused (one line); a lock whose process is gone (SIGKILL) is stale and taken
-  over.
+* **Lock**: ``<store>.lock`` beside the store, held by an OS lock (``flock``) that ends with its
+  process; the file names the writer's host and pid.  A second writer is refused (one line); the
+  lock of a process that is gone (SIGKILL) is free.
 * **Digest**: the store records the SHA-256 of the spec's full content (base configuration, axes,
-  cases, random fields, seed, run options) and the epicycle version; a resume with another spec or
-  version is refused (one line).
+  cases, random fields, seed, run options, and the content of every input file its cases read, e.g.
+  a ``crack.shift_table``) and the epicycle version; a resume with another spec, a changed input file
+  (named) or another version is refused (one line).
 * **Checksums**: each case's values are hashed (BLAKE2b over the stored bytes of every variable of
   the case) and the digest is written with them, before the case's ``done`` flag.  :func:`verify`
   recomputes them, names every damaged case and variable (deleted, truncated or altered chunks) and
@@ -29,18 +30,62 @@ import numpy as np
 from .errors import ConfigError
 from .strict_json import dumps
 
-__all__ = ["spec_digest", "create_store", "StoreLock", "case_checksum", "checksum_width", "verify", "CHECKSUM_LEN",
+__all__ = ["verify_static", "repair_static", "static_checksums", "check_files", "spec_digest", "spec_input_files", "changed_input", "input_file_digests", "create_store", "StoreLock", "case_checksum", "checksum_width", "verify", "CHECKSUM_LEN",
            "CaseWriter"]
 
 CHECKSUM_LEN = 16           # hex characters of the per-case BLAKE2b digest (8 bytes)
+
+
+def input_file_digests(paths) -> dict:
+    """{resolved path: SHA-256 of its content} of the input files a spec's cases read."""
+    out = {}
+    for p in paths:
+        try:
+            out[str(p)] = hashlib.sha256(Path(p).read_bytes()).hexdigest()
+        except OSError as exc:
+            raise ConfigError(f"input file {str(p)!r}: cannot be read ({exc.strerror})") from None
+    return out
+
+
+def spec_input_files(spec) -> dict:
+    """The input files of a sweep or study spec, with their content hashes: the base configuration's
+    and those named by the spec's own values (``crack.shift_table`` axes, cases or populations)."""
+    paths = list(spec.base.input_files())
+    values = []
+    for name, vals in (getattr(spec, "axes", None) or {}).items():
+        if name == "crack.shift_table":
+            values += list(vals)
+    for case in getattr(spec, "cases", None) or ():
+        if isinstance(case, dict) and "crack.shift_table" in case:
+            values.append(case["crack.shift_table"])
+    for v in dict.fromkeys(values):
+        paths += spec.base.replace({"crack.shift_table": v}).input_files()
+    for pop in getattr(spec, "populations_", ()):
+        paths += [Path(f) for f, _ in pop.files]
+    return input_file_digests(dict.fromkeys(paths))
+
+
+def changed_input(recorded_json: str | None, spec) -> str | None:
+    """The first input file whose content differs from the store's record (None: none does)."""
+    import json
+    try:
+        before = json.loads(recorded_json) if recorded_json else {}
+    except ValueError:
+        return None
+    now = spec_input_files(spec)
+    for path in sorted(set(before) | set(now)):
+        if before.get(path) != now.get(path):
+            return path
+    return None
 
 
 def spec_digest(spec) -> str:
     """SHA-256 of everything in a :class:`~epicycle.sweep.SweepSpec` (or a spec with a
     ``digest_content()`` method, such as :class:`~epicycle.detect.StudySpec`) that decides its results."""
     if hasattr(spec, "digest_content"):
-        return hashlib.sha256(dumps(spec.digest_content(), sort_keys=True).encode()).hexdigest()
-    content = {"base": spec.base.to_toml(), "axes": spec.axes, "cases": list(spec.cases),
+        content = dict(spec.digest_content(), input_files=spec_input_files(spec))
+        return hashlib.sha256(dumps(content, sort_keys=True).encode()).hexdigest()
+    content = {"input_files": spec_input_files(spec), "base": spec.base.to_toml(), "axes": spec.axes, "cases": list(spec.cases),
                "random": {k: list(v) for k, v in sorted(spec.random.items())}, "seed": spec.seed,
                "samples": spec.samples, "revolutions": spec.revolutions, "fs_hz": spec.fs,
                "indicators": spec.indicators, "signals": spec.signals}
@@ -62,51 +107,66 @@ def _owner() -> str:
 
 
 class StoreLock:
-    """The writer lock of a store: ``<store>.lock`` (see the module docstring)."""
+    """The writer lock of a store: ``<store>.lock`` beside it, held by an OS lock (``flock``) on the
+    open file, which the kernel releases when its process ends however it ends (no stale lock to
+    judge: a SIGKILLed holder's file is simply taken).  The holder writes its host and pid into the
+    file for the refusal's message.  After taking the lock a process checks that the path still
+    names the file it locked (a releaser unlinks it), so that two processes never hold it at once."""
 
     def __init__(self, store):
         self.store = Path(store)
         self.path = self.store.with_name(self.store.name + ".lock")
         self.held = False
+        self._fd = None
 
     def acquire(self):
-        for _ in range(3):
+        import fcntl
+        for _ in range(100):
             try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                holder = self._holder()
-                if holder is not None and holder != _owner() and self._live(holder):
-                    host, pid = holder.split(" ", 1)
-                    raise ConfigError(f"sweep store {str(self.store)!r}: in use by process {pid} on {host} "
-                                      f"(lock {self.path.name}); a second writer is refused") from None
-                try:                                  # stale (its process is gone) or ours: take it over
-                    self.path.unlink()
-                except FileNotFoundError:
-                    pass
+                fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
+            except OSError as exc:
+                raise ConfigError(f"sweep store {str(self.store)!r}: cannot create its lock {self.path.name} "
+                                  f"({exc.strerror})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = self._read(fd)
+                os.close(fd)
+                host, _, pid = (holder or "? ?").partition(" ")
+                raise ConfigError(f"sweep store {str(self.store)!r}: in use by process {pid} on {host} "
+                                  f"(lock {self.path.name}); a second writer is refused") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:                       # unlinked by its releaser after we opened it: again
+                os.close(fd)
                 continue
-            with os.fdopen(fd, "w") as fh:
-                fh.write(_owner())
-            self.held = True
+            os.ftruncate(fd, 0)
+            os.write(fd, _owner().encode())
+            self._fd, self.held = fd, True
             return self
         raise ConfigError(f"sweep store {str(self.store)!r}: could not take the lock {self.path.name}")
 
+    @staticmethod
+    def _read(fd) -> str | None:
+        try:
+            os.lseek(fd, 0, os.SEEK_SET)
+            return os.read(fd, 256).decode("utf-8", "replace").strip() or None
+        except OSError:
+            return None
+
     def _holder(self):
         try:
-            return self.path.read_text().strip() or None
+            return self.path.read_text(errors="replace").strip() or None
         except FileNotFoundError:
             return None
 
-    @staticmethod
-    def _live(holder: str) -> bool:
-        host, _, pid = holder.partition(" ")
-        if host != socket.gethostname():
-            return True                               # another machine's: cannot tell, so respect it
-        return pid.isdigit() and _alive(int(pid))
-
     def release(self):
-        if self.held and self._holder() == _owner():
-            self.path.unlink(missing_ok=True)
-        self.held = False
+        if self.held and self._fd is not None:
+            self.path.unlink(missing_ok=True)          # still locked by us: no one else holds this path
+            os.close(self._fd)                        # releases the flock
+        self._fd, self.held = None, False
 
     def __enter__(self):
         return self.acquire()
@@ -129,12 +189,80 @@ def create_store(store, template, encoding):
             shutil.rmtree(tmp, ignore_errors=True)
     tmp = store.with_name(f".{store.name}.creating-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
+    template = template.copy()
+    template.attrs["static_checksums_json"] = dumps(static_checksums(template))
     template.to_zarr(str(tmp), mode="w", encoding=encoding, zarr_format=2)
     try:
         os.rename(tmp, store)
     except OSError:
         shutil.rmtree(tmp, ignore_errors=True)
         raise ConfigError(f"sweep store {str(store)!r}: exists (resume it, or write another store)") from None
+
+
+def static_names(template) -> list:
+    """The arrays written once at creation (coordinates, the draw of every case): every variable of
+    ``template`` but the per-case ones (its ``checksum_variables``, ``done`` and ``checksum``)."""
+    per_case = set(str(template.attrs.get("checksum_variables", "")).split(",")) | {"done", "checksum"}
+    return sorted(str(n) for n in template.variables if str(n) not in per_case)
+
+
+def static_checksums(template) -> dict:
+    """{name: BLAKE2b of its values} of the :func:`static_names` arrays."""
+    return {n: _digest(n, np.asarray(template[n].values), 8) for n in static_names(template)}
+
+
+def verify_static(store) -> list:
+    """``(name, reason)`` of every array written at creation that is gone or altered (a deleted
+    coordinate directory, a changed draw), from the store's ``static_checksums_json``."""
+    import json
+    g = open_group(store)
+    try:
+        expected = json.loads(g.attrs.get("static_checksums_json", "{}"))
+    except (TypeError, ValueError):
+        return [("static_checksums_json", "unreadable")]
+    bad = []
+    for name, digest in sorted(expected.items()):
+        try:
+            arr = g[name]
+            now = _digest(name, np.asarray(arr[...], dtype=arr.dtype), 8)
+        except Exception as exc:  # noqa: BLE001 - any reader failure: gone or damaged
+            bad.append((name, f"unreadable ({type(exc).__name__})"))
+            continue
+        if now != digest:
+            bad.append((name, "values differ from those written at creation"))
+    return bad
+
+
+def repair_static(store, template, damaged):
+    """Rewrite the damaged creation-time arrays (``damaged`` from :func:`verify_static`) from
+    ``template``, the spec's own (a resume's repair)."""
+    import zarr
+    g = zarr.open_group(str(store), mode="r+", zarr_format=2, use_consolidated=False)
+    for name, _ in damaged:
+        if name not in template.variables:
+            continue
+        v = np.asarray(template[name].values)
+        try:
+            g[name][...] = v
+        except Exception:  # noqa: BLE001 - its metadata is gone too: write the array anew
+            a = g.create_array(name, shape=v.shape, dtype=v.dtype, chunks=v.shape or None, overwrite=True,
+                               fill_value=None)
+            a.attrs["_ARRAY_DIMENSIONS"] = list(template[name].dims)
+            a[...] = v
+
+
+def check_files(store):
+    """Refuse (one line) a store holding anything but directories and regular files: a chunk that is
+    a link (to an endless device, another file) or a special file would be read without bound."""
+    root = Path(store)
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
+        for name in dirnames + filenames:
+            p = Path(dirpath) / name
+            st = os.lstat(p)
+            import stat as _stat
+            if _stat.S_ISLNK(st.st_mode) or not (_stat.S_ISDIR(st.st_mode) or _stat.S_ISREG(st.st_mode)):
+                raise ConfigError(f"store {str(root)!r}: {str(p.relative_to(root))!r} is a link or not a regular file "
+                                  "(a store holds only regular files); remove it, and a resume recomputes its cases")
 
 
 def _digest(name, a, size):
@@ -217,6 +345,7 @@ def verify(store, shape, names):
     Returns ``(flags, damaged)``: the ``done`` flags (0 missing, 1 done, 2 failed) with every damaged
     or unreadable case set to 0, and a list of ``(case index, variable, reason)``.
     """
+    check_files(store)
     check_metadata(store, names)
     g = open_group(store)
     damaged = []
@@ -230,6 +359,9 @@ def verify(store, shape, names):
             except Exception as exc:  # noqa: BLE001
                 damaged.append((idx, "done", f"unreadable ({type(exc).__name__})"))
                 flags[idx] = 0
+    for idx in zip(*np.nonzero((flags < 0) | (flags > 2))):
+        damaged.append((tuple(int(i) for i in idx), "done", f"invalid flag {int(flags[idx])} (accepted: 0, 1, 2)"))
+        flags[idx] = 0
     if not flags.any():                  # nothing finished (a new store): nothing to check
         return flags, damaged
     names = sorted(names)
@@ -260,9 +392,11 @@ def verify(store, shape, names):
             except Exception as exc:  # noqa: BLE001
                 bad = ("checksum", f"unreadable ({type(exc).__name__})")
             else:
-                stored = stored.decode() if isinstance(stored, bytes) else str(stored)
+                stored = stored.decode("ascii", "replace") if isinstance(stored, bytes) else str(stored)
                 now = case_checksum(vals)
-                if stored != now:
+                if len(stored) != len(now) or any(ch not in "0123456789abcdef" for ch in stored):
+                    bad = ("checksum", "the stored checksum is not a checksum (its chunk was altered)")
+                elif stored != now:
                     per_s, per_n = stored[CHECKSUM_LEN:], now[CHECKSUM_LEN:]
                     culprit = [n for k, n in enumerate(names) if per_s[4 * k:4 * k + 4] != per_n[4 * k:4 * k + 4]]
                     bad = (", ".join(culprit) or "values",

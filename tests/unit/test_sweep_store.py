@@ -100,19 +100,60 @@ def test_a_second_writer_is_refused_and_a_stale_lock_taken_over(ref, tmp_path):
     d, spec, ref_ds = ref
     store = tmp_path / "s.zarr"
     lock = StoreLock(store)
-    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom epicycle.sweep_store import StoreLock\n"
+                               "StoreLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)",
+                               str(store)], stdout=subprocess.PIPE, text=True)
     try:
-        lock.path.write_text(f"{os.uname().nodename} {holder.pid}")
+        assert holder.stdout.readline().strip() == "held"
         with pytest.raises(ConfigError, match=rf"in use by process {holder.pid}"):
             run_sweep(spec, store, workers=1, progress=False)
         assert not store.exists()
     finally:
         holder.kill()
         holder.wait()
-    # the holder is gone (as after a SIGKILL): its lock is stale and is taken over
+    # the holder is gone (as after a SIGKILL): its lock file is left, and free
+    assert lock.path.exists()
     ds = run_sweep(spec, store, workers=1, progress=False)
     _same(ds, ref_ds)
     assert not lock.path.exists()
+
+
+def _race(path, trials, out):
+    """Take and release the lock of ``path`` ``trials`` times; count the moments another process
+    held it at the same time (a marker file created exclusively while held)."""
+    from epicycle.errors import ConfigError as _CE
+    marker = Path(str(path) + ".held")
+    doubles = taken = 0
+    for _ in range(trials):
+        lock = StoreLock(path)
+        try:
+            lock.acquire()
+        except _CE:
+            continue
+        taken += 1
+        try:
+            fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            doubles += 1
+        else:
+            os.close(fd)
+            os.unlink(marker)
+        lock.release()
+    Path(out).write_text(f"{taken} {doubles}")
+
+
+def test_four_processes_racing_for_the_lock_never_hold_it_together(tmp_path):
+    """Issue 31: 4 processes x 500 trials of take-and-release: no moment with two holders."""
+    import multiprocessing as mp
+    ctx = mp.get_context("fork")
+    outs = [tmp_path / f"r{i}" for i in range(4)]
+    procs = [ctx.Process(target=_race, args=(tmp_path / "x.zarr", 500, o)) for o in outs]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(120)
+    taken, doubles = map(sum, zip(*(map(int, o.read_text().split()) for o in outs)))
+    assert doubles == 0 and taken > 100, (taken, doubles)
 
 
 def test_two_sweeps_on_one_new_store(ref, tmp_path):
@@ -198,3 +239,97 @@ def test_damaged_variable_metadata_is_named_by_status_and_resume_with_one_line(r
         assert p.returncode == 2, p.stderr
         lines = p.stderr.strip().splitlines()
         assert len(lines) == 1 and "variable 'A_sun'" in lines[0], p.stderr
+
+
+def test_a_resume_after_an_input_file_changed_is_refused_naming_it(tmp_path):
+    """Issue 31, item 1: the shift table a configuration names is in the store's digest by content:
+    change the CSV and a resume is refused with the file's name (no store mixing two tables); a
+    detection study's population table likewise."""
+    from importlib import resources
+    table = tmp_path / "t.csv"
+    table.write_text(resources.files("epicycle").joinpath("data/table4_post_shift_deg.csv").read_text())
+    (tmp_path / "c.toml").write_text(
+        resources.files("epicycle").joinpath("presets/fan2016.toml").read_text().replace(
+            "coefficients_deg = [5.313e-7, -4.906e-5, 2.856e-3]", 'shift_table = "t.csv"', 1))
+    text = SPEC.replace('preset = "fan2016"', 'config = "c.toml"').replace("[0, 30, 60, 90]", "[0, 60]")
+    spec = _spec(tmp_path / "spec.toml", text.replace('"operating.input_torque_percent" = [50, 100]\n', ""))
+    store = tmp_path / "s.zarr"
+    run_sweep(spec, store, workers=1, progress=False)
+    table.write_text(table.read_text().replace("0.18,0.17,0.18", "0.28,0.17,0.18"))
+    again = load_spec(tmp_path / "spec.toml")
+    with pytest.raises(ConfigError, match=r"the input file '.*t\.csv' changed since the store was made"):
+        run_sweep(again, store, workers=1, progress=False, resume=True)
+    from epicycle.detect import load_study, run_study
+    (tmp_path / "d.toml").write_text(
+        '[base]\npreset = "fan2016"\n[study]\nhealthy = 4\ncracked = 2\nlengths_mm = [60.0]\nrevolutions = 2\n'
+        'crack_models = [{name = "fe", model = "compliant-post", shift_table = "t.csv"}]\n[detect]\nbootstrap = 10\n')
+    run_study(load_study(tmp_path / "d.toml"), tmp_path / "d.zarr", workers=1, progress=False)
+    table.write_text(table.read_text().replace("0.28,0.17,0.18", "0.38,0.17,0.18"))
+    with pytest.raises(ConfigError, match=r"the input file '.*t\.csv' changed"):
+        run_study(load_study(tmp_path / "d.toml"), tmp_path / "d.zarr", workers=1, progress=False, resume=True)
+
+
+def _damage_kinds(store):
+    """(array, kind) for every array of the store: its directory deleted, or its first chunk
+    replaced by garbage bytes."""
+    arrays = sorted(p.name for p in Path(store).iterdir() if p.is_dir())
+    return [(a, k) for a in arrays for k in ("deleted", "garbage")]
+
+
+def test_every_array_damaged_is_reported_and_repaired_or_refused_in_one_line(ref, tmp_path):
+    """Issue 31, item 5: every array of a finished store (the checksum chunk, the coordinates and
+    the done flags included), deleted or filled with garbage: `sweep status` answers without a
+    traceback, and a resume either restores the store bit for bit or refuses in one line (an array
+    whose metadata is gone cannot be rebuilt from chunks)."""
+    d, spec, ref_ds = ref
+    kinds = _damage_kinds(d / "ref.zarr")
+    assert {"checksum", "done", "crack.length_mm", "A_sun"} <= {a for a, _ in kinds}
+    outcomes = {}
+    for array, kind in kinds:
+        store = tmp_path / f"{array}-{kind}.zarr"
+        shutil.copytree(d / "ref.zarr", store)
+        target = store / array
+        if kind == "deleted":
+            shutil.rmtree(target)
+        else:
+            chunk = sorted(p for p in target.iterdir() if not p.name.startswith("."))[0]
+            chunk.write_bytes(b"\xff\xfe garbage \x00" * 7)
+        try:
+            st = sweep_status(store)
+        except ConfigError as exc:
+            assert "\n" not in str(exc)
+            outcomes[(array, kind)] = "refused"
+            continue
+        assert st["damaged"] > 0 or st.get("damaged_arrays") or st["missing"] > 0, (array, kind, st)
+        try:
+            run_sweep(spec, store, workers=1, progress=False, resume=True)
+        except ConfigError as exc:
+            assert "\n" not in str(exc)
+            outcomes[(array, kind)] = "refused"
+            continue
+        _same(open_sweep(store), ref_ds)
+        assert sweep_status(store)["missing"] == 0 and "damaged_arrays" not in sweep_status(store)
+        outcomes[(array, kind)] = "repaired"
+    # garbage in any chunk, the checksum's and the coordinates' included, is repaired
+    assert all(outcomes[(a, "garbage")] == "repaired" for a, _ in kinds), {k: v for k, v in outcomes.items() if k[1] == "garbage" and v != "repaired"}
+    assert outcomes[("crack.length_mm", "deleted")] == "repaired"
+
+
+def test_an_invalid_done_flag_and_a_linked_chunk_are_caught(ref, tmp_path):
+    d, spec, ref_ds = ref
+    import zarr
+    store = tmp_path / "flag.zarr"
+    shutil.copytree(d / "ref.zarr", store)
+    zarr.open_group(str(store), mode="r+", zarr_format=2, use_consolidated=False)["done"][0, 0] = 5
+    st = sweep_status(store)
+    assert st["damaged"] == 1 and "invalid flag 5" in st["first_damaged"] and st["done"] == st["total"] - 1
+    run_sweep(spec, store, workers=1, progress=False, resume=True)
+    _same(open_sweep(store), ref_ds)
+    linked = tmp_path / "link.zarr"
+    shutil.copytree(d / "ref.zarr", linked)
+    chunk = sorted(p for p in (linked / "A_sun").iterdir() if not p.name.startswith("."))[0]
+    chunk.unlink()
+    chunk.symlink_to("/dev/zero")
+    for call in (lambda: sweep_status(linked), lambda: run_sweep(spec, linked, workers=1, progress=False, resume=True)):
+        with pytest.raises(ConfigError, match="is a link or not a regular file"):
+            call()
