@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,8 +86,9 @@ def calibration(config, feature="fc", lengths=None, sensor=None, revolutions=10,
     key = hashlib.sha256(blob.encode()).hexdigest()[:20]
     path = cache_dir() / f"calibration-{key}.json"
     if use_cache and path.is_file():
-        d = json.loads(path.read_text())
-        return Calibration(tuple(d["lengths_mm"]), tuple(d["values"]), d["feature"], key, d.get("config_toml", ""))
+        cached = _read_entry(path, key, feature, lengths)
+        if cached is not None:
+            return cached
     # the calibration is noise-free: the model's own feature
     from dataclasses import replace
     fc = feature_curves(config, lengths=lengths, torques_percent=None, sensor=replace(sensor, noise_snr_db=None),
@@ -98,9 +101,25 @@ def calibration(config, feature="fc", lengths=None, sensor=None, revolutions=10,
     cal = Calibration(tuple(map(float, lengths)), tuple(map(float, values)), feature, key, config.to_toml())
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(dumps({"lengths_mm": cal.lengths_mm, "values": cal.values, "feature": feature,
-                                    "config_toml": cal.config_toml}))
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(dumps({"key": key, "lengths_mm": cal.lengths_mm, "values": cal.values, "feature": feature,
+                              "config_toml": cal.config_toml}))
+        os.replace(tmp, path)                         # atomic: a reader never sees half an entry
     return cal
+
+
+def _read_entry(path, key, feature, lengths):
+    """A cached calibration if it is whole and this one's (its key, feature and lengths, finite
+    values); None otherwise (the caller recomputes it and replaces the entry)."""
+    try:
+        d = json.loads(path.read_bytes().decode("utf-8"))
+        L = tuple(float(v) for v in d["lengths_mm"])
+        V = tuple(float(v) for v in d["values"])
+        ok = (d.get("key") == key and d.get("feature") == feature and len(L) == len(V) == len(lengths)
+              and np.allclose(L, lengths, rtol=0, atol=1e-12) and all(map(math.isfinite, V)))
+        return Calibration(L, V, feature, key, str(d.get("config_toml", ""))) if ok else None
+    except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError, AttributeError):
+        return None
 
 
 @dataclass(frozen=True)

@@ -328,3 +328,40 @@ def test_shift_table_load_case_reads_any_text(tmp_path, lines):
     p.write_text("\n".join(lines), encoding="utf-8")
     out = shift_table_load_case(p)
     assert all(isinstance(v, float) and math.isfinite(v) for v in out.values())
+
+
+def test_cache_entries_of_another_length_scaled_or_nan_are_recomputed(small_run, monkeypatch):
+    """Issue 31, item 4: a cache entry replaced by another length's, or with NaN shifts, is not used."""
+    import shutil
+    plate, res, tmp = small_run
+    cache = tmp / "cache"
+    calls = []
+    monkeypatch.setattr(CarrierFECase, "run", lambda self: calls.append(self.length) or analyse_plate(self.plate, self.length))
+    shutil.copy(_cache_file(cache, plate, 0.03), _cache_file(cache, plate, 0.01))       # 30 mm's entry as 10 mm's
+    bad = _cache_file(cache, plate, 0.02)
+    z = dict(np.load(bad))
+    z["shift_deg"] = np.full_like(z["shift_deg"], np.nan)
+    np.savez_compressed(bad, **z)
+    again = analyse_carrier(plate, [0, 10, 20, 30], workers=1, progress=False, cache_dir=cache)
+    assert sorted(calls) == [pytest.approx(0.01), pytest.approx(0.02)] and again.cached == 2
+    np.testing.assert_allclose(again.shift_deg, res.shift_deg, rtol=1e-12)
+
+
+def test_a_singular_plate_is_refused_in_one_line_and_nothing_cached(tmp_path, capsys):
+    """Issue 31, item 3: a crack polyline that cuts the rim free (coarse mesh) gives NaN shifts: one
+    line, exit 2, no shift table written, no NaN cache entry."""
+    from epicycle.config import preset_text
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(preset_text("fan2016") + "\n[carrier]\ncrack_polyline_mm = [[130, 0], [150, 0]]\nmesh_size_mm = 12\n")
+    import os
+    os.environ["EPICYCLE_CACHE"], old = str(tmp_path / "cache"), os.environ.get("EPICYCLE_CACHE")
+    try:
+        code = main(["carrier-fe", str(cfg), "--out", str(tmp_path / "fe"), "--no-progress", "--workers", "1",
+                     "--lengths", "0:20:4"])
+    finally:
+        os.environ.pop("EPICYCLE_CACHE") if old is None else os.environ.__setitem__("EPICYCLE_CACHE", old)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "singular" in err[0] and "carrier.crack_polyline_mm" in err[0]
+    assert not (tmp_path / "fe" / "shift_table.csv").exists()
+    for f in (tmp_path / "cache").rglob("*.npz"):
+        assert np.all(np.isfinite(np.load(f)["shift_deg"]))

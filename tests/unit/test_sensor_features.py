@@ -240,3 +240,18 @@ def test_wav_round_trip(tmp_path):
     sig = read_signal(tmp_path / "s.wav", tach_channel=1)
     assert sig.fs == 48000 and sig.x.size == 48000 and len(sig.tach_times) == 6
     np.testing.assert_allclose(np.diff(sig.tach_times), 8217 / 48000, rtol=1e-9)
+
+
+@pytest.mark.parametrize("damage", [b"{not json", b"\xff\xfe", b'{"lengths_mm": [0, 1], "values": [NaN, 1]}',
+                                    b'{"key": "x", "lengths_mm": [], "values": [], "feature": "fc"}', b"[1, 2]"])
+def test_a_damaged_or_foreign_calibration_entry_is_recomputed(fan, calib_cache, damage):
+    """Issue 31, item 4: the inversion's calibration cache validated on read (schema, finite values,
+    its own key); a bad entry is recomputed and replaced atomically."""
+    cfg = fan.replace({"operating.input_torque_percent": 43.0})
+    lengths = [0.0, 60.0]
+    good = calibration(cfg, "fc", lengths=lengths, revolutions=2, workers=1, progress=False)
+    entry = next(calib_cache.glob(f"calibration-{good.key}.json"))
+    entry.write_bytes(damage)
+    again = calibration(cfg, "fc", lengths=lengths, revolutions=2, workers=1, progress=False)
+    assert again.values == good.values and all(map(math.isfinite, again.values))
+    assert not list(calib_cache.glob("*.tmp"))

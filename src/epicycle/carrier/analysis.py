@@ -210,6 +210,23 @@ def default_cache_dir() -> Path:
     return Path(base) / "carrier-fe"
 
 
+def _finite(sol, plate) -> bool:
+    """A solution whose shifts, hub rotation and peak stress are finite, one shift per post."""
+    shift = np.asarray(sol.shift_deg, dtype=float)
+    return (shift.shape == (plate.n_posts,) and bool(np.all(np.isfinite(shift)))
+            and math.isfinite(sol.hub_rotation_deg) and math.isfinite(sol.max_von_mises))
+
+
+def _valid_entry(sol, plate, length):
+    """A cache entry if it is this plate's at this length, finite and of the right shape; else
+    ValueError (the caller recomputes it)."""
+    if not (isinstance(sol.length, float) and abs(sol.length - length) <= 1e-9 * max(1.0, abs(length))):
+        raise ValueError("a cache entry of another length")
+    if not _finite(sol, plate):
+        raise ValueError("a cache entry with non-finite values")
+    return sol
+
+
 def _cache_file(cache_dir, plate, length):
     return Path(cache_dir) / f"v{FE_MODEL_VERSION}-{plate.digest()}-{round(length * 1e9):d}nm.npz"
 
@@ -222,7 +239,10 @@ class CarrierFECase:
     length: float
 
     def run(self) -> PlateSolution:
-        return analyse_plate(self.plate, self.length)
+        import warnings
+        with warnings.catch_warnings(), np.errstate(all="ignore"):     # a singular system is judged after
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return analyse_plate(self.plate, self.length)
 
 
 def calibrated_hub_stiffness(plate: CarrierPlate, target_deg: float) -> float:
@@ -366,7 +386,8 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
     Raises
     ------
     ConfigError
-        A length the crack path cannot hold (before anything runs).
+        A length the crack path cannot hold (before anything runs), or a singular system (a crack
+        that cuts part of the plate free: non-finite shifts are never written nor cached).
     RuntimeError
         A length whose solve failed (its message names the length).
     """
@@ -391,8 +412,8 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
             f = _cache_file(cache, plate, l * 1e-3)
             if f.is_file():
                 try:
-                    sols[i] = PlateSolution.from_npz(f)
-                except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+                    sols[i] = _valid_entry(PlateSolution.from_npz(f), plate, l * 1e-3)
+                except (OSError, ValueError, KeyError, EOFError, TypeError, zipfile.BadZipFile):
                     sols[i] = None                       # a damaged entry is recomputed
     n_cached = sum(s is not None for s in sols)
     todo = [i for i, s in enumerate(sols) if s is None]
@@ -401,6 +422,10 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
     for i, out in zip(todo, outcomes):
         if not out.ok:
             raise RuntimeError(f"carrier-fe: crack length {lengths[i]:g} mm failed: {out.error}")
+        if not _finite(out.value, plate):
+            raise ConfigError(f"[carrier] at crack length {lengths[i]:g} mm: the finite-element system is singular "
+                              "(its post shifts are not finite: the crack cuts a part of the plate free, or the mesh is "
+                              "degenerate); change carrier.crack_polyline_mm or the mesh size")
         sols[i] = out.value
         if use_cache:
             cache.mkdir(parents=True, exist_ok=True)
