@@ -37,6 +37,7 @@ asked.  Results are deterministic, so a resumed sweep is bit-identical to an uni
 from __future__ import annotations
 
 import itertools
+import math
 import time
 import tomllib
 from dataclasses import dataclass
@@ -48,6 +49,9 @@ from .errors import ConfigError
 from .strict_json import dumps
 from .sweep_store import (CaseWriter, StoreLock, changed_input, check_metadata, checksum_width, create_store,
                           open_group, repair_static, spec_digest, spec_input_files, verify, verify_static)
+
+#: the most cases one store holds (its arrays are allocated whole at creation)
+MAX_CASES = 1_000_000
 
 __all__ = ["SweepSpec", "load_spec", "run_sweep", "open_sweep", "sweep_status", "OUTPUTS"]
 
@@ -115,25 +119,35 @@ def load_spec(path) -> SweepSpec:
     if not p.is_file():
         raise ConfigError(f"sweep spec {str(path)!r}: no such file")
     try:
-        d = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"sweep spec {str(path)!r}: not valid TOML ({exc})") from None
+        d = tomllib.loads(p.read_bytes().decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"sweep spec {str(path)!r}: not valid UTF-8 TOML ({exc})") from None
     unknown = set(d) - {"base", "axes", "random", "run", "cases"}
     if unknown:
         raise ConfigError(f"sweep spec: unknown section [{sorted(unknown)[0]}] (accepted: base, axes, cases, random, run)")
+    for section in ("base", "axes", "random", "run"):
+        if not isinstance(d.get(section, {}), dict):
+            raise ConfigError(f"sweep spec: [{section}] = {d[section]!r}: expected a table")
     b = d.get("base", {})
+    unknown = set(b) - {"config", "preset"}
+    if unknown:
+        raise ConfigError(f"base.{sorted(unknown)[0]}: unknown key (accepted: config, preset)")
     if "config" in b:
+        if not isinstance(b["config"], str):
+            raise ConfigError(f"base.config = {b['config']!r}: expected a path to a configuration TOML")
         cp = Path(b["config"])
         base = load_config(cp if cp.is_absolute() else p.parent / cp)
     else:
+        if not isinstance(b.get("preset", "fan2016"), str):
+            raise ConfigError(f"base.preset = {b['preset']!r}: expected a preset's name")
         base = load_preset(b.get("preset", "fan2016"))
     axes = {}
     for name, vals in d.get("axes", {}).items():
         if not isinstance(vals, list) or not vals:
             raise ConfigError(f"axes.{name}: expected a non-empty list of values")
         for v in vals:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ConfigError(f"axes.{name} = {v!r}: expected numbers")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"axes.{name} = {v!r}: expected finite numbers")
             base.replace({name: v})                      # unknown path or out of range -> ConfigError
         axes[name] = [float(v) for v in vals]
     cases = []
@@ -143,21 +157,31 @@ def load_spec(path) -> SweepSpec:
         if not isinstance(d["cases"], list) or not d["cases"]:
             raise ConfigError("cases: expected a non-empty list of [[cases]] tables")
         for k, case in enumerate(d["cases"]):
+            if not isinstance(case, dict):
+                raise ConfigError(f"cases[{k}] = {case!r}: expected a table of configuration paths and numbers")
             for name, v in case.items():
-                if isinstance(v, bool) or not isinstance(v, (int, float)):
-                    raise ConfigError(f"cases[{k}].{name} = {v!r}: expected a number")
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ConfigError(f"cases[{k}].{name} = {v!r}: expected a finite number")
             base.replace({name: float(v) for name, v in case.items()})
             cases.append({name: float(v) for name, v in case.items()})
     rnd = dict(d.get("random", {}))
-    seed = int(rnd.pop("seed", 0))
-    samples = int(rnd.pop("samples", 0))
+    seed = rnd.pop("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 63:
+        raise ConfigError(f"random.seed = {seed!r}: expected a whole number in [0, 2^63)")
+    samples = rnd.pop("samples", 0)
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 0 <= samples <= MAX_CASES:
+        raise ConfigError(f"random.samples = {samples!r}: expected a whole number in [0, {MAX_CASES:,}]")
     random = {}
     for name, rng_ in rnd.items():
-        if not (isinstance(rng_, list) and len(rng_) == 2 and all(isinstance(v, (int, float)) for v in rng_)):
-            raise ConfigError(f"random.{name}: expected [low, high]")
+        if not (isinstance(rng_, list) and len(rng_) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                                  and math.isfinite(v) for v in rng_)):
+            raise ConfigError(f"random.{name}: expected [low, high] (finite numbers)")
         for v in rng_:
             base.replace({name: float(v)})
         random[name] = (float(rng_[0]), float(rng_[1]))
+    n = (len(cases) or math.prod(len(v) for v in axes.values()) if (cases or axes) else 1) * max(samples, 1)
+    if n > MAX_CASES:
+        raise ConfigError(f"sweep spec: {n:,} cases (accepted: at most {MAX_CASES:,} in one store; split the sweep)")
     if random and samples < 1:
         raise ConfigError("random.samples: expected a whole number >= 1 with random fields")
     if not axes and not random and not cases:

@@ -193,3 +193,84 @@ signals = true
     assert ds.ind_sideband_ratio_h1.values[1] > 10 * ds.ind_sideband_ratio_h1.values[0]
     sig = ds.signal.values
     assert sig.shape == (2, spec.signal_samples) and np.isfinite(sig[:, :-1]).all()
+
+
+@pytest.mark.parametrize("text,field", [
+    ('[base]\npreset = "fan2016"\n[axes]\n"crack.length_mm" = [0, 60]\n[random]\nseed = "abc"\n', "random.seed"),
+    ('[base]\npreset = "fan2016"\n[axes]\n"crack.length_mm" = [0, 60]\n[random]\nseed = -5\n', "random.seed"),
+    ('[base]\nconfig = 5\n[axes]\n"crack.length_mm" = [0, 60]\n', "base.config"),
+    ('axes = 5\n', "[axes]"),
+    ('cases = [1, 2]\n', "cases[0]"),
+    ('[random]\nsamples = 1e400\n"crack.length_mm" = [0, 60]\n', "random.samples"),
+    ('[random]\nsamples = 100000000\n"crack.length_mm" = [0, 60]\n', "random.samples"),
+    ('[axes]\n"crack.length_mm" = [0, nan]\n', "axes.crack.length_mm"),
+])
+def test_bad_sweep_spec_values_are_refused_in_one_line(tmp_path, capsys, text, field):
+    """Issue 31, item 7: every value of a sweep spec validated, a one-line error naming it, exit 2."""
+    from epicycle.cli import main
+    from epicycle.errors import ConfigError
+    from epicycle.sweep import load_spec
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        load_spec(p)
+    assert field in str(exc.value) and "\n" not in str(exc.value)
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o.zarr")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0]
+    assert not (tmp_path / "o.zarr").exists()
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_TOML_VALUES = st.one_of(st.integers(-10 ** 20, 10 ** 20), st.floats(allow_nan=True, allow_infinity=True),
+                         st.text(max_size=4), st.booleans(), st.lists(st.integers(-3, 3), max_size=3))
+
+
+def _toml(v):
+    import json
+    import math
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    return str(v)
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(st.sampled_from(["base", "axes", "random", "run"]),
+       st.sampled_from(["preset", "config", "seed", "samples", "revolutions", "fs_hz", "indicators",
+                        "crack.length_mm", "operating.input_torque_percent", "nonsense"]), _TOML_VALUES)
+def test_any_sweep_spec_value_is_accepted_or_refused_in_one_line(tmp_path_factory, section, key, value):
+    from epicycle.errors import ConfigError
+    from epicycle.sweep import load_spec
+    text = f'[{section}]\n"{key}" = {_toml(value)}\n'
+    if section != "axes":
+        text += '[axes]\n"crack.length_mm" = [0, 60]\n'
+    p = tmp_path_factory.mktemp("spec") / "s.toml"
+    p.write_text(text)
+    try:
+        spec = load_spec(p)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
+        return
+    assert 1 <= int(np.prod(spec.shape)) <= 1_000_000
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(st.binary(max_size=300))
+def test_any_bytes_as_a_sweep_spec_are_accepted_or_refused_in_one_line(tmp_path_factory, data):
+    """File contents under attack: arbitrary bytes (any encoding) as the spec file."""
+    from epicycle.errors import ConfigError
+    from epicycle.sweep import load_spec
+    p = tmp_path_factory.mktemp("bytes") / "s.toml"
+    p.write_bytes(data)
+    try:
+        load_spec(p)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
