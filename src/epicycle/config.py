@@ -478,7 +478,11 @@ def load_config(path) -> Config:
     if not p.exists() or p.is_dir():
         raise ConfigError(f"config {str(path)!r}: no such file")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config {str(path)!r}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config {str(path)!r}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ConfigError(f"config {str(path)!r}: cannot be read ({exc.strerror})") from None
     return Config(data, str(p))

@@ -83,8 +83,8 @@ def read_shift_table(path=None):
         p = Path(path)
         if not p.is_file():
             raise ConfigError(f"crack.shift_table = {str(path)!r}: no such file")
-        text = p.read_text()
         name = str(path)
+        text = _read_text(p, name)
     rows = [r for r in csv.reader(io.StringIO(text)) if r and not r[0].lstrip().startswith("#")]
     if len(rows) < 2 or not rows[0][0].strip().lower().startswith("crack_length"):
         raise ConfigError(f"crack.shift_table = {name!r}: expected a header 'crack_length_mm,post1,...' and data rows")
@@ -99,11 +99,24 @@ def read_shift_table(path=None):
     return data[:, 0], data[:, 1:]
 
 
+def _read_text(path: Path, name: str, limit: int = 50_000_000) -> str:
+    """A shift table's text: UTF-8, at most ``limit`` bytes, or a one-line :class:`ConfigError`."""
+    try:
+        if path.stat().st_size > limit:
+            raise ConfigError(f"crack.shift_table = {name!r}: {path.stat().st_size:,} bytes (accepted: at most "
+                              f"{limit:,}; a shift table has a row per crack length)")
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"crack.shift_table = {name!r}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    except OSError as exc:
+        raise ConfigError(f"crack.shift_table = {name!r}: cannot be read ({exc.strerror})") from None
+
+
 def shift_table_load_case(path) -> dict:
     """The load case a shift table records in ``# key = value`` comment lines (``epicycle carrier-fe``
     writes ``post_force_N`` and ``post_circle_radius_mm``); finite numbers only, unknown keys kept."""
     out = {}
-    for line in Path(path).read_text().splitlines():
+    for line in _read_text(Path(path), str(path)).splitlines():
         body = line.strip()
         if body.startswith("#") and "=" in body:
             key, _, value = body[1:].partition("=")

@@ -134,3 +134,21 @@ def test_non_finite_and_huge_numbers_are_one_line_errors(fan, field, value):
     with pytest.raises(ConfigError, match=rf"^{field} = .*(out of range|expected a)") as exc:
         fan.replace({field: value})
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("argv,field", [
+    (["simulate", "--config", "{bad}", "--duration", "0.01"], "not UTF-8"),
+    (["simulate", "--shift-table", "{bad}", "--crack-model", "compliant-post", "--duration", "0.01"], "not UTF-8"),
+    (["sweep", "{bad}", "--out", "{dir}/o.zarr"], "not valid UTF-8"),
+    (["carrier-fe", "{bad}", "--out", "{dir}/fe"], "not UTF-8"),
+    (["detect", "{bad}", "--out", "{dir}/d"], "not valid TOML"),
+])
+def test_non_utf8_files_are_refused_in_one_line(tmp_path, capsys, argv, field):
+    """Issue 31, item 8: a TOML or CSV file that is not UTF-8 gives one line and exit 2 in every command."""
+    from epicycle.cli import main
+    bad = tmp_path / "bad.txt"
+    bad.write_bytes(b"crack_length_mm,post1\n\xff\xfe\x00\x81 latin-1: \xe9\n")
+    args = [a.replace("{bad}", str(bad)).replace("{dir}", str(tmp_path)) for a in argv]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0], err
