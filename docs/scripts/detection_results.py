@@ -10,7 +10,8 @@ out-of-sample false alarms and MIL-HDBK-1823A a90 and a90/95, the AUC of the pap
 line and the rms against their null bands, the null test at the shortest length, the attractor census and
 the regime.  Without
 ``--check`` the figures docs/figures/detection_roc_*.png and detection_pod.png are rewritten.  The
-slow test tier runs ``--check``.
+slow test tier runs ``--check``: words and verdicts exactly, numbers within 15 % or 0.05 (the cases are
+irregular runs whose numbers change with the build).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import tempfile
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from doc_blocks import write_or_check  # noqa: E402
 RESULTS = DOCS / "results.md"
 SPEC = DOCS / "studies" / "fan2016_detection.toml"
 BLOCK = re.compile(r"<!-- detection:begin -->.*?<!-- detection:end -->", re.S)
@@ -57,15 +60,21 @@ def section(res, ds_store) -> str:
                 lines.append(f"| {c:g} % | {m} | {d} | {float(s.auc):.3f} ({float(s.auc_lo):.3f}-{float(s.auc_hi):.3f}) | "
                              f"{float(s.auc_null_lo):.3f}-{float(s.auc_null_hi):.3f} | {float(f.far_test):.3f} | {hm} |")
     lines += [""]
-    L0 = float(ds.length_mm.values.min())
-    a0 = ds.auc_length.sel(length_mm=L0)
-    lo0, hi0 = ds.auc_length_null_lo.sel(length_mm=L0), ds.auc_length_null_hi.sel(length_mm=L0)
-    outside = ((a0 < lo0) | (a0 > hi0)).sum().item()
-    total = int(np.isfinite(a0.values).sum())
-    lines.append(f"* At the shortest crack ({L0:g} mm) {outside} of {total} detector, condition and crack-model AUCs "
-                 "lie outside their 95 % null band (expected by chance: about "
-                 f"{0.05 * total:.0f}); the largest is {float(a0.max()):.3f} "
-                 f"({str(ds.detector.values[int(np.nanargmax(a0.values.max(axis=(1, 2))))])}).")
+    from epicycle.detection_stats import NULL_MAX_MM
+    nulls = [float(v) for v in ds.length_mm.values if v <= NULL_MAX_MM]
+    if nulls:
+        L0 = nulls[0]
+        a0 = ds.auc_length.sel(length_mm=L0)
+        lo0, hi0 = ds.auc_length_null_lo.sel(length_mm=L0), ds.auc_length_null_hi.sel(length_mm=L0)
+        outside = int(((a0 < lo0) | (a0 > hi0)).sum().item())
+        total = int(np.isfinite(a0.values).sum())
+        from scipy.stats import binom
+        lines.append(f"* Null test: the {L0:g} mm population against its own crack model's healthy one: {outside} of "
+                     f"{total} detector, condition and crack-model AUCs lie outside their 95 % null band "
+                     f"(chance alone puts {int(binom.ppf(0.975, total, 0.05))} or fewer outside 97.5 % of the time); "
+                     f"the largest is {float(np.nanmax(a0.values)):.3f}.")
+    else:
+        lines.append("* This study has no null population (a length up to 0.001 mm): no null test.")
     for m in ds.crack_model.values:
         parts = []
         for c in ds.condition.values:
@@ -96,14 +105,14 @@ def section(res, ds_store) -> str:
             lines.append(f"* {c:g} %: {exc}")
             continue
         x = cal.values["fc"]
-        hit = (np.abs(x - loc) / scale > thr) & (cal.split == 1) & (cal.length > 0)
-        test = (cal.split == 1) & (cal.length > 0)
-        pods = []
-        for L in np.unique(cal.length[test]):
-            sel = test & (cal.length == L)
-            pods.append(f"{L:g} mm {hit[sel].mean():.2f}")
+        hit = (np.abs(x - loc) / scale > thr) & (cal.split == 1)
+        parts = []
+        for mi, m in enumerate(cal.models):
+            test = (cal.split == 1) & (cal.length > NULL_MAX_MM) & (cal.model == mi)
+            pods = [f"{L:g} mm {hit[test & (cal.length == L)].mean():.2f}" for L in np.unique(cal.length[test])]
+            parts.append(f"POD {m}: " + ", ".join(pods))
         lines.append(f"* {c:g} %: false alarms {far_m:.3f} ({lo:.3f}-{hi:.3f}) on {n_te} held-out healthy records; "
-                     "POD " + ", ".join(pods))
+                     + "; ".join(parts))
     lines += ["", "Attractor census (periodicity verdicts, random initial states) and regime (medians: ring-mesh "
               "force spread over its mean, share of samples off the drive flank):", ""]
     for c in ds.condition.values:
@@ -136,15 +145,9 @@ def main():
                 for m in res.dataset.crack_model.values:
                     res.plot_roc(c, m).savefig(DOCS / "figures" / f"detection_roc_{c:g}pct_{m}.png", dpi=100)
             res.plot_pod(float(res.dataset.far.values[0])).savefig(DOCS / "figures" / "detection_pod.png", dpi=100)
-    text = RESULTS.read_text()
-    found = BLOCK.search(text)
-    if args.check:
-        same = found is not None and found.group(0) == block
-        if not same:
-            print("differs:\n" + block)
-        sys.exit(0 if same else 1)
-    RESULTS.write_text(BLOCK.sub(lambda m: block, text) if found else text + "\n" + block + "\n")
-    print(block)
+    # words and verdicts exactly, numbers within 15 % or 0.05: the study's cases are irregular runs,
+    # whose numbers change with the build (docs/model.md, "Floating-point reproducibility")
+    sys.exit(write_or_check(RESULTS, BLOCK, block, "detection", args.check, tolerance=(0.15, 0.05)))
 
 
 if __name__ == "__main__":

@@ -272,10 +272,9 @@ def _cmd_diagnose(args):
     cfg = _load(args)
     notes = []
     if "config_toml" in rec:                                     # the file says which train made it
-        import tomllib
-
-        from .config import Config
-        own = Config(tomllib.loads(rec["config_toml"]), f"the configuration recorded in {args.signal}")
+        from .config import recorded_config
+        own = recorded_config(rec["config_toml"], f"the configuration recorded in {args.signal}",
+                              folder=Path(args.signal).resolve().parent)
         if not args.use_file_config:
             own = blind_config(own)
         if args.config is None and args.preset is None:
@@ -628,7 +627,10 @@ def main(argv=None) -> int:
         except BrokenPipeError:  # output piped into head & co.
             return 0
         except OSError as exc:
-            return _error(f"{exc.filename or ''}: {exc.strerror or exc}")
+            # a full disk reports no file name: name the output this command was writing
+            target = exc.filename or next((str(getattr(args, a)) for a in ("out", "out_dir", "plot", "sensor_plot")
+                                           if getattr(args, a, None)), None)
+            return _error(f"{target or 'the output'}: {exc.strerror or exc}")
 
 
 def _error(message: str) -> int:

@@ -472,6 +472,31 @@ def load_preset(name: str) -> Config:
     return Config(tomllib.loads(preset_text(name)), f"preset:{name}")
 
 
+def recorded_config(text, where: str, folder=None, follow_paths=False, hint="--shift-table") -> Config:
+    """The configuration a file records (a netCDF ``config_toml`` attribute): parsed and validated,
+    or a one-line :class:`ConfigError` naming ``where``.  Paths it names (``crack.shift_table``) are
+    followed only inside ``folder`` (the file's own), so that a file cannot make the reader open, or
+    reveal the existence of, any other file on the machine (``follow_paths``: the caller has said
+    to follow them wherever they point)."""
+    if not isinstance(text, str) or len(text) > 1_000_000:
+        raise ConfigError(f"{where}: the recorded configuration is not TOML text of at most 1 MB")
+    try:
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError, ValueError) as exc:
+        raise ConfigError(f"{where}: the recorded configuration is not valid TOML "
+                          f"({type(exc).__name__}: {str(exc)[:80]})") from None
+    crack = data.get("crack") if isinstance(data.get("crack"), dict) else {}
+    table = crack.get("shift_table")
+    if table is not None and not follow_paths:
+        inside = folder is not None and isinstance(table, str) and \
+            Path(folder, table).resolve().is_relative_to(Path(folder).resolve())
+        if not inside:
+            raise ConfigError(f"{where}: its crack.shift_table points outside the file's folder; not followed "
+                              "(give the table on the command line: --shift-table)")
+        crack["shift_table"] = str(Path(folder, table).resolve())
+    return Config(data, where)
+
+
 def load_config(path) -> Config:
     """Read and validate a TOML configuration file."""
     p = Path(path)

@@ -268,21 +268,28 @@ def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False
             if attrs.get("spec_sha256") != spec_digest(spec) or attrs.get("epicycle_version") != __version__:
                 raise ConfigError(f"study store {store!r}: made by another study spec or epicycle version, "
                                   "cannot resume it with this one")
+        new = not Path(store).exists()
+        writer = None
+        if new:                  # created once the runner has checked its flags and reached its scheduler
+            todo = list(range(spec.n_cases))
+
+            def prepare():
+                nonlocal writer
+                template = _template(spec)
+                create_store(store, template, {v: {"chunks": (min(_CHUNK, spec.n_cases),)} for v in template.data_vars})
+                writer = CaseWriter(store)
         else:
-            template = _template(spec)
-            create_store(store, template, {v: {"chunks": (min(_CHUNK, spec.n_cases),)} for v in template.data_vars})
-        if resume:
+            prepare = None
             from .sweep_store import repair_static, verify_static
             static_bad = verify_static(store)
             if static_bad:                    # the draw written at creation gone or altered: rewrite it
                 repair_static(store, _template(spec), static_bad)
-        flags, damaged = verify(store, (spec.n_cases,), _variables(spec))
-        if damaged:
-            clear_damaged_chunks(store, damaged)
-        todo = [int(i) for i in np.flatnonzero(flags == 0)]
+            flags, damaged = verify(store, (spec.n_cases,), _variables(spec))
+            if damaged:
+                clear_damaged_chunks(store, damaged)
+            todo = [int(i) for i in np.flatnonzero(flags == 0)]
+            writer = CaseWriter(store)
         cases = [spec.case(i) for i in todo]
-
-        writer = CaseWriter(store)
 
         def commit(outcome):
             out = outcome.value if outcome.ok else {"status": outcome.error, "error": True}
@@ -290,7 +297,7 @@ def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False
                           out.get("status") == "success" and not out.get("error"))
         t0 = time.perf_counter()
         run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="detection study",
-                  on_result=commit, initial=spec.n_cases - len(todo), total=spec.n_cases)
+                  on_result=commit, initial=spec.n_cases - len(todo), total=spec.n_cases, prepare=prepare)
         ds = open_study(store)
         ds.attrs["last_run_cases"] = len(todo)
         ds.attrs["last_run_seconds"] = time.perf_counter() - t0 if todo else 0.0

@@ -16,6 +16,9 @@ and alpha n_train >= 1); otherwise the normal tail model of the robust z-score, 
 ("normal tail model": an extrapolation, stated as such, its false-alarm rate not measurable here).
 **FAR** measured on the held-out healthy gearboxes with its Clopper-Pearson 95 % interval.
 
+**Null populations** (lengths up to :data:`NULL_MAX_MM`, e.g. 1e-4 mm) are checked per length
+against the AUC null band and kept out of every pooled statistic, fit and choice below.
+
 **AUC** (Mann-Whitney, test part, lengths pooled and per length) with a percentile-bootstrap band
 and its **null band**: the 95 % range of the AUC of two populations of these sizes with no
 difference, 0.5 +/- 1.96 sqrt((n_h + n_c + 1) / (12 n_h n_c)) (the Mann-Whitney statistic's
@@ -44,6 +47,9 @@ __all__ = ["DetectionResult", "detection_statistics", "auc", "auc_null_band", "r
            "robust_location_scale", "threshold", "FAR_GRID"]
 
 FAR_GRID = np.concatenate([[0.0], np.logspace(-3, 0, 61)])
+#: crack lengths up to this [mm] are null populations (no crack the model can see): they are checked
+#: against their null band, and kept out of the pooled AUC, the POD fits and the detector choice
+NULL_MAX_MM = 1e-3
 #: a population whose median contact-loss share exceeds this runs in a rattle regime
 RATTLE_CONTACT_LOSS = 0.01
 
@@ -221,11 +227,16 @@ def _population_stats(x, length, masks, fars, lengths, bootstrap, rng):
     s_ctr, l_ctr = robust_scores(x[ctr_m & fin], None, ls), length[ctr_m & fin]
     s_cte, l_cte = robust_scores(x[cte_m & fin], None, ls), length[cte_m & fin]
     floor = float(np.median(s_htr))
+    out["auc_length"] = [auc(s_hte, s_cte[l_cte == L]) for L in lengths]
+    out["auc_length_null"] = [auc_null_band(s_hte.size, int(np.sum(l_cte == L))) for L in lengths]
+    # null populations (lengths up to NULL_MAX_MM) enter the null check above, not the pooled
+    # statistics, the POD fits or the choice of detector below
+    real_tr, real_te = l_ctr > NULL_MAX_MM, l_cte > NULL_MAX_MM
+    s_ctr, l_ctr, s_cte_all, l_cte_all = s_ctr[real_tr], l_ctr[real_tr], s_cte, l_cte
+    s_cte, l_cte = s_cte[real_te], l_cte[real_te]
     out["auc"] = auc(s_hte, s_cte)
     out["auc_train"] = auc(s_htr, s_ctr)
     out["auc_null"] = auc_null_band(s_hte.size, s_cte.size)
-    out["auc_length"] = [auc(s_hte, s_cte[l_cte == L]) for L in lengths]
-    out["auc_length_null"] = [auc_null_band(s_hte.size, int(np.sum(l_cte == L))) for L in lengths]
     out["roc"] = _tpr(s_hte, s_cte, FAR_GRID) if s_cte.size else np.full(FAR_GRID.size, np.nan)
     boot_auc, boot_roc = [], []
     if s_cte.size:
@@ -243,7 +254,7 @@ def _population_stats(x, length, masks, fars, lengths, bootstrap, rng):
         r = {"threshold": thr, "method": method, "far": k / s_hte.size, "far_ci": clopper_pearson(k, s_hte.size)}
         pods = []
         for L in lengths:
-            s = s_cte[l_cte == L]
+            s = s_cte_all[l_cte_all == L]
             h = int(np.sum(s > thr))
             pods.append((h / s.size, *clopper_pearson(h, s.size)) if s.size else (math.nan,) * 3)
         r["pod"] = pods

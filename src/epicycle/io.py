@@ -123,6 +123,9 @@ def _finish(x, fs, source, channel, t0=0.0, tach=None, tach_times=None):
             raise SignalError(f"{source}: {exc}") from None
     elif tach_times is not None:
         tach_times = check_tach_times(tach_times, source)
+    if tach_times is not None and np.size(tach_times) > x.size / MIN_SAMPLES_PER_REVOLUTION + 1:
+        raise SignalError(f"{source}: {np.size(tach_times):,} tach pulses for {x.size:,} samples (accepted: at most one "
+                          f"per {MIN_SAMPLES_PER_REVOLUTION} samples, a revolution)")
     return Signal(x, fs, float(t0), tach_times, source, channel)
 
 
@@ -135,6 +138,12 @@ def _index(value, what, n, src):
     if i >= n:
         raise SignalError(f"signal {src!r}: {what} {i} requested, the file has {n} (accepted: 0 to {n - 1})")
     return i
+
+
+#: the largest variable a signal file may declare [bytes] (a record of 2^28 float64 samples)
+MAX_VARIABLE_BYTES = 2 ** 31
+#: a revolution must span at least this many samples
+MIN_SAMPLES_PER_REVOLUTION = 16
 
 
 def check_tach_times(times, source="signal"):
@@ -331,7 +340,23 @@ def _read_h5(p, src, fs, channel, tach_channel):
         raise SignalError(f"signal {src!r}: HDF5 files need h5py (pip install h5py)") from None
     try:
         with h5py.File(p, "r") as f:
-            variables = {k: f[k][()] for k in f.keys() if isinstance(f[k], h5py.Dataset)}
+            variables = {}
+            for k in f.keys():
+                link = f.get(k, getlink=True)
+                if not isinstance(link, h5py.HardLink):       # an external or soft link reads another file
+                    raise SignalError(f"signal {src!r}: variable {k!r} is a link ({type(link).__name__}); "
+                                      "a signal file's variables must be its own")
+                d = f[k]
+                if not isinstance(d, h5py.Dataset):
+                    continue
+                if d.is_virtual or d.external:
+                    raise SignalError(f"signal {src!r}: variable {k!r} is stored in other files (virtual or external "
+                                      "dataset); a signal file's variables must be its own")
+                nbytes = int(d.size) * int(d.dtype.itemsize)
+                if nbytes > MAX_VARIABLE_BYTES:
+                    raise SignalError(f"signal {src!r}: variable {k!r} declares {d.size:,} values ({nbytes / 2 ** 30:.3g} "
+                                      f"GiB; accepted: at most {MAX_VARIABLE_BYTES / 2 ** 30:g} GiB)")
+                variables[k] = d[()]
     except OSError as exc:
         raise SignalError(f"signal {src!r}: not a readable HDF5 / MATLAB v7.3 file ({exc})") from None
     return _pick(variables, src, channel, tach_channel, fs)

@@ -281,11 +281,13 @@ class Simulation:
         }
 
 
-def load_result(path) -> Simulation:
-    """Read a :class:`Simulation` written by :meth:`Simulation.to_netcdf` (objects rebuilt)."""
+def load_result(path, follow_paths=False) -> Simulation:
+    """Read a :class:`Simulation` written by :meth:`Simulation.to_netcdf` (objects rebuilt).
+
+    A path the file's configuration records (``crack.shift_table``) is followed only inside the
+    file's folder unless ``follow_paths`` (a file cannot make the reader open any file)."""
     import tomllib
 
-    from .config import Config
     from .references import Reference
     from .train import Frequencies
 
@@ -301,7 +303,9 @@ def load_result(path) -> Simulation:
     if "solver_message" not in a or "F_sp" not in ds:
         raise SignalError(f"result {str(path)!r}: not an epicycle simulation (no solver status or F_sp)")
     try:
-        config = Config(tomllib.loads(a["config_toml"]), f"netCDF result {p.name}")
+        from .config import recorded_config
+        config = recorded_config(a["config_toml"], f"netCDF result {p.name}", folder=p.resolve().parent,
+                                 follow_paths=follow_paths, hint="load_result(path, follow_paths=True) follows it")
         status = SolverStatus(bool(a["solver_ok"]), str(a["solver_status"]), str(a["solver_message"]),
                               json.loads(a["solver_info"]))
         mism = float(a["periodicity_mismatch"])
@@ -314,7 +318,7 @@ def load_result(path) -> Simulation:
                           str(a["periodicity_message"]), att)
         freqs = Frequencies(**json.loads(a["frequencies_json"]))
         refs = tuple(Reference.from_line(line) for line in str(a.get("references", "")).split("\n") if line)
-    except (KeyError, ValueError, TypeError, tomllib.TOMLDecodeError, ConfigError) as exc:
+    except (KeyError, ValueError, TypeError, RecursionError, tomllib.TOMLDecodeError, ConfigError) as exc:
         raise SignalError(f"result {str(path)!r}: its attributes are not those of an epicycle simulation "
                           f"({type(exc).__name__}: {exc})") from None
     warns = tuple(w for w in str(a.get("warnings", "")).split("\n") if w)

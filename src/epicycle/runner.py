@@ -85,6 +85,10 @@ def _warm_worker():
     return True
 
 
+#: how long a scheduler address is tried before it is refused [s]
+CONNECT_TIMEOUT_S = 10
+
+
 def _connect(scheduler: str):
     """A client of the Dask scheduler at ``scheduler``; a malformed or unreachable address is a
     one-line :class:`~epicycle.errors.ConfigError` naming it.  The address is checked by Dask's own
@@ -98,14 +102,25 @@ def _connect(scheduler: str):
     def refused(why):
         return ConfigError(f"scheduler = {scheduler!r}: no Dask scheduler reached ({why}; accepted: the address "
                            "of a running scheduler, e.g. tcp://host:8786)")
+    import dask
     try:
         get_address_host_port(scheduler)
     except ValueError as exc:
         raise refused(exc) from None
-    try:
-        return Client(scheduler)
-    except (ValueError, OSError, TimeoutError) as exc:
-        raise refused(exc) from None
+    if scheduler.startswith("tls://") and not dask.config.get("distributed.comm.tls.client.cert", None):
+        raise refused("tls:// needs Dask's TLS settings: distributed.comm.tls.ca-file and client.cert/key")
+    # bounded: a host that accepts and never speaks, or drops the connection, is given up after
+    # CONNECT_TIMEOUT_S, and whatever the peer sends (a huge frame length) ends in this one line
+    import copy
+    before = copy.deepcopy(dask.config.config)
+    with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s",
+                          "distributed.comm.timeouts.tcp": f"{CONNECT_TIMEOUT_S}s"}):
+        try:
+            return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except Exception as exc:  # noqa: BLE001 - any failure to start a client is the address's
+            dask.config.config.clear()           # a client that failed to start leaves no setting behind
+            dask.config.config.update(before)
+            raise refused(f"{type(exc).__name__}: {str(exc)[:120]}") from None
 
 
 def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,
@@ -190,14 +205,13 @@ def _run_dask(cases, workers, scheduler, threads, retries, finish, warm, size, t
             prepare()
         except BaseException as exc:  # noqa: BLE001 - re-raised in this thread below
             failed.append(exc)
+    client = _connect(scheduler) if scheduler else None     # refused before anything is prepared (a store)
     if prepare is not None:     # in this process, while the cluster starts and its workers load their kernels
         preparing = threading.Thread(target=run_prepare, daemon=True)
         preparing.start()
     cluster = None
     try:
-        if scheduler:
-            client = _connect(scheduler)
-        else:
+        if not scheduler:
             cluster = LocalCluster(n_workers=1 if threads else workers, threads_per_worker=workers if threads else 1,
                                    processes=not threads, dashboard_address=None, silence_logs=logging.ERROR)
             client = Client(cluster)

@@ -204,6 +204,11 @@ def sensor_arrays(sim, sensor: Sensor = Sensor()):
     if sensor.fs is not None and not math.isclose(sensor.fs, fs, rel_tol=1e-9):
         import scipy.signal                  # only to resample (~10 MB and 0.1 s to import)
         ratio = Fraction(sensor.fs / fs).limit_denominator(1000)
+        f_mesh = fr["f_c"] * sim.config.train.teeth_ring if "f_c" in fr else 0.0
+        if ratio.numerator == 0 or fs * ratio.numerator / ratio.denominator < 2.5 * f_mesh:
+            from .errors import ConfigError
+            raise ConfigError(f"sensor.fs_hz = {sensor.fs:g}: below 2.5 f_m = {2.5 * f_mesh:.1f} Hz (accepted: a rate "
+                              "that resolves the mesh frequency, or unset for the solver's)")
         parts = {k: scipy.signal.resample_poly(v, ratio.numerator, ratio.denominator) for k, v in parts.items()}
         fs = fs * ratio.numerator / ratio.denominator
         t = t[0] + np.arange(parts[names[0]].size) / fs

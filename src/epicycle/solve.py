@@ -18,7 +18,7 @@ from .options import SolverOptions
 from .result import Periodicity, Simulation, build_dataset
 from .train import characteristic_frequencies
 
-__all__ = ["simulate", "periodicity", "sample_times", "initial_state", "state_of", "random_state", "rigid_body_modes"]
+__all__ = ["check_memory", "physical_memory", "simulate", "periodicity", "sample_times", "initial_state", "state_of", "random_state", "rigid_body_modes"]
 
 
 def sample_times(system: System, options: SolverOptions):
@@ -31,6 +31,29 @@ def sample_times(system: System, options: SolverOptions):
     n_sec = int(math.floor(options.duration / t_mesh + 1e-9)) + 1
     t_sec = lead + np.arange(n_sec) * t_mesh
     return lead, t_samples, t_sec
+
+
+def physical_memory() -> int:
+    """This machine's physical memory [bytes] (0 when the system does not say)."""
+    import os
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def check_memory(system: System, options: SolverOptions, fraction: float = 0.5):
+    """Refuse, before anything is allocated, a run whose samples would take more than ``fraction`` of
+    the machine's memory: per output sample the state (twice: the solver's and the result's), the
+    element deflections, forces and contact states, and the time."""
+    from .errors import ConfigError
+    n = int(round(options.duration * options.fs))
+    per = 8 * (4 * system.n_dof + 4 * system.G.shape[0] + 2)
+    need, have = n * per, physical_memory()
+    if have and need > fraction * have:
+        raise ConfigError(f"solver.duration_s = {options.duration:g}: {n:,} samples at solver.fs_hz = {options.fs:g} "
+                          f"would hold about {need / 2 ** 30:.3g} GiB (accepted: at most {fraction:.0%} of this "
+                          f"machine's {have / 2 ** 30:.3g} GiB; shorten the run or lower fs)")
 
 
 def initial_state(system: System, options: SolverOptions):
@@ -126,6 +149,7 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
         raise ValueError("simulate: the System was not built from a configuration (use System.from_config)")
     options = options or config.solver
     freqs = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
+    check_memory(system, options)
     lead, t_samples, t_sec = sample_times(system, options)
     t_samples, t_sec = t_samples + t0, t_sec + t0
     # the kernel samples the merged sorted times; the sections' places in them (a section at a sample's
@@ -141,7 +165,10 @@ def simulate(model, options: SolverOptions | None = None, y0=None, t0: float = 0
     else:
         y0, note = np.asarray(y0, dtype=float), initial_note or "given by the caller"
     if y0.shape != (2 * system.n_dof,):
-        raise ValueError(f"simulate: y0 has shape {y0.shape}, the model has {2 * system.n_dof} states")
+        from .errors import ConfigError
+        raise ConfigError(f"solver.initial_state: a state of {y0.size} values, this model ({system.family}, "
+                          f"{system.train.n_planets} planets{', compliant posts' if system.compliant else ''}) has "
+                          f"{2 * system.n_dof} (a result of another train or model?)")
     method = options.method
     method.warm_up(system)            # compile (or load from numba's cache) outside the timing
     raw = method.integrate(system, y0, t0 + lead + options.duration, t_all, t0=t0,

@@ -31,6 +31,10 @@ MAX_ABS_SAMPLE = 1e75
 _CHUNK = 1 << 18        # samples per chunk of the checks and order sums (bounded memory for long records)
 
 
+#: the sampling rates a record may have [Hz] (beyond them its time axis is not representable)
+MIN_FS, MAX_FS = 1e-3, 1e9
+
+
 def check_signal(x, fs, source="signal", channel=None):
     """``x`` as a 1-D float array, or a one-line :class:`SignalError`: shape, length, numeric real
     values, NaN/inf, magnitude (<= 1e75, so that fourth powers stay finite), a constant signal, fs."""
@@ -64,8 +68,8 @@ def check_signal(x, fs, source="signal", channel=None):
         fs_v = float(fs)
     except (TypeError, ValueError):
         raise SignalError(f"{source}: sampling rate {fs!r} is not a number") from None
-    if not (fs_v > 0 and math.isfinite(fs_v)):
-        raise SignalError(f"{source}: sampling rate {fs!r} Hz (accepted: > 0)")
+    if not (MIN_FS <= fs_v <= MAX_FS):
+        raise SignalError(f"{source}: sampling rate {fs!r} Hz (accepted: {MIN_FS:g} to {MAX_FS:g} Hz)")
     return x
 
 

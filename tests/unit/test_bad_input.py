@@ -152,3 +152,28 @@ def test_non_utf8_files_are_refused_in_one_line(tmp_path, capsys, argv, field):
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0], err
+
+
+def test_valid_but_huge_or_mismatched_work_is_refused_before_it_starts(tmp_path, capsys):
+    """Issue 31, item 9: a run whose samples would not fit in memory, a sensor rate that cannot hold
+    the mesh frequency, an initial state from another model, a ligament that leaves no crack."""
+    from epicycle.cli import main
+    assert main(["simulate", "--duration", "5000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "solver.duration_s = 5000" in err[0] and "GiB" in err[0]
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(preset_text("fan2016") + "\n[sensor]\nfs_hz = 1\n")
+    assert main(["simulate", "--config", str(cfg), "--duration", "0.05", "--sensor-plot", str(tmp_path / "s.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "sensor.fs_hz = 1" in err[0]
+    lat = tmp_path / "lat.nc"
+    assert main(["simulate", "--model", "lateral", "--duration", "0.02", "--out", str(lat)]) == 0
+    capsys.readouterr()
+    assert main(["simulate", "--initial-state", str(lat), "--duration", "0.02"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "solver.initial_state" in err[0] and "another train or model" in err[0]
+    fe = tmp_path / "c.toml"
+    fe.write_text(preset_text("fan2016") + "\n[carrier]\nmin_ligament_mm = 1000\n")
+    assert main(["carrier-fe", str(fe), "--out", str(tmp_path / "fe")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "carrier.min_ligament_mm = 1000" in err[0]

@@ -304,8 +304,10 @@ def test_a_null_population_is_not_detected_against_its_matched_healthy_one(tmp_p
     n_h, n_c = int(res.n_healthy_test.values.min()), int(res.n_cracked_test.values.min())
     assert n_h == n_c == 12
     lo, hi = auc_null_band(n_h, n_c, z)
-    a = res.auc.sel(condition=50.0).values
+    a = res.auc_length.sel(condition=50.0, length_mm=0.0001).values
     assert np.all(np.isfinite(a)) and np.all((a >= lo) & (a <= hi)), (lo, hi, a)
+    # a null population enters no pooled statistic, fit or choice
+    assert np.all(np.isnan(res.auc.values)) and set(res.hm_status.values.ravel()) == {"fewer than 2 sizes"}
 
 
 def test_the_noise_floor_does_not_know_the_crack(tmp_path):

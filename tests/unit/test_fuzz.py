@@ -297,3 +297,60 @@ def test_result_of_another_preset_is_diagnosed_with_its_own_train(tmp_path, caps
 @given(field=st.sampled_from(FIELDS), value=VALUES)
 def test_many_more_values(field, value):
     _configs({field: value})
+
+
+@pytest.mark.parametrize("toml,field", [
+    ("x = [" * 5000 + "]" * 5000, "not valid TOML"),
+    ("[crack\nlength_mm = ", "not valid TOML"),
+    ('[crack]\nshift_table = "/etc/passwd"\n', "points outside the file's folder"),
+    ('[crack]\nshift_table = "../../secret.csv"\n', "points outside the file's folder"),
+])
+def test_a_recorded_configuration_is_parsed_safely_and_its_paths_not_followed(tmp_path, capsys, toml, field):
+    """Issue 31, item 8: a netCDF file whose config_toml does not parse, nests 5,000 deep or names a
+    file elsewhere on the machine: one line, exit 2, and nothing outside its folder read."""
+    t = np.arange(20000) / 20000.0
+    ds = xr.Dataset({"sensor_total": ("time", 1e3 * np.sin(2 * np.pi * 771 * t) + np.sin(2 * np.pi * 7 * t))},
+                    coords={"time": t}, attrs={"config_toml": toml})
+    ds.to_netcdf(tmp_path / "r.nc")
+    assert main(["diagnose", str(tmp_path / "r.nc"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0] and "passwd" not in err[0].split("outside")[-1], err
+    with pytest.raises((SignalError, ConfigError)):
+        epicycle.load_result(tmp_path / "r.nc")
+
+
+def test_hdf5_links_virtual_and_huge_declared_datasets_are_refused(tmp_path):
+    """Issue 31, item 8: an HDF5 signal that reads another file (external link, virtual dataset) or
+    declares 2^40 samples in a few KB is refused in one line before anything is allocated."""
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = np.sin(np.arange(1000.0))
+    with h5py.File(tmp_path / "link.h5", "w") as f:
+        f["x"] = h5py.ExternalLink(str(other), "x")
+        f["fs"] = 20000.0
+    layout = h5py.VirtualLayout(shape=(1000,), dtype="f8")
+    layout[:] = h5py.VirtualSource(str(other), "x", shape=(1000,))
+    with h5py.File(tmp_path / "virtual.h5", "w") as f:
+        f.create_virtual_dataset("x", layout)
+        f["fs"] = 20000.0
+    with h5py.File(tmp_path / "huge.h5", "w") as f:
+        f.create_dataset("x", shape=(2 ** 40,), dtype="f8", chunks=(1024,))
+        f["fs"] = 20000.0
+    assert (tmp_path / "huge.h5").stat().st_size < 100_000
+    for name, why in (("link.h5", "is a link"), ("virtual.h5", "stored in other files"), ("huge.h5", "declares")):
+        with pytest.raises(SignalError, match=why) as exc:
+            read_signal(tmp_path / name)
+        assert "\n" not in str(exc.value)
+
+
+def test_tach_times_beyond_one_per_16_samples_and_a_tiny_fs_are_refused(tmp_path):
+    t = np.arange(40000) / 20000.0
+    x = np.sin(2 * np.pi * 771 * t)
+    ds = xr.Dataset({"sensor_total": ("time", x)}, coords={"time": t},
+                    attrs={"sensor_tach_times_s": np.linspace(0, 1.9, 10 ** 6)})
+    ds.to_netcdf(tmp_path / "t.nc")
+    with pytest.raises(SignalError, match="tach pulses for"):
+        read_signal(tmp_path / "t.nc")
+    (tmp_path / "s.csv").write_text("x\n" + "\n".join(str(v) for v in x[:5000]))
+    with pytest.raises(SignalError, match="sampling rate 1e-300"):
+        read_signal(tmp_path / "s.csv", fs=1e-300)

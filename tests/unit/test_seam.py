@@ -283,3 +283,63 @@ def test_plots_draw_into_given_axes(fan):
     assert epicycle.modes(fan).plot(ax=a5) is fig5 and a5.patches
     with pytest.raises(ValueError, match="4 axes"):
         sim.plot(ax=fig2.axes)
+
+
+def _silent_server(reply=b""):
+    """A TCP server on 127.0.0.1 that accepts and then sends ``reply`` (or nothing) and never speaks
+    again; returns (address, closer)."""
+    import socket
+    import threading
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    held = []
+
+    def serve():
+        while True:
+            try:
+                conn, _ = srv.accept()
+            except OSError:
+                return
+            held.append(conn)
+            if reply:
+                conn.sendall(reply)
+    threading.Thread(target=serve, daemon=True).start()
+
+    def close():
+        for c in held:
+            c.close()
+        srv.close()
+    return f"tcp://127.0.0.1:{srv.getsockname()[1]}", close
+
+
+@pytest.mark.parametrize("reply", [b"", b"\xff" * 64])
+def test_a_scheduler_that_never_speaks_or_sends_garbage_is_refused_in_bounded_time(tmp_path, reply):
+    """Issue 31, item 6: a host that accepts and stays silent, or sends a huge frame length, is
+    refused in one line within the connection timeout, and no sweep store is left behind."""
+    import time
+
+    import dask
+
+    from epicycle.runner import CONNECT_TIMEOUT_S
+    from epicycle.sweep import load_spec, run_sweep
+    addr, close = _silent_server(reply)
+    before = dict(dask.config.config)
+    spec_path = tmp_path / "s.toml"
+    spec_path.write_text('[base]\npreset = "fan2016"\n[axes]\n"crack.length_mm" = [0, 60]\n[run]\nrevolutions = 2\n')
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(epicycle.ConfigError, match="no Dask scheduler reached") as exc:
+            run_sweep(load_spec(spec_path), tmp_path / "o.zarr", scheduler=addr, progress=False)
+        assert time.perf_counter() - t0 < 3 * CONNECT_TIMEOUT_S + 10
+        assert "\n" not in str(exc.value)
+    finally:
+        close()
+    assert not (tmp_path / "o.zarr").exists()
+    assert dict(dask.config.config) == before
+
+
+def test_a_tls_scheduler_without_tls_settings_is_refused_in_one_line():
+    from epicycle.runner import run_cases
+    with pytest.raises(epicycle.ConfigError, match="tls:// needs Dask's TLS settings"):
+        run_cases([object(), object()], scheduler="tls://127.0.0.1:1", progress=False)

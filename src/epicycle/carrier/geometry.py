@@ -173,6 +173,10 @@ class CarrierPlate:
         if self.mesh_size > 0.25 * (ro - rh):
             raise ConfigError(f"carrier.mesh_size_mm = {self.mesh_size * mm:g}: too coarse for the plate (accepted: "
                               f"at most a quarter of rim - hub = {0.25 * (ro - rh) * mm:g} mm)")
+        if self.crack_polyline is None and not self.max_crack_length() > 0:
+            raise ConfigError(f"carrier.min_ligament_mm = {self.min_ligament * mm:g}: leaves no room for a crack "
+                              f"between post {self.crack_post} and the hub or rim (the longest crack would be "
+                              f"{self.max_crack_length() * mm:.3g} mm; accepted: a ligament that leaves a positive length)")
         for i, c in enumerate(self.hole_centers()):
             d_post = np.min(np.hypot(*(self.post_centers() - c).T))
             r = float(np.hypot(*c))
