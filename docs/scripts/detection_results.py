@@ -68,11 +68,26 @@ def section(res, ds_store) -> str:
         lo0, hi0 = ds.auc_length_null_lo.sel(length_mm=L0), ds.auc_length_null_hi.sel(length_mm=L0)
         outside = int(((a0 < lo0) | (a0 > hi0)).sum().item())
         total = int(np.isfinite(a0.values).sum())
-        from scipy.stats import binom
-        lines.append(f"* Null test: the {L0:g} mm population against its own crack model's healthy one: {outside} of "
-                     f"{total} detector, condition and crack-model AUCs lie outside their 95 % null band "
-                     f"(chance alone puts {int(binom.ppf(0.975, total, 0.05))} or fewer outside 97.5 % of the time); "
-                     f"the largest is {float(np.nanmax(a0.values)):.3f}.")
+        pairs = []
+        for c in ds.condition.values:
+            for m in ds.crack_model.values:
+                a = a0.sel(condition=c, crack_model=m)
+                flo = float(ds.auc_length_null_fw_lo.sel(condition=c, crack_model=m, length_mm=L0))
+                fhi = float(ds.auc_length_null_fw_hi.sel(condition=c, crack_model=m, length_mm=L0))
+                far_off = float(np.nanmax(np.abs(a.values - 0.5)))
+                d = str(ds.detector.values[int(np.nanargmax(np.abs(a.values - 0.5)))])
+                pairs.append((c, m, 0.5 + far_off * np.sign(float(a.sel(detector=d)) - 0.5), d, flo, fhi))
+        out_pairs = [p for p in pairs if not p[4] <= p[2] <= p[5]]
+        chance = 1 - 0.95 ** len(pairs)
+        n_gb = int(ds_store.gearbox.values[(ds_store.length_mm.values == L0) & (ds_store.split.values == 1)
+                                           & (ds_store.condition.values == 0) & (ds_store.crack_model.values == 0)].size)
+        lines.append(f"* Null test, the {L0:g} mm population against its own crack model's healthy one (bands by "
+                     f"permuting whole gearboxes; {n_gb} held-out records per population): {outside} of {total} "
+                     f"detector AUCs outside their own 95 % band; family-wise over the detectors, {len(out_pairs)} "
+                     f"of {len(pairs)} condition and crack-model pairs outside their 95 % band (at least one is "
+                     f"outside {chance:.0%} of the time by chance)" + (": " + "; ".join(
+                         f"{c:g} % {m}, {d} {a:.3f} against {lo:.3f}-{hi:.3f}" for c, m, a, d, lo, hi in out_pairs)
+                         if out_pairs else "") + ".")
     else:
         lines.append("* This study has no null population (a length up to 0.001 mm): no null test.")
     for m in ds.crack_model.values:

@@ -20,9 +20,11 @@ and alpha n_train >= 1); otherwise the normal tail model of the robust z-score, 
 against the AUC null band and kept out of every pooled statistic, fit and choice below.
 
 **AUC** (Mann-Whitney, test part, lengths pooled and per length) with a percentile-bootstrap band
-and its **null band**: the 95 % range of the AUC of two populations of these sizes with no
-difference, 0.5 +/- 1.96 sqrt((n_h + n_c + 1) / (12 n_h n_c)) (the Mann-Whitney statistic's
-null variance without ties).  **ROC** on the test part with bootstrap bands.
+and its **null band**: the 95 % range of the AUC when nothing differs, by permuting the labels of
+whole gearboxes (:func:`gearbox_permutation_bands`: the records of one gearbox share its
+manufacturing and are not independent, so the i.i.d. band 0.5 +/- 1.96 sqrt((n_h + n_c + 1) /
+(12 n_h n_c)), :func:`auc_null_band`, is too narrow when gearboxes repeat), per detector and
+family-wise over the detectors (the 95 % quantile of the largest |AUC - 0.5|).  **ROC** on the test part with bootstrap bands.
 
 **POD** per length (test part) with Clopper-Pearson intervals; the hit/miss fit (logit on ln a)
 and the â-vs-a fit (censored regression of ln s on ln a, censored below the training healthy
@@ -43,7 +45,7 @@ import numpy as np
 from .detection_spec import PERIODICITY
 from .pod import clopper_pearson, fit_ahat, fit_hit_miss
 
-__all__ = ["DetectionResult", "detection_statistics", "auc", "auc_null_band", "robust_scores",
+__all__ = ["DetectionResult", "detection_statistics", "auc", "auc_null_band", "gearbox_permutation_bands", "robust_scores",
            "robust_location_scale", "threshold", "FAR_GRID"]
 
 FAR_GRID = np.concatenate([[0.0], np.logspace(-3, 0, 61)])
@@ -214,6 +216,34 @@ def _split_masks(ds, ci, mi):
     return base & healthy & train, base & healthy & ~train, base & ~healthy & train, base & ~healthy & ~train
 
 
+def gearbox_permutation_bands(values, gearbox, healthy, cracked, location_scale, n_perm, rng, z_level=0.95):
+    """The null bands of the AUC of ``cracked`` against ``healthy`` records (boolean masks) when
+    records of one gearbox are not independent: the gearboxes' labels are permuted (as many
+    "cracked" gearboxes as there are), the AUC of every detector recomputed each time.
+
+    ``values``: {detector: (cases,) array}; ``location_scale``: {detector: (median, scale)} of its
+    training healthy records.  Returns ({detector: (2.5 %, 97.5 %)}, (low, high)): per detector, and
+    family-wise over the detectors (the ``z_level`` quantile of max |AUC - 0.5| under permutation, so
+    that all detectors lie inside it with that probability when nothing differs)."""
+    sel = healthy | cracked
+    g = gearbox[sel]
+    gh, gc = np.unique(gearbox[healthy]), np.unique(gearbox[cracked])
+    units = np.unique(g)
+    k = gc.size
+    if k == 0 or gh.size == 0:
+        return {d: (math.nan, math.nan) for d in values}, (math.nan, math.nan)
+    scores = {d: robust_scores(v[sel], None, location_scale[d]) for d, v in values.items()}
+    perms = [np.isin(g, rng.choice(units, k, replace=False)) for _ in range(n_perm)]
+    per, fw = {}, np.zeros(n_perm)
+    for d, sc in scores.items():
+        fin = np.isfinite(sc)
+        a = np.array([auc(sc[~lab & fin], sc[lab & fin]) for lab in perms])
+        per[d] = tuple(np.nanpercentile(a, [2.5, 97.5])) if np.isfinite(a).any() else (math.nan, math.nan)
+        fw = np.fmax(fw, np.abs(a - 0.5))
+    q = float(np.quantile(fw, z_level))
+    return per, (0.5 - q, 0.5 + q)
+
+
 def _population_stats(x, length, masks, fars, lengths, bootstrap, rng):
     """Every statistic of one detector, condition and crack model (a dict of arrays)."""
     htr_m, hte_m, ctr_m, cte_m = masks
@@ -290,6 +320,7 @@ def detection_statistics(ds, false_alarm_rates=(0.01, 0.001), bootstrap=200, see
                                                                       "hm_status_train")}
     vp = {k: full(D, C, M, F, L) for k in ("pod", "pod_lo", "pod_hi")}
     hm_cov = full(D, C, M, F, 2, 2)
+    fw_band = full(2, C, M, L)
     chosen = full(C, M, F, fill="", dtype=object)
     n_htr, n_hte = np.zeros((C, M), dtype=np.int64), np.zeros((C, M), dtype=np.int64)
     n_cte = np.zeros((C, M, L), dtype=np.int64)
@@ -331,6 +362,25 @@ def detection_statistics(ds, false_alarm_rates=(0.01, 0.001), bootstrap=200, see
                     keys[fi].append(_rank_key(tr, st["auc_train"], float(lengths.min())))
             for fi in range(F):
                 chosen[ci, mi, fi] = detectors[min(range(D), key=lambda d: keys[fi][d])]
+            if "gearbox" in ds:              # records of one gearbox are not independent: permute gearboxes
+                vals = {d: ds[d].values for d in detectors}
+                ls = {}
+                for d in detectors:
+                    h = vals[d][masks[0] & np.isfinite(vals[d])]
+                    ls[d] = robust_location_scale(h) if h.size >= 2 else (0.0, 1.0)
+                prng = np.random.default_rng([seed, 104729, ci, mi])
+                gb = ds.gearbox.values
+                groups = [(li, masks[3] & (length == Lv)) for li, Lv in enumerate(lengths)]
+                groups.append((None, masks[3] & (length > NULL_MAX_MM)))
+                for li, cm in groups:
+                    per_d, fwb = gearbox_permutation_bands(vals, gb, masks[1], cm, ls, bootstrap, prng)
+                    for di, d in enumerate(detectors):
+                        if li is None:
+                            v3["auc_null_lo"][di, ci, mi], v3["auc_null_hi"][di, ci, mi] = per_d[d]
+                        else:
+                            vl["auc_length_null_lo"][di, ci, mi, li], vl["auc_length_null_hi"][di, ci, mi, li] = per_d[d]
+                    if li is not None:
+                        fw_band[:, ci, mi, li] = fwb
     census = np.zeros((C, 2 * M, len(PERIODICITY)), dtype=np.int64)
     regime = {k: full(C, 2 * M) for k in ("dynamic_load_factor", "contact_loss_fraction")}
     per = ds.periodicity.values
@@ -355,6 +405,9 @@ def detection_statistics(ds, false_alarm_rates=(0.01, 0.001), bootstrap=200, see
     data.update({k: (dims3 + ("far",), v) for k, v in vf.items()})
     data.update({k: (dims3 + ("far",), v.astype(str)) for k, v in sf.items()})
     data.update({k: (dims3 + ("far", "length_mm"), v) for k, v in vp.items()})
+    data["auc_length_null_fw_lo"] = (("condition", "crack_model", "length_mm"), fw_band[0],
+                                      {"long_name": "family-wise (over detectors) 95 % null band of the AUC per length"})
+    data["auc_length_null_fw_hi"] = (("condition", "crack_model", "length_mm"), fw_band[1])
     data["hm_cov"] = (dims3 + ("far", "mu_sigma", "mu_sigma_"), hm_cov,
                       {"long_name": "covariance of (mu, sigma) of the hit/miss POD curve F((ln a - mu) / sigma)"})
     data["chosen_detector"] = (("condition", "crack_model", "far"), chosen.astype(str))

@@ -331,7 +331,8 @@ def test_shift_table_load_case_reads_any_text(tmp_path, lines):
 
 
 def test_cache_entries_of_another_length_scaled_or_nan_are_recomputed(small_run, monkeypatch):
-    """Issue 31, item 4: a cache entry replaced by another length's, or with NaN shifts, is not used."""
+    """Issue 31, item 4: a cache entry replaced by another length's, with NaN shifts or with scaled
+    values is not used."""
     import shutil
     plate, res, tmp = small_run
     cache = tmp / "cache"
@@ -342,8 +343,12 @@ def test_cache_entries_of_another_length_scaled_or_nan_are_recomputed(small_run,
     z = dict(np.load(bad))
     z["shift_deg"] = np.full_like(z["shift_deg"], np.nan)
     np.savez_compressed(bad, **z)
+    scaled = _cache_file(cache, plate, 0.0)                       # values scaled, checksum kept
+    z = dict(np.load(scaled))
+    z["shift_deg"] = 2 * z["shift_deg"]
+    np.savez_compressed(scaled, **z)
     again = analyse_carrier(plate, [0, 10, 20, 30], workers=1, progress=False, cache_dir=cache)
-    assert sorted(calls) == [pytest.approx(0.01), pytest.approx(0.02)] and again.cached == 2
+    assert sorted(calls) == [0.0, pytest.approx(0.01), pytest.approx(0.02)] and again.cached == 1
     np.testing.assert_allclose(again.shift_deg, res.shift_deg, rtol=1e-12)
 
 
@@ -365,3 +370,15 @@ def test_a_singular_plate_is_refused_in_one_line_and_nothing_cached(tmp_path, ca
     assert not (tmp_path / "fe" / "shift_table.csv").exists()
     for f in (tmp_path / "cache").rglob("*.npz"):
         assert np.all(np.isfinite(np.load(f)["shift_deg"]))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.binary(max_size=400))
+def test_any_bytes_as_a_cache_entry_are_rejected_not_raised(tmp_path, data):
+    """Cache entries under attack: arbitrary bytes as an FE cache entry give the errors the reader
+    turns into a recomputation, never another exception."""
+    import zipfile
+    p = tmp_path / "e.npz"
+    p.write_bytes(data)
+    with pytest.raises((OSError, ValueError, KeyError, EOFError, TypeError, zipfile.BadZipFile)):
+        PlateSolution.from_npz(p)

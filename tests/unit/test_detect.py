@@ -293,21 +293,29 @@ NULL = SMALL.replace("healthy = 4", "healthy = 24").replace("cracked = 2", "crac
 
 
 def test_a_null_population_is_not_detected_against_its_matched_healthy_one(tmp_path):
-    """Study design, point 1: a 1e-4 mm "crack" against its own crack model's healthy population
-    gives, for every detector and crack model, an AUC inside the null band (family-wise: the band's
-    z Bonferroni-corrected for the 2 x 19 AUCs), and no detector is chosen with a fitted a90."""
-    from scipy.stats import norm
+    """Study design, point 1: a 1e-4 mm "crack" against its own crack model's healthy population:
+    for every crack model every detector's AUC lies inside the family-wise null band (gearboxes
+    permuted, the largest |AUC - 0.5| over the 19 detectors at its 99.9 % quantile: a test that a
+    machine whose rounding changes the irregular runs fails one time in a thousand, and that the
+    earlier unmatched design, AUC 0.86-1.0, fails), and no statistic, fit or choice uses it."""
+    from epicycle.detection_stats import gearbox_permutation_bands, robust_location_scale
     spec = load_study(_spec(tmp_path, NULL))
-    res = detect(spec, tmp_path / "out", workers=2, progress=False).dataset
-    k = res.sizes["detector"] * res.sizes["crack_model"]
-    z = float(norm.ppf(1 - 0.025 / k))
-    n_h, n_c = int(res.n_healthy_test.values.min()), int(res.n_cracked_test.values.min())
-    assert n_h == n_c == 12
-    lo, hi = auc_null_band(n_h, n_c, z)
-    a = res.auc_length.sel(condition=50.0, length_mm=0.0001).values
-    assert np.all(np.isfinite(a)) and np.all((a >= lo) & (a <= hi)), (lo, hi, a)
+    res = detect(spec, tmp_path / "out", workers=2, progress=False)
+    ds, r = res.study, res.dataset
+    assert int(r.n_healthy_test.values.min()) == int(r.n_cracked_test.values.min()) == 12
+    rng = np.random.default_rng(3)
+    for mi, m in enumerate(r.crack_model.values):
+        base = (ds.done.values == 1) & (ds.crack_model.values == mi)
+        htr = base & (ds.length_mm.values == 0) & (ds.split.values == 0)
+        hte = base & (ds.length_mm.values == 0) & (ds.split.values == 1)
+        cte = base & (ds.length_mm.values > 0) & (ds.split.values == 1)
+        vals = {d: ds[d].values for d in DETECTORS}
+        ls = {d: robust_location_scale(vals[d][htr]) for d in DETECTORS}
+        _, (lo, hi) = gearbox_permutation_bands(vals, ds.gearbox.values, hte, cte, ls, 2000, rng, z_level=0.999)
+        a = r.auc_length.sel(condition=50.0, crack_model=m, length_mm=0.0001).values
+        assert np.all(np.isfinite(a)) and np.all((a >= lo) & (a <= hi)), (m, lo, hi, a)
     # a null population enters no pooled statistic, fit or choice
-    assert np.all(np.isnan(res.auc.values)) and set(res.hm_status.values.ravel()) == {"fewer than 2 sizes"}
+    assert np.all(np.isnan(r.auc.values)) and set(r.hm_status.values.ravel()) == {"fewer than 2 sizes"}
 
 
 def test_the_noise_floor_does_not_know_the_crack(tmp_path):

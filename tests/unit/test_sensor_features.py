@@ -255,3 +255,22 @@ def test_a_damaged_or_foreign_calibration_entry_is_recomputed(fan, calib_cache, 
     again = calibration(cfg, "fc", lengths=lengths, revolutions=2, workers=1, progress=False)
     assert again.values == good.values and all(map(math.isfinite, again.values))
     assert not list(calib_cache.glob("*.tmp"))
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=120, deadline=None, derandomize=True)
+@given(st.one_of(st.binary(max_size=300), st.builds(lambda d: __import__("json").dumps(d).encode(), st.dictionaries(
+    st.sampled_from(["key", "lengths_mm", "values", "feature", "config_toml"]),
+    st.one_of(st.text(max_size=5), st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=3),
+              st.integers(), st.none())))))
+def test_any_calibration_cache_entry_is_taken_only_when_it_is_whole_and_its_own(tmp_path_factory, data):
+    """Cache entries under attack (issue 31): any bytes, any JSON; the reader returns None (recompute)
+    or this key's finite calibration, never raises."""
+    from epicycle.feature_inversion import _read_entry
+    p = tmp_path_factory.mktemp("cal") / "c.json"
+    p.write_bytes(data)
+    got = _read_entry(p, "k", "fc", [0.0, 60.0])
+    assert got is None or (got.key == "k" and all(map(math.isfinite, got.values)) and len(got.values) == 2)

@@ -76,16 +76,32 @@ class PlateSolution:
         return Path(path)
 
     def to_npz(self, path):
-        np.savez_compressed(path, **{k: np.asarray(v) for k, v in self.__dict__.items()})
+        """The solution's arrays and their checksum (:meth:`from_npz` verifies it)."""
+        arrays = {k: np.asarray(v) for k, v in self.__dict__.items()}
+        np.savez_compressed(path, _checksum=np.array(_npz_checksum(arrays)), **arrays)
 
     @classmethod
     def from_npz(cls, path):
-        with np.load(path) as z:
+        """A solution written by :meth:`to_npz`; ValueError when its checksum does not match (an
+        entry edited, scaled, truncated or written by something else) or a field is missing."""
+        with np.load(path, allow_pickle=False) as z:
             d = {k: z[k] for k in z.files}
+        stored = str(d.pop("_checksum", ""))
+        if stored != _npz_checksum(d):
+            raise ValueError("the entry's checksum does not match its values")
         for k in ("length", "hub_rotation_deg", "max_von_mises"):
             d[k] = float(d[k])
         d["n_dofs"] = int(d["n_dofs"])
         return cls(**d)
+
+
+def _npz_checksum(arrays: dict) -> str:
+    import hashlib
+    h = hashlib.blake2b(digest_size=16)
+    for k in sorted(arrays):
+        a = np.ascontiguousarray(arrays[k])
+        h.update(k.encode() + b"\0" + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
+    return h.hexdigest()
 
 
 def plate_mesh(plate: CarrierPlate, crack=None):
