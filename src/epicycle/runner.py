@@ -109,18 +109,50 @@ def _connect(scheduler: str):
         raise refused(exc) from None
     if scheduler.startswith("tls://") and not dask.config.get("distributed.comm.tls.client.cert", None):
         raise refused("tls:// needs Dask's TLS settings: distributed.comm.tls.ca-file and client.cert/key")
-    # bounded: a host that accepts and never speaks, or drops the connection, is given up after
-    # CONNECT_TIMEOUT_S, and whatever the peer sends (a huge frame length) ends in this one line
-    import copy
-    before = copy.deepcopy(dask.config.config)
-    with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s",
-                          "distributed.comm.timeouts.tcp": f"{CONNECT_TIMEOUT_S}s"}):
+    # bounded: a host that accepts and never speaks, drops the connection or sends garbage (a huge
+    # frame length) is given up after CONNECT_TIMEOUT_S in this one line; Client() alone waits
+    # without a bound for a handshake that never comes
+    why = _probe_scheduler(scheduler, CONNECT_TIMEOUT_S)
+    if why:
+        raise refused(why)
+    try:
+        return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except Exception as exc:  # noqa: BLE001 - any failure to start a client is the address's
+        raise refused(f"{type(exc).__name__}: {str(exc)[:120]}") from None
+
+
+def _probe_scheduler(address: str, timeout: float) -> str | None:
+    """Ask ``address`` who it is (Dask's ``identity`` call) within ``timeout`` seconds, in a thread
+    of its own (its own event loop); None when a Dask scheduler answers, else why not."""
+    import asyncio
+
+    result = {}
+
+    async def ask():
+        from distributed.comm import connect
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
         try:
-            return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-        except Exception as exc:  # noqa: BLE001 - any failure to start a client is the address's
-            dask.config.config.clear()           # a client that failed to start leaves no setting behind
-            dask.config.config.update(before)
-            raise refused(f"{type(exc).__name__}: {str(exc)[:120]}") from None
+            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), timeout)
+            return await asyncio.wait_for(comm.read(), timeout)
+        finally:
+            comm.abort()
+
+    def run():
+        try:
+            result["answer"] = asyncio.run(ask())
+        except BaseException as exc:  # noqa: BLE001 - reported as the reason
+            result["error"] = f"{type(exc).__name__}: {str(exc)[:120]}" if str(exc) else type(exc).__name__
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    t.join(2 * timeout + 1)
+    if t.is_alive():
+        return f"no answer within {timeout:g} s"
+    if "error" in result:
+        return result["error"]
+    answer = result.get("answer")
+    if not (isinstance(answer, dict) and answer.get("type") == "Scheduler"):
+        return "the host answered, but not as a Dask scheduler"
+    return None
 
 
 def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | None = None,

@@ -255,9 +255,7 @@ class CarrierFECase:
     length: float
 
     def run(self) -> PlateSolution:
-        import warnings
-        with warnings.catch_warnings(), np.errstate(all="ignore"):     # a singular system is judged after
-            warnings.simplefilter("ignore", RuntimeWarning)
+        with np.errstate(all="ignore"):          # a singular system is judged after, by its shifts
             return analyse_plate(self.plate, self.length)
 
 
