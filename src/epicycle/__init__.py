@@ -26,14 +26,17 @@ module                   owns
 ``modal``                natural frequencies and mode shapes of the mean linear system (lateral: Lin-Parker classes)
 ``sensor``               the virtual ring sensor (transmission-path windows, noise, tach); the housing accelerometer
 ``features``             the N f_c crack feature and its curves over crack length and torque
-``diagnose``             the inverse problem: crack length, interval, severity, cracked post
+``diagnose``             a recording's diagnosis: domain checks, a decision at a stated false-alarm rate
+                         (calibrated on scattered populations), then length, interval and post
+``feature_inversion``    the paper's inversion of a noise-free feature curve (for the reproduction)
 ``io``                   signal files in (netCDF, CSV, WAV), tach pulses
 ``periodic``             periodic orbits by shooting, Floquet multipliers, synthesised signals
 ``frequency_response``   sun-speed sweeps up and down by continuation (Fig. 10)
 ``sweep``                sweep specs into a Zarr store (cases on the case runner), resume, status
 ``sweep_store``          the store's life: atomic creation, writer lock, spec digest, per-case checksums
 ``stability``            parametric-instability maps (LTP and orbit Floquet multipliers over a grid)
-``detect``               detection studies: populations under nuisance scatter, every detector, a crash-safe store
+``detect``               detection studies: the cases on the case runner into a crash-safe store
+``detection_case``       one case of a study: the record (noise floor, gain, tone), its detectors and regime
 ``detection_spec``       a detection study's spec: matched populations, label-blind scatter, train/test split
 ``detection_stats``      held-out false alarms, AUC with null bands, ROC, POD fits, chosen detector, census
 ``pod``                  POD after MIL-HDBK-1823A: hit/miss and censored a-hat-vs-a fits, a50, a90, a90/95

@@ -472,6 +472,26 @@ def load_preset(name: str) -> Config:
     return Config(tomllib.loads(preset_text(name)), f"preset:{name}")
 
 
+def spec_base_config(table, folder) -> Config:
+    """The base configuration of a sweep or study spec: its ``[base]`` table (``config``, a TOML
+    path relative to the spec's ``folder``, or ``preset``; default fan2016), or a one-line
+    :class:`ConfigError` naming the key."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"base = {table!r}: expected a table with config or preset")
+    unknown = set(table) - {"config", "preset"}
+    if unknown:
+        raise ConfigError(f"base.{sorted(unknown)[0]}: unknown key (accepted: config, preset)")
+    if "config" in table:
+        if not isinstance(table["config"], str):
+            raise ConfigError(f"base.config = {table['config']!r}: expected a path to a configuration TOML")
+        cp = Path(table["config"])
+        return load_config(cp if cp.is_absolute() else Path(folder) / cp)
+    preset = table.get("preset", "fan2016")
+    if not isinstance(preset, str):
+        raise ConfigError(f"base.preset = {preset!r}: expected a preset's name")
+    return load_preset(preset)
+
+
 def recorded_config(text, where: str, folder=None, follow_paths=False, hint="--shift-table") -> Config:
     """The configuration a file records (a netCDF ``config_toml`` attribute): parsed and validated,
     or a one-line :class:`ConfigError` naming ``where``.  Paths it names (``crack.shift_table``) are

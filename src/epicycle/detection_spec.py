@@ -37,18 +37,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .detection_case import DETECTORS, EXTRAS, DetectionCase
 from .errors import ConfigError
 
 __all__ = ["StudySpec", "CrackPopulation", "load_study", "DETECTORS", "EXTRAS", "PERIODICITY", "default_lengths",
            "NUISANCE_SOURCES"]
 
-#: detectors computed for every case, on the summed sensor channel (a measurable signal)
-DETECTORS = ("nfc", "fc", "rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "m8a", "energy_ratio", "na4",
-             "nb4", "energy_operator", "sideband_level_factor", "sideband_index", "sideband_ratio_h1",
-             "sideband_ratio_h2", "sideband_ratio_h3", "planet_rms_max_over_median")
-#: per-case quantities that are not detectors: the record's level and mesh line (the domain a
-#: diagnosis is calibrated for) and the physical regime (dynamic load factor, contact loss)
-EXTRAS = ("record_rms", "mesh_line", "mesh_line_db", "dynamic_load_factor", "contact_loss_fraction")
 PERIODICITY = ("unknown", "not periodic") + tuple(f"period-{n}" for n in range(1, 9))
 
 _NUISANCE_RANGES = {      # key -> (low, high, unit) accepted for each end of a [low, high] range
@@ -175,8 +169,7 @@ class StudySpec:
         return c, m, length, i - b % r, (b // r) % 2
 
     def case(self, i: int):
-        """Case ``i``: its population and its draw of the scatter (:class:`epicycle.detect.DetectionCase`)."""
-        from .detect import DetectionCase
+        """Case ``i``: its population and its draw of the scatter (:class:`epicycle.detection_case.DetectionCase`)."""
         c, m, length, gearbox, split = self.locate(i)
         pop = self.populations_[m]
         nz, N = self.nuisance, self.base.train.n_planets
@@ -294,7 +287,7 @@ def _population(entry, folder: Path, base, index) -> CrackPopulation:
 def load_study(path) -> StudySpec:
     """Read and validate a study spec: one-line :class:`ConfigError` naming ``section.key`` and the
     accepted range for anything out of place, before any case runs."""
-    from .config import load_config, load_preset
+    from .config import spec_base_config
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"study spec {str(path)!r}: no such file")
@@ -304,15 +297,7 @@ def load_study(path) -> StudySpec:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"study spec {str(path)!r}: not valid TOML ({exc})") from None
     _known("study spec", d, ("base", "study", "conditions", "nuisance", "detect"))
-    b = d.get("base", {})
-    _known("base", b, ("preset", "config"))
-    if "config" in b:
-        if not isinstance(b["config"], str):
-            raise ConfigError(f"base.config = {b['config']!r}: expected a path to a configuration TOML")
-        cp = Path(b["config"])
-        base = load_config(cp if cp.is_absolute() else p.parent / cp)
-    else:
-        base = load_preset(str(b.get("preset", "fan2016")))
+    base = spec_base_config(d.get("base", {}), p.parent)
     if base.operating.rated_torque is None:
         raise ConfigError("base: the configuration needs operating.rated_torque_Nm (conditions are % of rated torque)")
     s = d.get("study", {})

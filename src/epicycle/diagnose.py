@@ -371,7 +371,7 @@ def diagnose(sig: Signal, config, detector="fc", far=0.05, calibration: Diagnosi
     calibration : DiagnosisCalibration or None
         Default: :func:`diagnosis_calibration` of ``config`` with records as long as ``sig``'s.
     """
-    from .detect import record_features
+    from .detection_case import record_features
     from .sensor import sensor_unit
     unit = sensor_unit(config.sensor)
     if str(sig.units) != unit and not str(sig.units).startswith("scaled"):

@@ -114,7 +114,7 @@ class SweepSpec:
 def load_spec(path) -> SweepSpec:
     """Read and validate a sweep spec; every axis value is checked against the configuration
     schema before anything runs (one-line :class:`ConfigError` naming the path)."""
-    from .config import load_config, load_preset
+    from .config import spec_base_config
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"sweep spec {str(path)!r}: no such file")
@@ -128,26 +128,14 @@ def load_spec(path) -> SweepSpec:
     for section in ("base", "axes", "random", "run"):
         if not isinstance(d.get(section, {}), dict):
             raise ConfigError(f"sweep spec: [{section}] = {d[section]!r}: expected a table")
-    b = d.get("base", {})
-    unknown = set(b) - {"config", "preset"}
-    if unknown:
-        raise ConfigError(f"base.{sorted(unknown)[0]}: unknown key (accepted: config, preset)")
-    if "config" in b:
-        if not isinstance(b["config"], str):
-            raise ConfigError(f"base.config = {b['config']!r}: expected a path to a configuration TOML")
-        cp = Path(b["config"])
-        base = load_config(cp if cp.is_absolute() else p.parent / cp)
-    else:
-        if not isinstance(b.get("preset", "fan2016"), str):
-            raise ConfigError(f"base.preset = {b['preset']!r}: expected a preset's name")
-        base = load_preset(b.get("preset", "fan2016"))
+    base = spec_base_config(d.get("base", {}), p.parent)
     axes = {}
     for name, vals in d.get("axes", {}).items():
         if not isinstance(vals, list) or not vals:
             raise ConfigError(f"axes.{name}: expected a non-empty list of values")
         for v in vals:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"axes.{name} = {v!r}: expected finite numbers")
+                raise ConfigError(f"axes.{name} = {v!r}: expected numbers (finite)")
             base.replace({name: v})                      # unknown path or out of range -> ConfigError
         axes[name] = [float(v) for v in vals]
     cases = []
