@@ -177,3 +177,19 @@ def test_valid_but_huge_or_mismatched_work_is_refused_before_it_starts(tmp_path,
     assert main(["carrier-fe", str(fe), "--out", str(tmp_path / "fe")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "carrier.min_ligament_mm = 1000" in err[0]
+
+
+def test_a_full_disk_is_named_by_the_output_it_was_writing(tmp_path, capsys, monkeypatch):
+    """Issue 31, item 9: an OSError without a file name (ENOSPC from a writer) names the output."""
+    import errno
+
+    from epicycle.cli import main
+    from epicycle.result import Simulation
+
+    def full(self, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(Simulation, "to_netcdf", full)
+    out = tmp_path / "x.nc"
+    assert main(["simulate", "--duration", "0.01", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0] == f"epicycle: error: {out}: No space left on device"
