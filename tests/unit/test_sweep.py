@@ -113,8 +113,12 @@ def _descendants(pid):
     return out
 
 
-def test_killed_worker_loses_nothing(tmp_path, reference):
-    spec = _spec(tmp_path)
+def test_killed_worker_loses_nothing(tmp_path, reference_kill):
+    """A worker SIGKILLed mid-sweep: Dask reruns its cases, the store ends equal to the reference.
+    The sweep is the kill test's (~0.2 s cases): with 2-revolution cases a fast machine finished
+    before the first look at the store found a case done and a worker to kill (seen once in CI)."""
+    reference = reference_kill
+    spec = _spec(tmp_path, SPEC_KILL)
     store = tmp_path / "w.zarr"
     proc = _cli(spec, "--out", store, "--workers", "2")
     deadline = time.time() + 120
