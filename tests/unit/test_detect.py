@@ -367,3 +367,16 @@ def test_studies_default_to_the_tooth_counts_phasing_and_the_reproduction_says_w
     from epicycle.reproduce import phasing_note
     assert "do not allow" in phasing_note(load_preset("fan2016"))
     assert "do not allow" not in phasing_note(load_preset("fan2016").replace({"mesh.phasing": "parker-lin"}))
+
+
+def test_a_refused_flag_or_scheduler_leaves_no_study_store(tmp_path, capsys):
+    """Issue 31, item 6: `detect SPEC --out D --workers 0` (or an unreachable scheduler) is refused in
+    one line before the study store is created, so a plain rerun is not refused with "exists"."""
+    from epicycle.cli import main
+    spec = _spec(tmp_path)
+    for extra in (["--workers", "0"], ["--scheduler", "tcp://127.0.0.1:1"]):
+        out = tmp_path / ("o" + extra[0].strip("-"))
+        assert main(["detect", str(spec), "--out", str(out), "--no-progress", *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("epicycle: error: ")
+        assert not (out / "study.zarr").exists() and not (out / "study.zarr.lock").exists()
