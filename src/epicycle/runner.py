@@ -52,6 +52,41 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
+_GUARD = None
+
+
+def unguarded_script() -> str | None:
+    """The path of the script being run when it calls the case runner from its top level without an
+    ``if __name__ == "__main__":`` guard, else None.  Worker processes start by importing the main
+    script (multiprocessing's spawn), so such a script would run again in every worker and the
+    cluster would fail in its bootstrapping; the runner then runs the cases in this process and
+    says so."""
+    import re
+    import sys
+    global _GUARD
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if main is None or not path or not path.endswith(".py"):
+        return None                        # an interactive session, python -c, a console entry point
+    frame = sys._getframe(1)
+    while frame is not None and frame.f_globals is not main.__dict__:
+        frame = frame.f_back
+    if frame is None or frame.f_code.co_name != "<module>":
+        return None                        # called from a function of the script (a guarded main())
+    if _GUARD is None:
+        _GUARD = re.compile(r"""^\s*if\s+__name__\s*==\s*["']__main__["']\s*:""", re.M)
+    try:
+        text = open(path, encoding="utf-8", errors="replace").read()
+    except OSError:
+        return None
+    lines = text.splitlines()
+    line = frame.f_lineno
+    guard = [i + 1 for i, ln in enumerate(lines) if _GUARD.match(ln)]
+    if any(g < line and (lines[line - 1][:1].isspace()) for g in guard):
+        return None                        # the call is inside the guard's block
+    return path
+
+
 def _execute(index, case) -> CaseOutcome:
     t0 = time.perf_counter()
     try:
@@ -192,6 +227,15 @@ def run_cases(cases: Sequence, *, workers: int | None = None, scheduler: str | N
     from .errors import check_int
     cases = list(cases)
     workers = default_workers() if workers is None else check_int("workers", workers, 1, 4096)
+    if scheduler is None and workers > 1 and not threads and len(cases) > 1 and (script := unguarded_script()):
+        import warnings
+
+        from .errors import EpicycleWarning
+        warnings.warn(f"{desc}: {script} calls the case runner at its top level without "
+                      "'if __name__ == \"__main__\":', and worker processes would run the script again; the "
+                      f"{len(cases)} cases run in this process (put the script's work under that guard to use "
+                      f"{workers} workers)", EpicycleWarning, stacklevel=3)
+        workers = 1
     outcomes: list = [None] * len(cases)
     bar = tqdm(total=len(cases) + initial if total is None else total, initial=initial, desc=desc, unit="case",
                disable=not progress)

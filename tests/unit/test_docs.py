@@ -188,3 +188,32 @@ def test_tolerant_check_exit_codes(tmp_path):
     assert db.write_or_check(doc, block, new, "b", check=True, tolerance=(0.1, 0.0)) == 0
     assert db.write_or_check(doc, block, new.replace("yes", "no"), "b", check=True, tolerance=(0.1, 0.0)) == 1
     assert db.write_or_check(doc, block, new, "b", check=False) == 0 and "1.05" in doc.read_text()
+
+
+def test_the_readme_api_block_runs_as_a_script(tmp_path):
+    """Issue 32, item 1: the README's Python block saved as api.py and run with python: it finishes
+    (the case runner runs a top-level call of an unguarded script in this process, with a warning
+    that says why) instead of re-running the script in every worker."""
+    import subprocess
+    import sys
+    readme = (SCRIPT.parents[2] / "README.md").read_text()
+    block = readme.split("```python\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "api.py").write_text(block)
+    p = subprocess.run([sys.executable, "api.py"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "Nanny" not in p.stderr and "bootstrapping" not in p.stderr
+    assert "without 'if __name__ == \"__main__\":'" in p.stderr and (tmp_path / "run.nc").is_file()
+
+
+def test_a_guarded_script_keeps_its_workers(tmp_path):
+    import subprocess
+    import sys
+    (tmp_path / "g.py").write_text(
+        "import epicycle\nfrom epicycle.runner import unguarded_script\n"
+        "def main():\n    return unguarded_script()\n"
+        "if __name__ == \"__main__\":\n    print('top', unguarded_script())\n    print('function', main())\n")
+    p = subprocess.run([sys.executable, "g.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.split() == ["top", "None", "function", "None"], p.stdout + p.stderr
+    (tmp_path / "u.py").write_text("from epicycle.runner import unguarded_script\nprint(unguarded_script())\n")
+    p = subprocess.run([sys.executable, "u.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert p.stdout.strip().endswith("u.py"), p.stdout + p.stderr
