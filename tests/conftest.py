@@ -13,6 +13,22 @@ os.environ["EPICYCLE_CACHE"] = tempfile.mkdtemp(prefix="epicycle-test-cache-")
 import epicycle
 
 
+def toml_literal(v) -> str:
+    """A Python value as a TOML literal (nan and inf included): the spec property tests write
+    generated values with it."""
+    import json
+    import math
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_literal(x) for x in v) + "]"
+    return str(v)
+
+
 @pytest.fixture(scope="session")
 def fan():
     return epicycle.load_preset("fan2016")

@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .detection_case import EXTRAS
 from .errors import ConfigError, SignalError
 from .io import Signal
 from .strict_json import dumps
@@ -207,9 +208,9 @@ class DiagnosisCalibration:
         return float(v.min()), float(v.max()), int(v.size)
 
 
-_NOT_DETECTORS = ("record_rms", "mesh_line", "mesh_line_db", "dynamic_load_factor", "contact_loss_fraction",
-                  "seconds", "torque_percent", "length_mm", "noise_rms", "sensor_gain", "sun_speed_rpm",
-                  "fluctuation_hz")
+#: a study store's per-case numbers that are not detectors: the extras and the draw
+_NOT_DETECTORS = EXTRAS + ("seconds", "torque_percent", "length_mm", "noise_rms", "sensor_gain", "sun_speed_rpm",
+                           "fluctuation_hz")
 
 
 def diagnosis_calibration(config, revolutions=10, fs=20000.0, healthy=100, cracked=10, lengths=None,

@@ -39,7 +39,8 @@ class SolverOptions:
         under the torques: mean stiffness, every mesh in contact, no error, no crack shift; at rest
         relative to the nominal rotation) or
         "random" (a seeded Gaussian perturbation: ``initial_scale`` [rad] on the angles and
-        ``initial_scale`` x omega_m [rad/s] on the rates, seed ``initial_seed``).
+        ``initial_scale`` x omega_m [rad/s] on the rates with their rigid-body part removed, seed
+        ``initial_seed``; :func:`epicycle.solve.random_state`).
     attractor_starts : int
         Also integrate from this many further random initial states (seeds ``initial_seed + 1``, ...;
         ``attractor_scale`` [rad] on the angles, x omega_m on the rates) and say in the periodicity

@@ -176,18 +176,7 @@ _VALUES = st.one_of(st.integers(-5, 10 ** 7), st.floats(allow_nan=True, allow_in
                         "torque_scatter_percent", "speed_fluctuation_hz", "half_backlash_um", "bootstrap",
                         "false_alarm_rates", "torque_percent", "initial_state_scale_rad", "nonsense"]), _VALUES)
 def test_any_spec_value_is_accepted_or_refused_in_one_line(tmp_path_factory, section, key, value):
-    import tomllib  # noqa: F401 - the spec is written with tomli-w-free formatting below
-
-    def toml(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, float):
-            return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(toml(x) for x in v) + "]"
-        return str(v)
+    from conftest import toml_literal as toml
     text = SMALL.replace(f"[{section}]", f"[{section}]\n{key} = {toml(value)}", 1)
     path = tmp_path_factory.mktemp("spec") / "s.toml"
     path.write_text(text)

@@ -232,20 +232,6 @@ _TOML_VALUES = st.one_of(st.integers(-10 ** 20, 10 ** 20), st.floats(allow_nan=T
                          st.text(max_size=4), st.booleans(), st.lists(st.integers(-3, 3), max_size=3))
 
 
-def _toml(v):
-    import json
-    import math
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml(x) for x in v) + "]"
-    return str(v)
-
-
 @settings(max_examples=150, deadline=None, derandomize=True)
 @given(st.sampled_from(["base", "axes", "random", "run"]),
        st.sampled_from(["preset", "config", "seed", "samples", "revolutions", "fs_hz", "indicators",
@@ -253,7 +239,8 @@ def _toml(v):
 def test_any_sweep_spec_value_is_accepted_or_refused_in_one_line(tmp_path_factory, section, key, value):
     from epicycle.errors import ConfigError
     from epicycle.sweep import load_spec
-    text = f'[{section}]\n"{key}" = {_toml(value)}\n'
+    from conftest import toml_literal
+    text = f'[{section}]\n"{key}" = {toml_literal(value)}\n'
     if section != "axes":
         text += '[axes]\n"crack.length_mm" = [0, 60]\n'
     p = tmp_path_factory.mktemp("spec") / "s.toml"
