@@ -30,7 +30,7 @@ def main(argv=None):
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "epicycle.cli", "carrier-fe", "--out", f"{tmp}/out", "--no-cache",
+        subprocess.run([sys.executable, "-m", "epicycle.cli.main", "carrier-fe", "--out", f"{tmp}/out", "--no-cache",
                         "--no-progress"], check=True, capture_output=True)
         rows.append(("epicycle carrier-fe (fresh process, 2 workers, figures)", time.perf_counter() - t0))
         plate = CarrierPlate()

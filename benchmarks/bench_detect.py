@@ -27,13 +27,13 @@ def main():
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--keep", type=Path, help="run into this directory and keep it")
     args = ap.parse_args()
-    from epicycle.detect import open_study
+    from epicycle.diagnosis.detection_study import open_study
     with tempfile.TemporaryDirectory() as scratch:
         tmp = str(args.keep) if args.keep else scratch
         if args.keep and (args.keep / "study.zarr").exists():
             raise SystemExit(f"--keep {args.keep}: holds a study already (the benchmark runs one from scratch)")
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "epicycle.cli", "detect", args.spec, "--out", tmp, "--workers",
+        subprocess.run([sys.executable, "-m", "epicycle.cli.main", "detect", args.spec, "--out", tmp, "--workers",
                         str(args.workers), "--no-progress"], check=True, stdout=subprocess.DEVNULL)
         wall = time.perf_counter() - t0
         ds = open_study(Path(tmp) / "study.zarr")

@@ -8,7 +8,7 @@ output; the torsional fan2016 preset with its defaults, and fan2016_lateral, its
 lateral model with the ASSUMED supports).  Prints the wall time of ``simulate()`` (best of
 --repeat, the two models interleaved), steps, right-hand-side calls, the time per call, the
 right-hand side alone per call (a compiled loop over one random state, through the steppers'
-entry point ``_kernels.structured.rhs_structured``: each model's specialised kernel), the ratios
+entry point ``kernels.structured.rhs_structured``: each model's specialised kernel), the ratios
 lateral / torsional, and the verdict on issue 14's target (the lateral run at most 3x the
 torsional one).
 """
@@ -23,8 +23,8 @@ import numpy as np
 from numba import njit
 
 import epicycle
-from epicycle._kernels.structured import rhs_structured
-from epicycle.equations import System
+from epicycle.kernels.structured import rhs_structured
+from epicycle.model.system import System
 
 
 @njit

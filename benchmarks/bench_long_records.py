@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 import epicycle
-from epicycle.diagnose import DiagnosisCalibration, diagnose
-from epicycle.indicators import indicator_table
-from epicycle.io import Signal
+from epicycle.diagnosis.diagnose import DiagnosisCalibration, diagnose
+from epicycle.signals.indicators import indicator_table
+from epicycle.signals.files import Signal
 
 
 def signal(n, cfg, fs=20000.0, seed=0):
@@ -58,7 +58,7 @@ def measure(fn):
 
 def cli(argv, env):
     """(wall [s], peak RSS [MiB]) of ``epicycle argv`` in a fresh process."""
-    p = subprocess.run(["/usr/bin/time", "-v", sys.executable, "-m", "epicycle.cli"] + argv, capture_output=True,
+    p = subprocess.run(["/usr/bin/time", "-v", sys.executable, "-m", "epicycle.cli.main"] + argv, capture_output=True,
                        text=True, env=env)
     if p.returncode != 0:
         raise SystemExit(f"epicycle {' '.join(argv)} failed: {p.stderr[-2000:]}")

@@ -26,8 +26,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import epicycle
-from epicycle.equations import System, mesh_response
-from epicycle.options import Dopri5, SolverOptions
+from epicycle.model.equations import mesh_response
+from epicycle.model.system import System
+from epicycle.solvers.options import Dopri5, SolverOptions
 
 
 def numpy_rhs(system):
@@ -146,7 +147,7 @@ def main():
     code = ("import time, warnings; t0 = time.perf_counter(); import epicycle; "
             "warnings.simplefilter('ignore'); cfg = epicycle.load_preset('fan2016').replace({'crack.length_mm': 60.0, 'crack.post_inertia': False}); "
             "sim = epicycle.simulate(cfg); print(time.perf_counter() - t0)")
-    code_first = code.replace("t0 = time.perf_counter(); import epicycle; ", "import epicycle; import epicycle.solve, epicycle._kernels; t0 = time.perf_counter(); ")
+    code_first = code.replace("t0 = time.perf_counter(); import epicycle; ", "import epicycle; import epicycle.analysis.solve, epicycle.kernels; t0 = time.perf_counter(); ")
     first_call_all = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     first_call = float(subprocess.run([sys.executable, "-c", code_first], capture_output=True, text=True, check=True).stdout)
 

@@ -5,9 +5,9 @@
 
 Two baselines, both in this process:
 
-* **the generic kernel** of today (``Dopri5(specialised=False)``: :func:`epicycle._kernels.rhs`,
+* **the generic kernel** of today (``Dopri5(specialised=False)``: :func:`epicycle.kernels.rhs`,
   the reference that stays);
-* **the kernels before issue 18**: ``src/epicycle/_kernels.py`` of git revision ``--baseline-rev``
+* **the kernels before issue 18**: ``src/epicycle/kernels.py`` of git revision ``--baseline-rev``
   (default 2e19ca1, the last commit before the specialised kernel), read with ``git show`` and
   imported as a module of its own, driven by today's ``simulate()`` through a method object (so
   the post-processing is today's for both: the ratios of whole ``simulate()`` calls are, if
@@ -37,10 +37,10 @@ import numpy as np
 from numba import njit
 
 import epicycle
-from epicycle import _kernels as K
-from epicycle.equations import System
-from epicycle.methods import Dopri5, RawSolution
-from epicycle.options import SolverOptions
+from epicycle import kernels as K
+from epicycle.model.system import System
+from epicycle.solvers.methods import Dopri5, RawSolution
+from epicycle.solvers.options import SolverOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -66,7 +66,7 @@ def _loop_planetary(reps, y, PS, dy, state):
 def load_baseline(rev):
     """The kernels module of git revision ``rev`` as a module of its own (None without git)."""
     try:
-        src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:src/epicycle/_kernels.py"],
+        src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:src/epicycle/kernels.py"],
                              capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None

@@ -13,7 +13,7 @@ Each command runs in a fresh process; the median of ``--repeat`` runs is reporte
 * Peak resident memory (`/usr/bin/time -v`, "Maximum resident set size" in KiB) of
   `epicycle simulate --crack-length 60` with and without `--out` (target <= 200 MB with it, met only
   when it holds both in MiB and in decimal MB), and with `--out` but numba's BLAS probe left in
-  (the baseline of epicycle._numba_start), with the command's wall time in both ways; then the
+  (the baseline of epicycle.cli.numba_start), with the command's wall time in both ways; then the
   `--out` path step by step in one process, with the resident memory after each step.
 """
 
@@ -45,7 +45,7 @@ def _time(argv, repeat):
 
 
 def loaded_heavy_modules(args):
-    code = ("import sys\nfrom epicycle.cli import main\ntry:\n    main(%r)\nexcept SystemExit:\n    pass\n"
+    code = ("import sys\nfrom epicycle.cli.main import main\ntry:\n    main(%r)\nexcept SystemExit:\n    pass\n"
             "print('HEAVY:' + ','.join(m for m in %r if m in sys.modules))" % (list(args), HEAVY))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.splitlines()
     line = [ln for ln in out if ln.startswith("HEAVY:")]
@@ -76,9 +76,9 @@ def peak_rss_mib(argv):
     return int(m.group(1)) / 1024 if m else None
 
 
-# the CLI's simulate with numba's BLAS probe left in (epicycle._numba_start's skip made a no-op)
-WITH_PROBE = ("import sys\nimport epicycle._numba_start as start\nstart.skip_blas_probe = lambda: False\n"
-              "from epicycle.cli import main\nsys.exit(main(sys.argv[1:]))")
+# the CLI's simulate with numba's BLAS probe left in (epicycle.cli.numba_start's skip made a no-op)
+WITH_PROBE = ("import sys\nimport epicycle.cli.numba_start as start\nstart.skip_blas_probe = lambda: False\n"
+              "from epicycle.cli.main import main\nsys.exit(main(sys.argv[1:]))")
 
 
 STAGES = """
@@ -89,13 +89,13 @@ def rss(label):
     print("STAGE", label, int(d["VmRSS"].split()[0]) / 1024, int(d["VmHWM"].split()[0]) / 1024)
 rss("python")
 import epicycle; rss("import epicycle")
-from epicycle._numba_start import skip_blas_probe; skip_blas_probe(); rss("numba, its BLAS probe skipped")
+from epicycle.cli.numba_start import skip_blas_probe; skip_blas_probe(); rss("numba, its BLAS probe skipped")
 warnings.simplefilter("ignore")
 cfg = epicycle.load_preset("fan2016").replace({"crack.length_mm": 60.0})
 sim = epicycle.simulate(cfg); rss("simulate() (numba's target, the cached kernels, the run)")
 sim.arrays; rss("the result's arrays")
 sim.summary(); rss("summary()")
-from epicycle.sensor import sensor_arrays
+from epicycle.signals.sensor import sensor_arrays
 sensor_arrays(sim, cfg.sensor); rss("the sensor channels")
 import netCDF4; rss("import netCDF4 (HDF5)")
 with tempfile.TemporaryDirectory() as d:
@@ -119,7 +119,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     numpy_s = _time([sys.executable, "-c", "import numpy"], args.repeat)
-    preset_s = _time([sys.executable, "-m", "epicycle.cli", "preset", "list"], args.repeat)
+    preset_s = _time([sys.executable, "-m", "epicycle.cli.main", "preset", "list"], args.repeat)
     print(f"python -c 'import numpy'      median of {args.repeat}: {numpy_s * 1e3:7.1f} ms")
     print(f"epicycle preset list          median of {args.repeat}: {preset_s * 1e3:7.1f} ms")
     print(f"ratio: {preset_s / numpy_s:.2f}x (target <= 2x: {'met' if preset_s <= 2 * numpy_s else 'NOT met'})")
@@ -131,7 +131,7 @@ def main():
           f"{'met' if first <= 1.0 else 'NOT met'}), then its first .dataset {dataset:.2f} s (median of {args.repeat})")
     d = Path(tempfile.mkdtemp())
     args_sim = ["simulate", "--crack-length", "60"]
-    cli = [sys.executable, "-m", "epicycle.cli", *args_sim]
+    cli = [sys.executable, "-m", "epicycle.cli.main", *args_sim]
     out = ["--out", str(d / "run.nc")]
     probe = [sys.executable, "-c", WITH_PROBE, *args_sim, *out]
     baseline = "with --out, numba's BLAS probe"

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from epicycle.sweep import load_spec, run_sweep
+from epicycle.diagnosis.sweep import load_spec, run_sweep
 
 
 def main():

@@ -6,10 +6,10 @@
 Runs the paper's case (60 mm, 50 % torque, 1 s) in the torsional and the lateral model, each in a
 fresh process with a cache directory of its own (``NUMBA_CACHE_DIR``): compiled fresh (the cache is
 written), loaded from that cache, loaded again, and loaded in a process that first compiles another
-function calling the steppers' right-hand-side entry (``_kernels.structured.rhs_structured``), so
+function calling the steppers' right-hand-side entry (``kernels.structured.rhs_structured``), so
 that a standalone copy of that entry exists before the stepper is loaded.  Then the same with a copy
 of the package whose kernels are compiled without reassociation (``reassoc`` removed from
-``_kernels.common._FAST``).  It prints the right-hand-side calls and the last sample of F_sp of
+``kernels.common._FAST``).  It prints the right-hand-side calls and the last sample of F_sp of
 planet 1 and the verdicts they support (two runs agree when both are equal exactly), and the
 2 s run's time in both builds (best of 3, loaded from the cache; not part of the section); the section between
 ``<!-- reproducibility:begin -->`` and ``<!-- reproducibility:end -->`` of docs/model.md is
@@ -46,9 +46,9 @@ warnings.simplefilter("ignore")
 cfg = epicycle.load_preset(sys.argv[1]).replace({"crack.length_mm": 60.0, "solver.duration_s": 1.0})
 if sys.argv[2] == "entry-first":
     import numba
-    from epicycle._kernels.common import JIT_OPTIONS
-    from epicycle._kernels.structured import rhs_structured
-    from epicycle.equations import System
+    from epicycle.kernels.common import JIT_OPTIONS
+    from epicycle.kernels.structured import rhs_structured
+    from epicycle.model.system import System
     model = System.from_config(cfg, warn=False)
     p = model.params
 
@@ -92,7 +92,7 @@ def _run(preset, mode, cache, pythonpath=None):
 def _without_reassociation(root: Path) -> Path:
     """A copy of the package whose kernels compile without ``reassoc``; returns its parent."""
     shutil.copytree(SOURCE, root / "epicycle", ignore=shutil.ignore_patterns("__pycache__"))
-    common = root / "epicycle" / "_kernels" / "common.py"
+    common = root / "epicycle" / "kernels" / "common.py"
     text, n = FAST_LINE.subn('_FAST = {"nsz", "arcp", "contract"}', common.read_text())
     if n != 1:
         raise SystemExit(f"{common}: the _FAST line was not found (the script needs updating)")
@@ -116,7 +116,7 @@ def run():
         # `epicycle compile` first (its own process), then the run: a cache load like any other
         cache = tmp / "cache-after-compile"
         env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-        subprocess.run([sys.executable, "-m", "epicycle.cli", "compile", "--workers", "1", "--no-progress"],
+        subprocess.run([sys.executable, "-m", "epicycle.cli.main", "compile", "--workers", "1", "--no-progress"],
                        check=True, capture_output=True, env=env, timeout=3600)
         for family, preset in PRESETS.items():
             out[("as shipped", AFTER_COMPILE, family)] = _run(preset, "plain", cache)

@@ -80,7 +80,7 @@ def _figures(out):
 
 
 def section(out) -> str:
-    from epicycle.crack import table4
+    from epicycle.model.crack import table4
     L4, S4 = table4()
     res = out["main"]
     p = res.plate

@@ -60,7 +60,7 @@ def section(res, ds_store) -> str:
                 lines.append(f"| {c:g} % | {m} | {d} | {float(s.auc):.3f} ({float(s.auc_lo):.3f}-{float(s.auc_hi):.3f}) | "
                              f"{float(s.auc_null_lo):.3f}-{float(s.auc_null_hi):.3f} | {float(f.far_test):.3f} | {hm} |")
     lines += [""]
-    from epicycle.detection_stats import NULL_MAX_MM
+    from epicycle.diagnosis.detection_stats import NULL_MAX_MM
     nulls = [float(v) for v in ds.length_mm.values if v <= NULL_MAX_MM]
     if nulls:
         L0 = nulls[0]
@@ -110,7 +110,7 @@ def section(res, ds_store) -> str:
     lines += ["", "The decision rule of `epicycle diagnose` on this study (detector `fc`, the healthy records of both "
               "crack models pooled, a 95 % tolerance threshold from the training half at a false-alarm rate of "
               "0.05; the held-out half measures it; POD: the share of held-out cracked records above it):", ""]
-    from epicycle.diagnose import DiagnosisCalibration
+    from epicycle.diagnosis.diagnose import DiagnosisCalibration
     from epicycle.errors import ConfigError
     for ci, c in enumerate(ds.condition.values):
         cal = DiagnosisCalibration.from_study(ds_store, condition=ci)
@@ -148,7 +148,7 @@ def main():
     ap.add_argument("--study-dir", type=Path)
     ap.add_argument("--workers", type=int)
     args = ap.parse_args()
-    from epicycle.detect import detect, load_study
+    from epicycle.diagnosis.detection_study import detect, load_study
     spec = load_study(SPEC)
     with tempfile.TemporaryDirectory() as tmp:
         out = args.study_dir or Path(tmp)

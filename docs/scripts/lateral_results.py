@@ -55,7 +55,7 @@ def _verdicts(ds, var):
 
 def run(workers=None):
     import epicycle
-    from epicycle.features import feature_curves
+    from epicycle.diagnosis.features import feature_curves
     out = {}
     for family, preset in (("torsional", "fan2016"), ("lateral", "fan2016_lateral")):
         base = epicycle.load_preset(preset)
@@ -63,7 +63,7 @@ def run(workers=None):
             cfg = base.replace({"crack.model": model})
             out[(family, model)] = feature_curves(cfg, LENGTHS, TORQUES, revolutions=10, workers=workers,
                                                   progress=False)
-    from epicycle.features import feature_options
+    from epicycle.diagnosis.features import feature_options
     cfg = epicycle.load_preset("fan2016_lateral").replace({"crack.length_mm": 60.0})
     opts = feature_options(cfg, 10)
     sims = {m: epicycle.simulate(cfg.replace({"crack.model": m}), opts) for m in ("imposed-shift", "compliant-post")}
@@ -73,7 +73,7 @@ def run(workers=None):
 def _figures(curves, sims):
     import matplotlib
     matplotlib.use("Agg")
-    from epicycle.spectrum import sensor_spectrum
+    from epicycle.signals.spectrum import sensor_spectrum
     FIGURES.mkdir(exist_ok=True)
     for m, sim in sims.items():
         fig = sim.sensor().plot(revolutions=2)
@@ -88,7 +88,7 @@ def _figures(curves, sims):
 
 
 def section(curves, sims) -> str:
-    from epicycle.spectrum import order_amplitudes
+    from epicycle.signals.spectrum import order_amplitudes
     lines = ["<!-- lateral:begin -->"]
     # Figs. 11-12: the 60 mm / 50 % accelerometer record
     lines += ["| 60 mm, 50 % torque, accelerometer at 0° | imposed shift | compliant post |", "|---|---|---|"]

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 import epicycle
-from epicycle.features import feature_curves, feature_options
+from epicycle.diagnosis.features import feature_curves, feature_options
 from epicycle.plotting import plot_sensor
-from epicycle.spectrum import Spectrum, amplitude_spectrum, characteristic_lines, order_amplitudes
+from epicycle.signals.spectrum import Spectrum, amplitude_spectrum, characteristic_lines, order_amplitudes
 
 OUT = Path(__file__).resolve().parents[1] / "figures"
 warnings.simplefilter("ignore", epicycle.EpicycleWarning)

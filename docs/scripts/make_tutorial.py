@@ -74,7 +74,7 @@ def is_slow(cmd: str) -> bool:
 
 
 def run(cmd: str, cwd: Path) -> str:
-    argv = [sys.executable, "-m", "epicycle.cli"] + shlex.split(cmd[2:])[1:]
+    argv = [sys.executable, "-m", "epicycle.cli.main"] + shlex.split(cmd[2:])[1:]
     env = dict(os.environ, COLUMNS="100", EPICYCLE_CACHE=str(cwd / "cache"))
     p = subprocess.run(argv, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                        timeout=1800)

@@ -48,11 +48,12 @@ def _span(v, fmt="{:.2f}") -> str:
 
 def compute(workers=None) -> dict[str, str]:
     import epicycle
-    from epicycle.equations import System, crack_mesh_displacement
-    from epicycle.features import crack_feature, feature_curves, feature_options
-    from epicycle.periodic import periodic_crack_feature
-    from epicycle.spectrum import order_amplitudes
-    from epicycle.train import characteristic_frequencies
+    from epicycle.model.system import System
+    from epicycle.model.torsional import crack_mesh_displacement
+    from epicycle.diagnosis.features import crack_feature, feature_curves, feature_options
+    from epicycle.diagnosis.features import periodic_crack_feature
+    from epicycle.signals.spectrum import order_amplitudes
+    from epicycle.model.train import characteristic_frequencies
 
     fan = epicycle.load_preset("fan2016")
     v: dict[str, str] = {}

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import epicycle
-from epicycle.stability import stability_map
+from epicycle.analysis.stability import stability_map
 
 DOCS = Path(__file__).resolve().parents[1]
 BLOCK = re.compile(r"<!-- stability:begin -->.*?<!-- stability:end -->", re.S)

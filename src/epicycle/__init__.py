@@ -16,7 +16,7 @@ module                   owns
 ``equations``            model -> flat arrays (G, H, M); readable right-hand side (the kernels' twin)
 ``lateral``              the lateral model's coordinates, meshes, supports, carrier-speed terms (numpy)
 ``lateral_system``       the lateral model assembled: crack, pin errors, the kernels' dense and planetary forms
-``_kernels``             every ``@njit`` function (a package): the generic and the specialised
+``kernels``             every ``@njit`` function (a package): the generic and the specialised
                          (planetary: torsional, lateral) right-hand sides, DOPRI5, RK4, RK4 monodromy
 ``stepping``             readable pure-Python twins of the compiled steppers
 ``solve``                :func:`simulate`: lead time, sampling, periodicity verdict, status
@@ -59,37 +59,37 @@ Quick start::
     sim.status.message, sim.dataset.F_sp
 """
 
-__version__ = "0.2.0"
+from epicycle._version import __version__
 
 _LAZY = {
-    "simulate": ("solve", "simulate"),
+    "simulate": ("analysis.solve", "simulate"),
     "Simulation": ("result", "Simulation"),
     "load_result": ("result", "load_result"),
     "Config": ("config", "Config"),
     "load_config": ("config", "load_config"),
     "load_preset": ("config", "load_preset"),
     "preset_names": ("config", "preset_names"),
-    "GearTrain": ("train", "GearTrain"),
-    "characteristic_frequencies": ("train", "characteristic_frequencies"),
-    "SolverOptions": ("options", "SolverOptions"),
-    "Dopri5": ("methods", "Dopri5"),
-    "RK4": ("methods", "RK4"),
-    "modes": ("modal", "modes"),
-    "System": ("equations", "System"),
-    "PeriodicOptions": ("options", "PeriodicOptions"),
-    "RK4Variational": ("methods", "RK4Variational"),
-    "run_cases": ("runner", "run_cases"),
-    "periodic_orbit": ("periodic", "periodic_orbit"),
-    "stability_map": ("stability", "stability_map"),
+    "GearTrain": ("model.train", "GearTrain"),
+    "characteristic_frequencies": ("model.train", "characteristic_frequencies"),
+    "SolverOptions": ("solvers.options", "SolverOptions"),
+    "Dopri5": ("solvers.methods", "Dopri5"),
+    "RK4": ("solvers.methods", "RK4"),
+    "modes": ("analysis.modal", "modes"),
+    "System": ("model.system", "System"),
+    "PeriodicOptions": ("solvers.options", "PeriodicOptions"),
+    "RK4Variational": ("solvers.methods", "RK4Variational"),
+    "run_cases": ("studies.runner", "run_cases"),
+    "periodic_orbit": ("analysis.periodic", "periodic_orbit"),
+    "stability_map": ("analysis.stability", "stability_map"),
     "REFERENCES": ("references", "REGISTRY"),
-    "simulate_periodic": ("periodic", "simulate_periodic"),
-    "periodic_crack_feature": ("periodic", "periodic_crack_feature"),
-    "feature_curves": ("features", "feature_curves"),
-    "sweep_speed": ("frequency_response", "sweep_speed"),
-    "diagnose": ("diagnose", "diagnose"),
-    "read_signal": ("io", "read_signal"),
-    "Sensor": ("sensor", "Sensor"),
-    "LateralParameters": ("lateral", "LateralParameters"),
+    "simulate_periodic": ("analysis.periodic", "simulate_periodic"),
+    "periodic_crack_feature": ("diagnosis.features", "periodic_crack_feature"),
+    "feature_curves": ("diagnosis.features", "feature_curves"),
+    "sweep_speed": ("analysis.frequency_response", "sweep_speed"),
+    "diagnose": ("diagnosis.diagnose", "diagnose"),
+    "read_signal": ("signals.files", "read_signal"),
+    "Sensor": ("signals.sensor", "Sensor"),
+    "LateralParameters": ("model.lateral", "LateralParameters"),
     "ConfigError": ("errors", "ConfigError"),
     "EpicycleWarning": ("errors", "EpicycleWarning"),
 }

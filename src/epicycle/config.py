@@ -20,14 +20,14 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from .crack import (PUBLISHED_COEFFICIENTS_DEG, CarrierCrack, ShiftLaw, fit_shift_law, read_shift_table,
-                    shift_table_load_case)
-from .errors import ConfigError, check_int, check_range
-from .mesh import MeshParameters, mean_mesh_stiffness, mesh_damping, parker_lin_phases
-from .sensor import Sensor
-from .operating import OperatingPoint
-from .options import METHODS, PeriodicOptions, SolverOptions
-from .train import GearTrain
+from epicycle.model.crack import (PUBLISHED_COEFFICIENTS_DEG, CarrierCrack, ShiftLaw, fit_shift_law,
+                                  read_shift_table, shift_table_load_case)
+from epicycle.errors import ConfigError, check_int, check_range
+from epicycle.model.mesh import MeshParameters, mean_mesh_stiffness, mesh_damping, parker_lin_phases
+from epicycle.signals.sensor import Sensor
+from epicycle.model.operating import OperatingPoint
+from epicycle.solvers.options import METHODS, PeriodicOptions, SolverOptions
+from epicycle.model.train import GearTrain
 
 __all__ = ["Config", "load_config", "load_preset", "preset_names", "preset_text"]
 
@@ -275,7 +275,7 @@ class Config:
         if formulation != "lagrange":
             raise ConfigError(f"model.formulation = {formulation!r}: the lateral model is derived from energies "
                               "(accepted with model.type = 'lateral': 'lagrange')")
-        from .lateral import LateralParameters
+        from epicycle.model.lateral import LateralParameters
         keys = {"ring_kg": "ring_mass", "ring_inertia_kgm2": "ring_inertia", "sun_bearing_N_per_m": "k_sun",
                 "ring_bearing_N_per_m": "k_ring", "carrier_bearing_N_per_m": "k_carrier",
                 "ring_torsional_N_m_per_rad": "k_ring_torsion", "planet_bearing_radial_N_per_m": "k_planet_radial",

@@ -79,3 +79,15 @@ def _range_text(lo, hi, lo_open, hi_open, unit):
     left = "(" if lo_open else "["
     right = ")" if hi_open else "]"
     return f" (accepted: {left}{_num(lo)}, {_num(hi)}{right}{u})"
+
+
+def caller_stacklevel() -> int:
+    """The ``stacklevel`` that attributes a warning to the first caller outside the epicycle package."""
+    import os
+    import sys
+    pkg = os.path.dirname(os.path.abspath(__file__))
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(pkg + os.sep):
+        frame = frame.f_back
+        level += 1
+    return level

@@ -12,7 +12,6 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from .spectrum import amplitude_spectrum
 
 __all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves", "plot_speed_sweep",
            "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_inversion", "plot_diagnosis", "plot_stability_map",
@@ -31,8 +30,9 @@ def _axes(ax, shape, figsize, **kw):
     return axes[0].figure, axes.reshape(shape)
 
 
-def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None, ax=None):
-    """Mesh forces of one planet over the last ``mesh_periods`` mesh periods, and their spectra.
+def plot_mesh_forces(sim, spectrum, planet=1, mesh_periods=10, f_max=None, ax=None):
+    """Mesh forces of one planet over the last ``mesh_periods`` mesh periods, and their spectra
+    (``spectrum(y, fs) -> (f, A)``: :func:`epicycle.signals.spectrum.amplitude_spectrum`).
 
     ``ax``: four axes (2 x 2: time and spectrum of the sun and ring meshes), or one axes for the two
     time traces only.  Returns the matplotlib Figure.  Dashed lines mark f_m harmonics.
@@ -62,7 +62,7 @@ def plot_mesh_forces(sim, planet=1, mesh_periods=10, f_max=None, ax=None):
         ax.plot(t[keep], y[keep] * 1e-3, lw=0.6)
         ax.set(xlabel="time [s]", ylabel="force [kN]",
                title=f"{label} mesh force, planet {planet} (last {mesh_periods} mesh periods)")
-        f, A = amplitude_spectrum(y, fs)
+        f, A = spectrum(y, fs)
         ax = axes[1, col]
         sel = f <= f_max
         ax.semilogy(f[sel], np.maximum(A[sel], 1e-12), lw=0.6)
@@ -110,7 +110,7 @@ def plot_sensor(signals, revolutions=2.0, ax=None):
 
 
 def plot_spectrum(spec, ax=None, f_max=None, label_lines=True, log=True):
-    """A :class:`~epicycle.spectrum.Spectrum` with its characteristic lines labelled."""
+    """A :class:`~epicycle.signals.spectrum.Spectrum` with its characteristic lines labelled."""
     fig, axs = _axes(ax, (1, 1), (11, 4))
     ax = axs[0, 0]
     sel = np.ones_like(spec.x, dtype=bool) if f_max is None else spec.x <= f_max
@@ -140,7 +140,7 @@ def plot_spectrum(spec, ax=None, f_max=None, label_lines=True, log=True):
 def plot_feature_curves(curves, others=()):
     """Figures in the manner of Fan et al. 2016 Figs. 13, 14 and 15; returns [fig13, fig14, fig15].
 
-    ``others``: further :class:`~epicycle.features.FeatureCurves` (another crack model) drawn on the
+    ``others``: further :class:`~epicycle.diagnosis.features.FeatureCurves` (another crack model) drawn on the
     same axes with hollow markers and dotted lines.
     """
     figs = _feature_figures(curves)
@@ -275,7 +275,7 @@ def plot_tsa(average, residual, ax=None, unit="N"):
 
 
 def plot_floquet(orbit, ax=None):
-    """Floquet multipliers of a :class:`~epicycle.periodic.PeriodicOrbit` and the unit circle."""
+    """Floquet multipliers of a :class:`~epicycle.analysis.periodic.PeriodicOrbit` and the unit circle."""
     fig, axs = _axes(ax, (1, 1), (5, 5))
     ax = axs[0, 0]
     phi = np.linspace(0, 2 * math.pi, 361)
@@ -293,7 +293,7 @@ def plot_floquet(orbit, ax=None):
 
 
 def plot_modes(result, ax=None, include_rigid=False):
-    """Mode shapes of a :class:`~epicycle.modal.ModalResult`: one bar group per DOF, one bar per mode."""
+    """Mode shapes of a :class:`~epicycle.analysis.modal.ModalResult`: one bar group per DOF, one bar per mode."""
     fig, axs = _axes(ax, (1, 1), (10, 4))
     ax = axs[0, 0]
     modes = [m for m in result.modes if include_rigid or m.kind != "rigid-body"]
@@ -309,7 +309,7 @@ def plot_modes(result, ax=None, include_rigid=False):
 
 
 def plot_inversion(diagnosis, ax=None):
-    """The noise-free calibration curve of a :class:`~epicycle.feature_inversion.Inversion`, the
+    """The noise-free calibration curve of a :class:`~epicycle.diagnosis.feature_inversion.Inversion`, the
     measured feature with its 2 sigma band, and the length read off the curve with its interval."""
     fig, axs = _axes(ax, (1, 1), (8, 4.5))
     ax = axs[0, 0]
@@ -330,7 +330,7 @@ def plot_inversion(diagnosis, ax=None):
 
 
 def plot_diagnosis(diagnosis, ax=None):
-    """A :class:`~epicycle.diagnose.Diagnosis`: per crack model the central 95 % band and median of
+    """A :class:`~epicycle.diagnosis.diagnose.Diagnosis`: per crack model the central 95 % band and median of
     the detector over the calibration's cracked populations against length (log axis), the healthy
     fleet's threshold, and the measured value."""
     fig, axs = _axes(ax, (1, 1), (8, 4.5))
@@ -418,7 +418,6 @@ def plot_pod(result, far=None, detectors=4):
     panel per (condition, crack model): the detector chosen on the training part and the next
     best by test AUC, the test part's hit fractions with Clopper-Pearson 95 % intervals, the
     MIL-HDBK-1823A hit/miss fit with its lower 95 % bound where there is one, and the 0.9 level."""
-    from .pod import PODFit
     ds = result.dataset
     f = float(ds.far.values[0]) if far is None else float(far)
     panels = [(c, m) for c in ds.condition.values for m in ds.crack_model.values]
@@ -438,7 +437,7 @@ def plot_pod(result, far=None, detectors=4):
             mark = " (chosen)" if det == chosen else ""
             bars = ax.errorbar(L, p, yerr=err, marker="o", capsize=3, ls="none", label=f"{det}{mark}: a90 {text}")
             if str(sub.hm_status.values) == "fitted":
-                fit = _fit_from(ds, sub, PODFit)
+                fit = result.hit_miss_fit(sub)
                 ax.plot(grid, fit.pod(grid), color=bars[0].get_color(), lw=1.2)
                 ax.plot(grid, fit.pod_lower(grid), color=bars[0].get_color(), lw=0.8, ls=":")
         ax.axhline(0.9, ls="--", color="0.4", lw=1)
@@ -449,13 +448,3 @@ def plot_pod(result, far=None, detectors=4):
         ax.set_title(f"{c:g} % torque, {m}", fontsize=10)
         ax.legend(fontsize=7, loc="upper left")
     return fig
-
-
-def _fit_from(ds, sub, PODFit):
-    """The hit/miss fit of ``sub`` rebuilt from its a50 and a90 (a logit curve) and, for the lower
-    bound, from the covariance the statistics kept."""
-    a50, a90 = float(sub.hm_a50), float(sub.hm_a90)
-    mu = math.log(a50)
-    sigma = (math.log(a90) - mu) / math.log(9.0)
-    cov = np.asarray(sub.hm_cov.values) if "hm_cov" in sub else np.zeros((2, 2))
-    return PODFit("hit/miss", "logit", "fitted", mu, sigma, tuple(map(tuple, cov)), (), (), 0)

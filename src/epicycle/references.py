@@ -83,7 +83,7 @@ def cite(*keys) -> tuple:
 
 
 def references_for(system) -> tuple:
-    """The references of the models an assembled :class:`~epicycle.equations.System` uses."""
+    """The references of the models an assembled :class:`~epicycle.model.system.System` uses."""
     keys = ["fan2016-train", "fan2016-lagrange" if system.formulation == "lagrange" else "fan2016-printed",
             "fan2016-mesh"]
     compliant = system.crack.model == "compliant-post"
@@ -103,7 +103,7 @@ def references_for(system) -> tuple:
 def references_of_config(config, *, sensor=False, periodic=False, indicators=False) -> tuple:
     """The references of a configuration's model (:func:`references_for`) and of the analyses used on
     it: the virtual sensor, the periodic route, the condition indicators."""
-    from .equations import System
+    from epicycle.model.system import System
     refs = list(references_for(System.from_config(config, warn=False)))
     if sensor:
         refs += cite("mcfadden-smith1985", "inalpolat-kahraman2009")

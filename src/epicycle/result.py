@@ -7,27 +7,37 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError, SignalError
-from .result_arrays import ResultArrays, arrays_from_dataset, arrays_to_dataset, normalised, write_netcdf_arrays
-from .strict_json import dumps
+from epicycle.errors import ConfigError, SignalError
+from epicycle.solvers.methods import SolverStatus
+from epicycle.result_arrays import (ResultArrays, arrays_from_dataset, arrays_to_dataset, normalised,
+                                    write_netcdf_arrays)
+from epicycle.strict_json import dumps
 
-__all__ = ["SolverStatus", "Periodicity", "Simulation", "load_result", "build_dataset"]
+__all__ = ["AttractorCheck", "Periodicity", "Simulation", "load_result", "build_dataset"]
 
 
 @dataclass(frozen=True)
-class SolverStatus:
-    """``ok``; ``code`` (success / diverged / non-finite state / too many steps / step size
-    underflow); a human ``message`` saying when, where and why; solver statistics ``info``."""
+class AttractorCheck:
+    """Outcome of the comparison: ``starts`` (a text per initial state, the main run's first),
+    ``verdicts`` (each run's periodicity verdict), ``groups`` (an attractor label per run: runs
+    with the same label end on the same steady state; -1 = not compared), ``distinct`` (number of
+    distinct attractors found, counting uncompared runs once each), ``message``."""
 
-    ok: bool
-    code: str
+    starts: tuple[str, ...]
+    verdicts: tuple[str, ...]
+    groups: tuple[int, ...]
+    distinct: int
     message: str
-    info: dict = field(default_factory=dict)
+
+    @property
+    def coexisting(self) -> bool:
+        """True when at least two initial states end on different attractors."""
+        return self.distinct > 1
 
 
 @dataclass(frozen=True)
@@ -39,7 +49,7 @@ class Periodicity:
     period: int
     mismatch: float
     message: str
-    attractors: "AttractorCheck | None" = None   # noqa: F821 (epicycle.attractors), with solver.attractor_starts
+    attractors: AttractorCheck | None = None    # with solver.attractor_starts (epicycle.analysis.attractors)
 
 
 def _version():
@@ -60,7 +70,7 @@ def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=(), att
     """
     from functools import partial
 
-    from .references import references_for
+    from epicycle.references import references_for
     builder = partial(result_arrays, system, t, Y, lead, dict(attrs or {}))   # kept until first asked for
     return Simulation(None, system.config, status, per, freqs, tuple(system.warnings) + tuple(extra_warnings),
                       references_for(system), arrays_builder=builder)
@@ -69,7 +79,7 @@ def build_dataset(system, t, Y, status, per, freqs, lead, extra_warnings=(), att
 def result_arrays(system, t, Y, lead, attrs=None) -> ResultArrays:
     """The variables of :class:`Simulation` (numpy arrays, :class:`~epicycle.result_arrays.ResultArrays`)
     of sampled states ``Y`` (T, 2n) at times ``t`` of ``system``, ``attrs`` added to its attributes."""
-    from .mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES
+    from epicycle.model.mesh import CONTACT_FLAG_MEANINGS, CONTACT_FLAG_VALUES
 
     n = system.n_dof
     N = system.train.n_planets
@@ -108,7 +118,7 @@ def result_arrays(system, t, Y, lead, attrs=None) -> ResultArrays:
 def _lateral_variables(system, t, q, qdot, F, data, coords):
     """The lateral model's own variables: ring rotation, translations, support forces and the ring
     centre's fixed-frame acceleration (from the equations of motion at each sample, exact)."""
-    from .lateral import ring_acceleration
+    from epicycle.model.lateral import ring_acceleration
     N = system.train.n_planets
     nr = 2 + N
     names = system.dof_names
@@ -136,7 +146,7 @@ class Simulation:
     ``contact_sp``, ``contact_rp`` (the branch of Eq. (12): 1 drive flank, 0 separated, -1 back flank).
     The run's description is held as objects: ``config`` (:class:`~epicycle.config.Config`),
     ``status`` (:class:`SolverStatus`), ``periodicity`` (:class:`Periodicity`), ``frequencies``
-    (:class:`~epicycle.train.Frequencies`), ``warnings`` and ``references`` (the models used, from
+    (:class:`~epicycle.model.train.Frequencies`), ``warnings`` and ``references`` (the models used, from
     :mod:`epicycle.references`).  Only :meth:`to_netcdf` and :func:`load_result` turn them into text.
     """
 
@@ -214,14 +224,15 @@ class Simulation:
         Delegates to :func:`epicycle.plotting.plot_mesh_forces`; with ``ax`` (a pair of axes, or one
         axes for the time panel only) it draws there.  Returns the figure.
         """
-        from .plotting import plot_mesh_forces
+        from epicycle.plotting import plot_mesh_forces
+        from epicycle.signals.spectrum import amplitude_spectrum
         planet = self.config.crack.post if planet is None else planet
-        return plot_mesh_forces(self, planet=planet, ax=ax, **kwargs)
+        return plot_mesh_forces(self, amplitude_spectrum, planet=planet, ax=ax, **kwargs)
 
     def sensor(self, sensor=None):
-        """The virtual ring sensor's channels (:func:`epicycle.sensor.sensor_signals`); default: the
+        """The virtual ring sensor's channels (:func:`epicycle.signals.sensor.sensor_signals`); default: the
         configuration's sensor."""
-        from .sensor import sensor_signals
+        from epicycle.signals.sensor import sensor_signals
         return sensor_signals(self, sensor or self.config.sensor)
 
     def to_netcdf(self, path, sensor=None) -> Path:
@@ -229,19 +240,19 @@ class Simulation:
 
         The description objects become attributes here (and only here): ``config_toml``,
         ``solver_*``, ``periodicity*``, ``frequencies_json``, ``warnings``, ``references``
-        (one line per model used) and ``epicycle_version``.  With a :class:`~epicycle.sensor.Sensor`
+        (one line per model used) and ``epicycle_version``.  With a :class:`~epicycle.signals.sensor.Sensor`
         its channels are added as ``sensor_sun``, ``sensor_ring``, ``sensor_total`` (accelerometer:
         ``sensor_motion``, ``sensor_path``, ``sensor_total`` in m/s^2; same time axis)
         with ``sensor_*`` attributes, so that ``epicycle diagnose`` can read the file.
         """
-        from .sensor import sensor_arrays
+        from epicycle.signals.sensor import sensor_arrays
         path = Path(path)
         # a Dataset already built may have been changed by the caller: the file holds what it holds
         arrays = self.arrays if self._dataset is None else arrays_from_dataset(self._dataset)
         data, attrs = dict(arrays.data), dict(arrays.attrs)
         refs = self.references
         if sensor is not None:
-            from .references import cite
+            from epicycle.references import cite
             refs = refs + tuple(r for r in cite("mcfadden-smith1985", "inalpolat-kahraman2009") if r not in refs)
         attrs.update(self._attrs(refs))
         if sensor is not None:
@@ -288,8 +299,8 @@ def load_result(path, follow_paths=False) -> Simulation:
     file's folder unless ``follow_paths`` (a file cannot make the reader open any file)."""
     import tomllib
 
-    from .references import Reference
-    from .train import Frequencies
+    from epicycle.references import Reference
+    from epicycle.model.train import Frequencies
 
     p = Path(path)
     if not p.is_file():
@@ -303,7 +314,7 @@ def load_result(path, follow_paths=False) -> Simulation:
     if "solver_message" not in a or "F_sp" not in ds:
         raise SignalError(f"result {str(path)!r}: not an epicycle simulation (no solver status or F_sp)")
     try:
-        from .config import recorded_config
+        from epicycle.config import recorded_config
         config = recorded_config(a["config_toml"], f"netCDF result {p.name}", folder=p.resolve().parent,
                                  follow_paths=follow_paths, hint="load_result(path, follow_paths=True) follows it")
         status = SolverStatus(bool(a["solver_ok"]), str(a["solver_status"]), str(a["solver_message"]),
@@ -311,7 +322,6 @@ def load_result(path, follow_paths=False) -> Simulation:
         mism = float(a["periodicity_mismatch"])
         att = json.loads(a.get("periodicity_attractors_json", "null"))
         if att is not None:
-            from .attractors import AttractorCheck
             att = AttractorCheck(tuple(att["starts"]), tuple(att["verdicts"]), tuple(att["groups"]),
                                  int(att["distinct"]), str(att["message"]))
         per = Periodicity(str(a["periodicity"]), int(a["periodicity_period"]), mism if mism >= 0 else math.nan,

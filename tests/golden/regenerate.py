@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 import epicycle
-from epicycle.equations import System
+from epicycle.model.system import System
 
 DATA = Path(__file__).parent / "data"
 

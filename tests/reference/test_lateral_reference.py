@@ -16,9 +16,9 @@ import pytest
 import scipy.linalg as sla
 
 import epicycle
-from epicycle.equations import System
-from epicycle.modal import modes
-from epicycle.options import Dopri5, SolverOptions
+from epicycle.model.system import System
+from epicycle.analysis.modal import modes
+from epicycle.solvers.options import Dopri5, SolverOptions
 
 SUPPORTS = ("sun_bearing_N_per_m", "ring_bearing_N_per_m", "carrier_bearing_N_per_m", "ring_torsional_N_m_per_rad",
             "planet_bearing_radial_N_per_m", "planet_bearing_tangential_N_per_m")
@@ -119,7 +119,7 @@ def test_reduction_periodic_orbit_mesh_forces(fan):
     """A healthy period-1 orbit (linear regime: no contact loss) of the lateral model with supports
     stiffened by s = 1e2, 1e3, 1e4 tends to the torsional orbit: mean and peak-to-peak mesh forces,
     error O(1/s)."""
-    from epicycle.periodic import find_periodic_orbit
+    from epicycle.analysis.periodic import find_periodic_orbit
     base = fan.replace({"operating.input_torque_percent": 100.0, "mesh.error_amplitude_sun_planet_um": 2.0,
                         "mesh.error_amplitude_ring_planet_um": 2.0})
     lat = epicycle.load_preset("fan2016_lateral")

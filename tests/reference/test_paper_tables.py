@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import epicycle
-from epicycle.crack import PUBLISHED_COEFFICIENTS_DEG, ShiftLaw, fit_shift_law, severity, table4
-from epicycle.mesh import mean_mesh_stiffness, mesh_damping
-from epicycle.modal import modes
-from epicycle.train import characteristic_frequencies
+from epicycle.model.crack import PUBLISHED_COEFFICIENTS_DEG, ShiftLaw, fit_shift_law, severity, table4
+from epicycle.model.mesh import mean_mesh_stiffness, mesh_damping
+from epicycle.analysis.modal import modes
+from epicycle.model.train import characteristic_frequencies
 
 
 def test_table7_stiffness_from_eq10(fan):

@@ -209,11 +209,11 @@ def test_a_guarded_script_keeps_its_workers(tmp_path):
     import subprocess
     import sys
     (tmp_path / "g.py").write_text(
-        "import epicycle\nfrom epicycle.runner import unguarded_script\n"
+        "import epicycle\nfrom epicycle.studies.runner import unguarded_script\n"
         "def main():\n    return unguarded_script()\n"
         "if __name__ == \"__main__\":\n    print('top', unguarded_script())\n    print('function', main())\n")
     p = subprocess.run([sys.executable, "g.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and p.stdout.split() == ["top", "None", "function", "None"], p.stdout + p.stderr
-    (tmp_path / "u.py").write_text("from epicycle.runner import unguarded_script\nprint(unguarded_script())\n")
+    (tmp_path / "u.py").write_text("from epicycle.studies.runner import unguarded_script\nprint(unguarded_script())\n")
     p = subprocess.run([sys.executable, "u.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert p.stdout.strip().endswith("u.py"), p.stdout + p.stderr

@@ -15,14 +15,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import epicycle
-from epicycle.cli import main
+from epicycle.cli.main import main
 from epicycle.config import SCHEMA
-from epicycle.diagnose import DiagnosisCalibration, diagnose
-from epicycle.feature_inversion import Calibration, invert
-from epicycle.equations import System
+from epicycle.diagnosis.diagnose import DiagnosisCalibration, diagnose
+from epicycle.diagnosis.feature_inversion import Calibration, invert
+from epicycle.model.system import System
 from epicycle.errors import ConfigError, SignalError
-from epicycle.indicators import indicator_table
-from epicycle.io import read_signal
+from epicycle.signals.indicators import indicator_table
+from epicycle.signals.files import read_signal
 
 FAN = epicycle.load_preset("fan2016")
 FIELDS = sorted(f"{sec}.{key}" for sec, keys in SCHEMA.items() for key in keys if sec != "meta")

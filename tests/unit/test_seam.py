@@ -21,13 +21,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import epicycle
-from epicycle import _kernels as K
-from epicycle._kernels import elements
-from epicycle.equations import System
-from epicycle.methods import RK4, Dopri5, RawSolution
-from epicycle.options import SolverOptions
+from epicycle import kernels as K
+from epicycle.kernels import elements
+from epicycle.model.system import System
+from epicycle.solvers.methods import RK4, Dopri5, RawSolution
+from epicycle.solvers.options import SolverOptions
 from epicycle.references import REGISTRY, Reference
-from epicycle.result import Periodicity, SolverStatus
+from epicycle.result import Periodicity
+from epicycle.solvers.methods import SolverStatus
 
 PKG = Path(epicycle.__file__).parent
 
@@ -44,15 +45,15 @@ def _calls(pattern):
 
 
 def test_one_model_builder_one_solver_caller_one_executor():
-    assert _calls(r"(?<![\w.])_assemble\(") == ["equations.py"]
+    assert _calls(r"(?<![\w.])_assemble\(") == ["model/system.py"]
     assert _calls(r"\bbuild_system\b") == []
-    assert _calls(r"\.(dopri5_solve|rk4_solve|rk4_monodromy)\(") == ["methods.py"]
-    assert _calls(r"ProcessPoolExecutor|LocalCluster\(") == ["runner.py"]
+    assert _calls(r"\.(dopri5_solve|rk4_solve|rk4_monodromy)\(") == ["solvers/methods.py"]
+    assert _calls(r"ProcessPoolExecutor|LocalCluster\(") == ["studies/runner.py"]
     # no module silences the model's warnings around building it, or changes global state on import
     # catch_warnings only where the state is restored on exit: the CLI's one-line warning printer, the
     # signal readers (a reader's own complaints become the one error line), the report's record of the
     # warnings met, a worker's warm-up; never around building a model
-    allowed = ["cli.py", "io.py", "reproduce.py", "runner.py"]
+    allowed = ["analysis/solve.py", "cli/main.py", "cli/reproduce.py", "signals/files.py"]
     assert _calls(r"catch_warnings") == allowed
     assert _calls(r"simplefilter") == allowed
     for name in allowed:
@@ -75,7 +76,7 @@ def test_methods_own_their_kernel_call(fan):
     Y4, *_ = K.rk4_solve(y0, 0.0, 2e-3, t_out, 1e-6, 20_000_000, 1.0, *s.params)
     np.testing.assert_array_equal(rk.y, Y4)
     # the raw codes of methods mirror the kernels'
-    from epicycle import methods
+    from epicycle.solvers import methods
     assert (methods.SUCCESS, methods.MAX_STEPS, methods.STEP_UNDERFLOW, methods.NON_FINITE, methods.DIVERGED) == \
         (K.SUCCESS, K.MAX_STEPS, K.STEP_UNDERFLOW, K.NON_FINITE, K.DIVERGED)
 
@@ -97,7 +98,7 @@ def test_warnings_raised_once_where_the_model_is_asked_for(fan):
 
 @pytest.mark.model_warnings("the half backlash")
 def test_contact_encoding_is_one_across_kernel_mesh_and_result(fan):
-    from epicycle.mesh import CONTACT_BACK, CONTACT_DRIVE, CONTACT_SEPARATED, contact_state
+    from epicycle.model.mesh import CONTACT_BACK, CONTACT_DRIVE, CONTACT_SEPARATED, contact_state
     assert (CONTACT_DRIVE, CONTACT_SEPARATED, CONTACT_BACK) == (1, 0, -1)
     for x in (2.0, 0.5, -0.5, -2.0):
         assert elements._contact.py_func(x, 1.0) == contact_state(x, 1.0)
@@ -144,7 +145,7 @@ def test_netcdf_lists_references_and_sensor_adds_its_own(fan, tmp_path):
 
 def test_results_are_objects_not_reparsed_text(fan):
     sim = epicycle.simulate(fan.replace({"solver.duration_s": 0.005}))
-    assert isinstance(sim.status, SolverStatus) and isinstance(sim.frequencies, epicycle.train.Frequencies)
+    assert isinstance(sim.status, SolverStatus) and isinstance(sim.frequencies, epicycle.model.train.Frequencies)
     assert not any(k.startswith(("solver_", "periodicity", "frequencies")) for k in sim.dataset.attrs)
     assert sim.frequencies.f_m == pytest.approx(fan.train.teeth_ring * sim.frequencies.f_c)
 
@@ -174,7 +175,7 @@ def test_speed_sweep_identical_in_process_and_on_two_dask_workers(fan):
 
 
 def test_sweep_identical_in_process_and_on_two_dask_workers(tmp_path):
-    from epicycle.sweep import load_spec, run_sweep
+    from epicycle.diagnosis.sweep import load_spec, run_sweep
     spec_path = tmp_path / "s.toml"
     spec_path.write_text('[base]\npreset = "fan2016"\n[axes]\n"crack.length_mm" = [0, 60]\n'
                          '"operating.input_torque_percent" = [50]\n[run]\nrevolutions = 2\n')
@@ -187,7 +188,7 @@ def test_sweep_identical_in_process_and_on_two_dask_workers(tmp_path):
 
 
 def test_runner_records_a_failing_case_and_keeps_order():
-    from epicycle.runner import run_cases
+    from epicycle.studies.runner import run_cases
 
     class Case:
         def __init__(self, k):
@@ -217,11 +218,11 @@ class _TenfoldCase:
 def test_runner_batches_cases_on_dask_and_keeps_order_and_failures():
     """Cases travel in batches (each case still its own outcome, failure and time), in order,
     and the timings of start-up, cases and shut-down are reported."""
-    from epicycle.runner import batch_size, run_cases
+    from epicycle.studies.runner import batch_size, run_cases
     assert batch_size(64, 2) == 2 and batch_size(10, 2) == 1 and batch_size(10 ** 5, 2) == 8
     assert batch_size(10 ** 5, 2, largest=3) == 3
     timings, seen = {}, []
-    out = run_cases([_TenfoldCase(k) for k in range(40)], workers=2, threads=True, progress=False, warm=False,
+    out = run_cases([_TenfoldCase(k) for k in range(40)], workers=2, threads=True, progress=False,
                     batch=3, timings=timings, on_result=lambda o: seen.append(o.index))
     assert [o.value for o in out] == [None if k == 5 else 10 * k for k in range(40)]
     assert out[5].error == "ValueError: bad case" and all(o.seconds >= 0 for o in out)
@@ -235,9 +236,9 @@ def test_runner_batches_cases_on_dask_and_keeps_order_and_failures():
 def test_runner_prepares_once_before_the_first_case(workers):
     """``prepare`` runs once, in this process, before any result is handed back (on a cluster while
     its workers start); its failure is the run's, with no case run after it."""
-    from epicycle.runner import run_cases
+    from epicycle.studies.runner import run_cases
     events = []
-    out = run_cases([_TenfoldCase(k) for k in range(4)], workers=workers, threads=True, progress=False, warm=False,
+    out = run_cases([_TenfoldCase(k) for k in range(4)], workers=workers, threads=True, progress=False,
                     prepare=lambda: events.append("prepared"), on_result=lambda o: events.append(o.index))
     assert events[0] == "prepared" and events.count("prepared") == 1 and sorted(events[1:]) == [0, 1, 2, 3]
     assert [o.value for o in out] == [0, 10, 20, 30]
@@ -246,7 +247,7 @@ def test_runner_prepares_once_before_the_first_case(workers):
         raise epicycle.ConfigError("store: cannot be created")
     seen = []
     with pytest.raises(epicycle.ConfigError, match="cannot be created"):
-        run_cases([_TenfoldCase(k) for k in range(4)], workers=workers, threads=True, progress=False, warm=False,
+        run_cases([_TenfoldCase(k) for k in range(4)], workers=workers, threads=True, progress=False,
                   prepare=broken, on_result=seen.append)
     assert seen == []
 
@@ -321,8 +322,8 @@ def test_a_scheduler_that_never_speaks_or_sends_garbage_is_refused_in_bounded_ti
 
     import dask
 
-    from epicycle.runner import CONNECT_TIMEOUT_S
-    from epicycle.sweep import load_spec, run_sweep
+    from epicycle.studies.runner import CONNECT_TIMEOUT_S
+    from epicycle.diagnosis.sweep import load_spec, run_sweep
     addr, close = _silent_server(reply)
     before = dict(dask.config.config)
     spec_path = tmp_path / "s.toml"
@@ -340,6 +341,6 @@ def test_a_scheduler_that_never_speaks_or_sends_garbage_is_refused_in_bounded_ti
 
 
 def test_a_tls_scheduler_without_tls_settings_is_refused_in_one_line():
-    from epicycle.runner import run_cases
+    from epicycle.studies.runner import run_cases
     with pytest.raises(epicycle.ConfigError, match="tls:// needs Dask's TLS settings"):
         run_cases([object(), object()], scheduler="tls://127.0.0.1:1", progress=False)

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from epicycle.cli import main
+from epicycle.cli.main import main
 
 pytestmark = pytest.mark.slow
 

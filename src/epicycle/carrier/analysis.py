@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import CarrierPlate
+from epicycle.carrier.geometry import CarrierPlate
 
 __all__ = ["PlateSolution", "CarrierFECase", "CarrierFEResult", "analyse_plate", "analyse_carrier",
            "default_cache_dir", "FE_MODEL_VERSION"]
@@ -106,7 +106,7 @@ def _npz_checksum(arrays: dict) -> str:
 
 def plate_mesh(plate: CarrierPlate, crack=None):
     """The plate's mesh (a :class:`~epicycle.carrier.meshing.CrackedMesh`) with ``crack`` cut open."""
-    from .meshing import CrackLine, SizeField, circle_loop, mesh_domain
+    from epicycle.carrier.meshing import CrackLine, SizeField, circle_loop, mesh_domain
 
     fine = []                      # refined like a tip: the free tips, and where the crack meets a post
     if crack is not None:
@@ -144,8 +144,8 @@ def plate_mesh(plate: CarrierPlate, crack=None):
 
 def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
     """Solve the plate with a crack of ``length`` [m] at ``plate.crack_post`` (0: uncracked)."""
-    from .elasticity import RigidInsert, solve_plane_stress
-    from .fracture import tip_stress_intensities
+    from epicycle.carrier.elasticity import RigidInsert, solve_plane_stress
+    from epicycle.carrier.fracture import tip_stress_intensities
 
     crack = plate.crack_path(length)
     mesh = plate_mesh(plate, crack)
@@ -184,7 +184,7 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
 
 def _analyse_solid(plate, length, mesh, crack):
     """The plate as an extruded 3-D solid: posts loaded at their load height (force and moment)."""
-    from .solid import RigidInsert3D, solve_solid
+    from epicycle.carrier.solid import RigidInsert3D, solve_solid
     clamped = plate.hub_constraint == "clamped"
     inserts = [RigidInsert3D(HUB, (0.0, 0.0, 0.0), spring=(0.0,) * 5 + (0.0 if clamped else plate.hub_torsional_stiffness,),
                              fixed=(True,) * 5 + (clamped,))]
@@ -249,7 +249,7 @@ def _cache_file(cache_dir, plate, length):
 
 @dataclass(frozen=True)
 class CarrierFECase:
-    """One crack length of a carrier-plate analysis (a case for :func:`epicycle.runner.run_cases`)."""
+    """One crack length of a carrier-plate analysis (a case for :func:`epicycle.studies.runner.run_cases`)."""
 
     plate: CarrierPlate
     length: float
@@ -265,7 +265,7 @@ def calibrated_hub_stiffness(plate: CarrierPlate, target_deg: float) -> float:
     The posts' shift is the hub's rotation N F r_c / k_hub plus the plate's own deformation with the
     hub clamped (superposition), so one clamped solve gives k_hub exactly.
     """
-    from ..errors import ConfigError
+    from epicycle.errors import ConfigError
     own = float(np.mean(analyse_plate(plate.replace(hub_constraint="clamped"), 0.0).shift_deg))
     if own >= target_deg:
         raise ConfigError(f"target shift {target_deg:g} deg: the clamped plate alone shifts {own:.4g} deg "
@@ -303,7 +303,7 @@ class CarrierFEResult:
     @property
     def model_post_stiffness(self) -> np.ndarray:
         """(L,) the cracked post's stiffness [N/m] in the compliant-post model (from the fitted law)."""
-        from ..crack import post_stiffness
+        from epicycle.model.crack import post_stiffness
         k = self.plate.crack_post - 1
         return post_stiffness(self.lengths_mm, self.law, self.plate.post_circle_radius, self.plate.post_load,
                               float(self.shift_deg[self._i0, k]))
@@ -349,7 +349,7 @@ class CarrierFEResult:
     def write(self, out_dir, figures=True) -> dict:
         """Write shift_table.csv, shift_law.json, post_stiffness.csv, sif.csv and (with
         ``figures``) mesh, deformed shape, stress and shift-curve figures; returns {name: path}."""
-        from ..strict_json import dumps
+        from epicycle.strict_json import dumps
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         files = {"shift_table": out / "shift_table.csv", "shift_law": out / "shift_law.json",
@@ -376,7 +376,7 @@ class CarrierFEResult:
             name = f"field_{sol.length * 1e3:07.3f}mm"
             files[name] = sol.to_netcdf(out / "fields" / f"{name}.nc", self.plate)
         if figures:
-            from . import plotting
+            from epicycle.carrier import plotting
             for name, fig in plotting.carrier_figures(self).items():
                 path = out / f"{name}.png"
                 fig.savefig(path, dpi=110)
@@ -407,9 +407,9 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
     """
     import time
 
-    from ..crack import fit_shift_law
-    from ..errors import ConfigError
-    from ..runner import run_cases
+    from epicycle.model.crack import fit_shift_law
+    from epicycle.errors import ConfigError
+    from epicycle.studies.runner import run_cases
     t0 = time.perf_counter()
     plate = plate.validate()
     lengths = np.asarray(lengths_mm, dtype=float)
@@ -432,7 +432,7 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
     n_cached = sum(s is not None for s in sols)
     todo = [i for i, s in enumerate(sols) if s is None]
     outcomes = run_cases([CarrierFECase(plate, lengths[i] * 1e-3) for i in todo], workers=workers,
-                         scheduler=scheduler, progress=progress and bool(todo), desc="carrier-fe", warm=False)
+                         scheduler=scheduler, progress=progress and bool(todo), desc="carrier-fe")
     for i, out in zip(todo, outcomes):
         if not out.ok:
             raise RuntimeError(f"carrier-fe: crack length {lengths[i]:g} mm failed: {out.error}")

@@ -15,9 +15,9 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
     """The command's body; ``load``, ``grid``, ``print_result``, ``check_out``: the CLI's helpers."""
     from dataclasses import replace
 
-    from ..errors import ConfigError, check_int
-    from .analysis import analyse_carrier
-    from .geometry import carrier_from_config
+    from epicycle.errors import ConfigError, check_int
+    from epicycle.carrier.analysis import analyse_carrier
+    from epicycle.carrier.geometry import carrier_from_config
     if args.config_file and args.config:
         raise ConfigError("carrier-fe: give the configuration as CONFIG or --config, not both")
     if args.config_file:
@@ -34,14 +34,14 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
         changes["analysis"] = args.analysis
         section = cfg.data.get("carrier", {})
         if args.analysis == "solid" and plate.analysis != "solid":    # the solid's own default sizes
-            from .geometry import SOLID_MESH_SIZE, SOLID_TIP_SIZE
+            from epicycle.carrier.geometry import SOLID_MESH_SIZE, SOLID_TIP_SIZE
             if "mesh_size_mm" not in section:
                 changes["mesh_size"] = SOLID_MESH_SIZE
             if "tip_size_mm" not in section:
                 changes["tip_size"] = SOLID_TIP_SIZE
     for attr, name in (("mesh_size", "mesh_size"), ("tip_size", "tip_size")):
         if getattr(args, attr) is not None:
-            from ..errors import check_range
+            from epicycle.errors import check_range
             changes[name] = check_range(f"carrier.{name}_mm", getattr(args, attr), 0, 1e4, lo_open=True, unit="mm") * 1e-3
     plate = replace(plate, **changes).validate() if changes else plate
     lengths = grid(args.lengths, "--lengths")

@@ -116,7 +116,7 @@ def tip_stress_intensities(solution, mesh, crack_points, tip_size):
     The radius is 6 tip elements, cut to 0.9 x the distance to the nearest other boundary node and
     0.9 x the shortest crack segment (the domain must hold straight faces only).
     """
-    from .meshing import CRACK_MARKER
+    from epicycle.carrier.meshing import CRACK_MARKER
     if not mesh.tips:
         return np.zeros((0, 2)), np.zeros(0)
     other = np.unique(mesh.boundary_edges[mesh.boundary_markers < CRACK_MARKER])

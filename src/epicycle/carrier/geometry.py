@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from ..errors import ConfigError
+from epicycle.errors import ConfigError
 
 __all__ = ["CarrierPlate", "CrackPath", "carrier_from_config", "POST_MODELS", "CRACK_SIDES", "HUB_CONSTRAINTS",
            "ANALYSES", "FAN2016_HUB_STIFFNESS", "SOLID_MESH_SIZE", "SOLID_TIP_SIZE"]
@@ -33,7 +33,7 @@ HUB_CONSTRAINTS = ("torsional-spring", "clamped")
 CRACK_PATHS = ("tangent", "polyline")
 
 #: Hub torsional stiffness [N m/rad] that gives the fan2016 carrier Table 4's uncracked 0.17 deg
-#: (computed by ``CarrierPlate.calibrated_hub_stiffness``; tests/unit/test_carrier_fe.py re-derives it).
+#: (computed by ``CarrierPlate.calibrated_hub_stiffness``; tests/unit/carrier/test_carrier_fe.py re-derives it).
 FAN2016_HUB_STIFFNESS = 1.082e6
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.tri import Triangulation
 
-from ..plotting import _axes
+from epicycle.plotting import _axes
 
 __all__ = ["plot_carrier_mesh", "plot_carrier_deformed", "plot_carrier_stress", "plot_shift_curves",
            "carrier_figures"]
@@ -60,7 +60,7 @@ def plot_carrier_stress(sol, ax=None):
 
 def plot_shift_curves(result, ax=None, table=None):
     """Shift [deg] of each post against crack length, beside Table 4 (``table``: (lengths, shifts))."""
-    from ..crack import table4
+    from epicycle.model.crack import table4
     lengths4, shifts4 = table4() if table is None else table
     fig, axes = _axes(ax, (1, 2), (11, 4.2))
     l = result.lengths_mm

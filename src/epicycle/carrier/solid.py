@@ -119,7 +119,7 @@ def solve_solid(mesh2d, thickness, layers, E, nu, inserts, solver="amg", rtol=1e
     from skfem import Basis, ElementTetP2, ElementVector, MeshTet, asm
     from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-    from .elasticity import reduced_system
+    from epicycle.carrier.elasticity import reduced_system
 
     p, t, base_node = extrude(mesh2d, thickness, layers)
     m = MeshTet(p.T.copy(), t.T.copy())
