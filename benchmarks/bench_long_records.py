@@ -32,8 +32,8 @@ import numpy as np
 
 import epicycle
 from epicycle.diagnosis.diagnose import DiagnosisCalibration, diagnose
-from epicycle.signals.indicators import indicator_table
 from epicycle.signals.files import Signal
+from epicycle.signals.indicators import indicator_table
 
 
 def signal(n, cfg, fs=20000.0, seed=0):

@@ -27,11 +27,11 @@ import numpy as np
 
 import epicycle
 import epicycle.analysis.periodic as periodic
-from epicycle.diagnosis.features import crack_feature, feature_options
 from epicycle.analysis.frequency_response import sweep_speed
+from epicycle.diagnosis.features import crack_feature, feature_options
+from epicycle.diagnosis.features import periodic_crack_feature
 from epicycle.solvers.methods import RK4Variational
 from epicycle.solvers.options import Dopri5, PeriodicOptions
-from epicycle.diagnosis.features import periodic_crack_feature
 
 warnings.simplefilter("ignore", epicycle.EpicycleWarning)
 ACCURACY = 1e-5

@@ -15,10 +15,10 @@ from dataclasses import replace
 import numpy as np
 
 import epicycle
-from epicycle.solvers.methods import Dopri5
+from epicycle.analysis.modal import system_modes
 from epicycle.model.system import System
 from epicycle.model.torsional import equation_matrices
-from epicycle.analysis.modal import system_modes
+from epicycle.solvers.methods import Dopri5
 
 warnings.simplefilter("ignore")
 cfg = epicycle.load_preset("fan2016")

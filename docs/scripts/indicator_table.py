@@ -6,8 +6,8 @@ fan2016, 50 % torque, 2 s, sensor at 0 deg with 20 dB of noise (seed 1), carrier
 import warnings
 
 import epicycle
-from epicycle.signals.indicators import indicator_table
 from epicycle.signals.files import Signal
+from epicycle.signals.indicators import indicator_table
 
 warnings.simplefilter("ignore")
 fan = epicycle.load_preset("fan2016")

@@ -45,10 +45,28 @@ def mask(text: str) -> str:
 ROUNDING_LEVEL = 1e-6
 
 
+#: an irregular (not periodic) response amplifies the build's rounding: its numbers agree within
+#: this relative difference or one unit of their last printed digit
+IRREGULAR_RTOL = 0.01
+
+
+def _last_digit(token: str) -> float:
+    mant, _, exp = token.replace(",", "").lower().partition("e")
+    decimals = len(mant.partition(".")[2])
+    return 10.0 ** (int(exp or 0) - decimals)
+
+
 def agree(doc: str, got: str) -> bool:
     """True when a fresh output matches the docs' one: timings masked, every word exactly, every
     number as printed, except rounding-level residuals (magnitude below :data:`ROUNDING_LEVEL`),
-    which must agree within a factor of 3 (they are measured, not predicted, to one digit)."""
+    which must agree within a factor of 3 (they are measured, not predicted, to one digit).
+
+    The numbers of a run whose periodicity verdict is "not periodic" (an irregular, rattling
+    response) depend on the build's rounding, amplified over the run: the same command gave
+    76,676, 76,616 and 76,773 accepted steps with the same kernels on two machines and two ways of
+    compiling them (docs/model.md,
+    floating-point reproducibility).  Their words must still agree exactly, their numbers within
+    :data:`IRREGULAR_RTOL` or one unit of the last printed digit."""
     import math
     if str(Path(__file__).parent) not in sys.path:
         sys.path.insert(0, str(Path(__file__).parent))
@@ -60,6 +78,9 @@ def agree(doc: str, got: str) -> bool:
         if x == y:
             continue
         u, v = abs(_value(x)), abs(_value(y))
+        if "not periodic" in a and "not periodic" in b and \
+                abs(_value(x) - _value(y)) <= max(IRREGULAR_RTOL * max(u, v), _last_digit(x) * 1.0001):
+            continue
         if not (0 < u < ROUNDING_LEVEL and 0 < v < ROUNDING_LEVEL and abs(math.log10(u / v)) <= math.log10(3)):
             return False
     return True

@@ -11,8 +11,8 @@ import sys
 from pathlib import Path
 
 from epicycle import load_preset, simulate
-from epicycle.model.system import System
 from epicycle.diagnosis.features import crack_feature, feature_options
+from epicycle.model.system import System
 
 if __name__ == "__main__":
     base = load_preset("fan2016").replace({"crack.length_mm": 60.0, "operating.input_torque_percent": 50.0})

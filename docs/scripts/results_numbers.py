@@ -48,12 +48,12 @@ def _span(v, fmt="{:.2f}") -> str:
 
 def compute(workers=None) -> dict[str, str]:
     import epicycle
-    from epicycle.model.system import System
-    from epicycle.model.torsional import crack_mesh_displacement
     from epicycle.diagnosis.features import crack_feature, feature_curves, feature_options
     from epicycle.diagnosis.features import periodic_crack_feature
-    from epicycle.signals.spectrum import order_amplitudes
+    from epicycle.model.system import System
+    from epicycle.model.torsional import crack_mesh_displacement
     from epicycle.model.train import characteristic_frequencies
+    from epicycle.signals.spectrum import order_amplitudes
 
     fan = epicycle.load_preset("fan2016")
     v: dict[str, str] = {}

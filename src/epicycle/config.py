@@ -24,10 +24,10 @@ from epicycle.model.crack import (PUBLISHED_COEFFICIENTS_DEG, CarrierCrack, Shif
                                   read_shift_table, shift_table_load_case)
 from epicycle.errors import ConfigError, check_int, check_range
 from epicycle.model.mesh import MeshParameters, mean_mesh_stiffness, mesh_damping, parker_lin_phases
-from epicycle.signals.sensor import Sensor
 from epicycle.model.operating import OperatingPoint
-from epicycle.solvers.options import METHODS, PeriodicOptions, SolverOptions
 from epicycle.model.train import GearTrain
+from epicycle.signals.sensor import Sensor
+from epicycle.solvers.options import METHODS, PeriodicOptions, SolverOptions
 
 __all__ = ["Config", "load_config", "load_preset", "preset_names", "preset_text"]
 

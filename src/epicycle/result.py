@@ -299,8 +299,8 @@ def load_result(path, follow_paths=False) -> Simulation:
     file's folder unless ``follow_paths`` (a file cannot make the reader open any file)."""
     import tomllib
 
-    from epicycle.references import Reference
     from epicycle.model.train import Frequencies
+    from epicycle.references import Reference
 
     p = Path(path)
     if not p.is_file():

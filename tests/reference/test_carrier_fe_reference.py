@@ -15,10 +15,10 @@ import math
 import numpy as np
 import pytest
 
+from epicycle.carrier.analysis import analyse_plate
 from epicycle.carrier.elasticity import EdgeTraction, solve_plane_stress
 from epicycle.carrier.fracture import tada_center_crack, tip_stress_intensities
 from epicycle.carrier.geometry import CarrierPlate
-from epicycle.carrier.analysis import analyse_plate
 from epicycle.carrier.meshing import CrackLine, SizeField, mesh_domain, polygon_loop
 
 DEFAULTS = CarrierPlate()

@@ -16,8 +16,8 @@ import pytest
 import scipy.linalg as sla
 
 import epicycle
-from epicycle.model.system import System
 from epicycle.analysis.modal import modes
+from epicycle.model.system import System
 from epicycle.solvers.options import Dopri5, SolverOptions
 
 SUPPORTS = ("sun_bearing_N_per_m", "ring_bearing_N_per_m", "carrier_bearing_N_per_m", "ring_torsional_N_m_per_rad",

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import epicycle
+from epicycle.analysis.modal import modes
 from epicycle.model.crack import PUBLISHED_COEFFICIENTS_DEG, ShiftLaw, fit_shift_law, severity, table4
 from epicycle.model.mesh import mean_mesh_stiffness, mesh_damping
-from epicycle.analysis.modal import modes
 from epicycle.model.train import characteristic_frequencies
 
 

@@ -19,10 +19,10 @@ from epicycle.cli.main import main
 from epicycle.config import SCHEMA
 from epicycle.diagnosis.diagnose import DiagnosisCalibration, diagnose
 from epicycle.diagnosis.feature_inversion import Calibration, invert
-from epicycle.model.system import System
 from epicycle.errors import ConfigError, SignalError
-from epicycle.signals.indicators import indicator_table
+from epicycle.model.system import System
 from epicycle.signals.files import read_signal
+from epicycle.signals.indicators import indicator_table
 
 FAN = epicycle.load_preset("fan2016")
 FIELDS = sorted(f"{sec}.{key}" for sec, keys in SCHEMA.items() for key in keys if sec != "meta")

@@ -142,3 +142,17 @@ def test_few_modules_at_the_top():
 def test_no_module_over_600_lines(path):
     n = len(path.read_text().splitlines())
     assert n <= 600, f"{path.relative_to(SRC)}: {n} lines"
+
+
+def test_the_package_docstring_table_matches_the_tree():
+    """The table of ``epicycle.__doc__`` names every module and subpackage directly in
+    ``src/epicycle/``, in the order of :data:`LAYERS`, and nothing else."""
+    import re
+
+    import epicycle
+    named = re.findall(r"^``(\w+)``", epicycle.__doc__, re.M)
+    tree = sorted([p.stem for p in SRC.glob("*.py") if p.stem != "__init__"]
+                  + [p.name for p in SRC.iterdir() if (p / "__init__.py").is_file()])
+    assert sorted(named) == tree
+    ranks = [layer_of(name) for name in named]
+    assert ranks == sorted(ranks), "the table is not in layer order"

@@ -24,11 +24,11 @@ import epicycle
 from epicycle import kernels as K
 from epicycle.kernels import elements
 from epicycle.model.system import System
-from epicycle.solvers.methods import RK4, Dopri5, RawSolution
-from epicycle.solvers.options import SolverOptions
 from epicycle.references import REGISTRY, Reference
 from epicycle.result import Periodicity
+from epicycle.solvers.methods import RK4, Dopri5, RawSolution
 from epicycle.solvers.methods import SolverStatus
+from epicycle.solvers.options import SolverOptions
 
 PKG = Path(epicycle.__file__).parent
 
@@ -322,8 +322,8 @@ def test_a_scheduler_that_never_speaks_or_sends_garbage_is_refused_in_bounded_ti
 
     import dask
 
-    from epicycle.studies.runner import CONNECT_TIMEOUT_S
     from epicycle.diagnosis.sweep import load_spec, run_sweep
+    from epicycle.studies.runner import CONNECT_TIMEOUT_S
     addr, close = _silent_server(reply)
     before = dict(dask.config.config)
     spec_path = tmp_path / "s.toml"

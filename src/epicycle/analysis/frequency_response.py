@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from epicycle.errors import ConfigError
 from epicycle.analysis.periodic import find_periodic_orbit
+from epicycle.errors import ConfigError
 
 __all__ = ["SpeedSweep", "SpeedSweepCase", "sweep_speed", "resonance_speeds", "dimensionless_mesh_forces", "FIG10_SPEEDS"]
 
@@ -158,8 +158,8 @@ def sweep_speed(config, speeds_rpm, directions=("up", "down"), steps_factor=40, 
     """Sweep the sun speed up and/or down with continuation; each direction is one case of the case
     runner (:func:`epicycle.studies.runner.run_cases`: a local Dask cluster by default, in this process with
     ``workers=1``, or ``scheduler``)."""
-    from epicycle.studies.runner import run_cases
     from epicycle.analysis.solve import warm_kernels
+    from epicycle.studies.runner import run_cases
 
     speeds = np.asarray(speeds_rpm, dtype=float)
     if speeds.size < 2 or np.any(speeds <= 0) or np.any(np.diff(speeds) <= 0):

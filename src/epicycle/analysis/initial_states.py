@@ -13,8 +13,8 @@ __all__ = ["initial_state", "rigid_body_modes", "random_state", "state_of"]
 
 def initial_state(system: AssembledSystem, options: SolverOptions):
     """(state y0, text) of ``options.initial_state`` for ``system`` (see :class:`SolverOptions`)."""
-    from epicycle.model.equations import static_equilibrium
     from epicycle.errors import ConfigError
+    from epicycle.model.equations import static_equilibrium
     n = system.n_dof
     kind = options.initial_state
     if kind == "zero":

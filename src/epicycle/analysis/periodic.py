@@ -259,10 +259,10 @@ def simulate_periodic(model, n=1, duration=None, fs=None, lead_time=None, option
     """
     import time as _time
 
-    from epicycle.solvers.methods import solver_status
-    from epicycle.result import Periodicity, build_dataset
     from epicycle.analysis.solve import simulate
     from epicycle.model.train import characteristic_frequencies
+    from epicycle.result import Periodicity, build_dataset
+    from epicycle.solvers.methods import solver_status
 
     system = as_system(model)
     options = options or _options_of(system)

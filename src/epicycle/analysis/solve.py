@@ -15,10 +15,10 @@ import numpy as np
 from epicycle.analysis.initial_states import initial_state
 from epicycle.analysis.periodicity import periodicity
 from epicycle.model.system import System, as_system
+from epicycle.model.train import characteristic_frequencies
+from epicycle.result import Periodicity, Simulation, build_dataset
 from epicycle.solvers.methods import solver_status
 from epicycle.solvers.options import SolverOptions
-from epicycle.result import Periodicity, Simulation, build_dataset
-from epicycle.model.train import characteristic_frequencies
 
 __all__ = ["check_memory", "physical_memory", "simulate", "sample_times", "warm_kernels"]
 

@@ -47,8 +47,8 @@ def ltp_system(config):
 def ltp_max_multiplier(system, steps_per_period=None):
     """Largest |Floquet multiplier| of ``system`` about y = 0 over one mesh period (the rigid-body
     pair removed).  Meaningful for a system without backlash (every mesh always in contact)."""
-    from epicycle.solvers.methods import RK4Variational
     from epicycle.analysis.periodic import floquet_multipliers, rigid_mode, steps_for
+    from epicycle.solvers.methods import RK4Variational
     steps = steps_per_period or steps_for(system, 1)
     _, Phi = RK4Variational(steps).integrate(system, np.zeros(2 * system.n_dof), 1)
     return float(np.max(np.abs(floquet_multipliers(Phi, rigid_mode(system.G)))))
@@ -68,9 +68,9 @@ class StabilityCase:
     cache: bool = True
 
     def run(self) -> list:
+        from epicycle.analysis.periodic import find_periodic_orbit
         from epicycle.config import Config
         from epicycle.model.system import System
-        from epicycle.analysis.periodic import find_periodic_orbit
         base = Config(self.config_data, self.config_source).replace({"operating.sun_speed_rpm": self.speed_rpm})
         out = []
         for v in self.values:
@@ -152,8 +152,8 @@ def stability_map(config, speeds_rpm, parameter="mesh.stiffness_amplitude_ratio"
     points."""
     import xarray as xr
 
-    from epicycle.studies.runner import run_cases
     from epicycle.analysis.solve import warm_kernels
+    from epicycle.studies.runner import run_cases
     speeds = np.asarray(speeds_rpm, dtype=float)
     vals = np.asarray(values, dtype=float)
     if kind not in KINDS:

@@ -407,8 +407,8 @@ def analyse_carrier(plate: CarrierPlate, lengths_mm, *, workers=None, scheduler=
     """
     import time
 
-    from epicycle.model.crack import fit_shift_law
     from epicycle.errors import ConfigError
+    from epicycle.model.crack import fit_shift_law
     from epicycle.studies.runner import run_cases
     t0 = time.perf_counter()
     plate = plate.validate()

@@ -15,9 +15,9 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
     """The command's body; ``load``, ``grid``, ``print_result``, ``check_out``: the CLI's helpers."""
     from dataclasses import replace
 
-    from epicycle.errors import ConfigError, check_int
     from epicycle.carrier.analysis import analyse_carrier
     from epicycle.carrier.geometry import carrier_from_config
+    from epicycle.errors import ConfigError, check_int
     if args.config_file and args.config:
         raise ConfigError("carrier-fe: give the configuration as CONFIG or --config, not both")
     if args.config_file:

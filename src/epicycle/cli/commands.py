@@ -131,8 +131,8 @@ def _cmd_simulate(args, cfg=None):
     from epicycle.analysis.solve import simulate
     kind = getattr(args, "initial_state", None)
     if kind is not None and kind not in ("zero", "static", "random"):
-        from epicycle.result import load_result
         from epicycle.analysis.initial_states import state_of
+        from epicycle.result import load_result
         try:
             y0, t0, note = state_of(load_result(kind))
         except ConfigError as exc:
@@ -308,8 +308,8 @@ def _cmd_diagnose(args):
 def _cmd_sweep_speed(args):
     import numpy as np
 
-    from epicycle.errors import check_int, check_range
     from epicycle.analysis.frequency_response import FIG10_SPEEDS, sweep_speed
+    from epicycle.errors import check_int, check_range
     if args.fig10:
         from epicycle.config import load_preset
         cfg = load_preset("alshyyab2007").replace({"crack.length_mm": 0.0})
@@ -376,9 +376,9 @@ def _cmd_sweep(args):
 
 
 def _cmd_indicators(args):
-    from epicycle.signals.indicators import indicator_table
-    from epicycle.signals.files import read_signal
     from epicycle.model.train import characteristic_frequencies
+    from epicycle.signals.files import read_signal
+    from epicycle.signals.indicators import indicator_table
     cfg = _load(args)
     _check_out(args.plot, "figure", "--plot")
     sig = read_signal(args.signal, fs=args.fs, channel=args.channel, tach_channel=args.tach, scale=args.scale)
@@ -389,8 +389,8 @@ def _cmd_indicators(args):
     table = indicator_table(sig, tr.teeth_sun, tr.teeth_planet, tr.teeth_ring, tr.n_planets, carrier_rpm=rpm_c,
                             records=args.records, baseline=base, sensor_angle=cfg.sensor.angle, phasing=cfg.phasing)
     if args.plot:
-        from epicycle.signals.indicators import residual_signal, tsa
         from epicycle.plotting import plot_tsa
+        from epicycle.signals.indicators import residual_signal, tsa
         A = tsa(sig.x, sig.fs, pulse_times=sig.tach_times, rpm=None if sig.tach_times is not None else rpm_c, t0=sig.t0)
         unit = "N" if Path(args.signal).suffix.lower() in (".nc", ".nc4", ".netcdf") else "unit of the file"
         plot_tsa(A.signal, residual_signal(A.signal, [tr.teeth_ring]), unit=unit).savefig(args.plot, dpi=110)
@@ -482,8 +482,8 @@ def _cmd_compile(args):
 
 
 def _cmd_frequencies(args):
-    from epicycle.references import cite
     from epicycle.model.train import characteristic_frequencies
+    from epicycle.references import cite
     cfg = _load(args)
     fr = characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
     from epicycle.model.mesh import phasing_class

@@ -51,9 +51,9 @@ class CompileCase:
 
     def run(self) -> dict:
         from epicycle import kernels
-        from epicycle.solvers import methods
         from epicycle.config import load_preset
         from epicycle.model.system import System
+        from epicycle.solvers import methods
         method_name, kernel_name = _ENTRIES[self.stepper]
         kernel = getattr(kernels, kernel_name)
         hits, misses = _counts(kernel)

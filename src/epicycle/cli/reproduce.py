@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from epicycle.config import load_preset
-from epicycle.model.crack import ShiftLaw, fit_shift_law, table4
 from epicycle.errors import EpicycleWarning
+from epicycle.model.crack import ShiftLaw, fit_shift_law, table4
 from epicycle.model.train import characteristic_frequencies
 
 __all__ = ["Claim", "Reproduction", "reproduce"]
@@ -68,11 +68,11 @@ def diagnosis_round_trip(fan, quick=False, workers=None, truth_mm=60.0, torque_p
     """Simulate noisy signals of a known crack on each post, diagnose them with the N f_c and 1 f_c
     features, and say whether each feature recovers the length (inside the interval, the interval at
     most ``max_width_mm`` wide) and the post, every time.  ``quick``: one post, coarse calibration."""
-    from epicycle.diagnosis.feature_inversion import Calibration, invert
-    from epicycle.model.system import System
-    from epicycle.diagnosis.features import feature_curves, feature_options
-    from epicycle.signals.files import Signal
     from epicycle.analysis.solve import simulate
+    from epicycle.diagnosis.feature_inversion import Calibration, invert
+    from epicycle.diagnosis.features import feature_curves, feature_options
+    from epicycle.model.system import System
+    from epicycle.signals.files import Signal
 
     revolutions = 4 if quick else 10
     posts = (3,) if quick else tuple(range(1, fan.train.n_planets + 1))
@@ -136,11 +136,11 @@ def _reproduce(quick, workers, progress, model="torsional") -> Reproduction:
     from tqdm import tqdm
 
     from epicycle import plotting
-    from epicycle.diagnosis.features import TABLE4_LENGTHS, feature_curves, feature_options
     from epicycle.analysis.frequency_response import FIG10_SPEEDS, sweep_speed
     from epicycle.analysis.modal import modes
-    from epicycle.model.system import System
     from epicycle.analysis.solve import simulate
+    from epicycle.diagnosis.features import TABLE4_LENGTHS, feature_curves, feature_options
+    from epicycle.model.system import System
     from epicycle.signals.spectrum import Spectrum, amplitude_spectrum, characteristic_lines, order_amplitudes
 
     rep = Reproduction(model=model)

@@ -55,11 +55,11 @@ class DetectionCase:
 
     def signal(self):
         """(the measured record as a :class:`epicycle.signals.files.Signal`, the simulation)."""
-        from epicycle.model.system import System
+        from epicycle.analysis.solve import simulate
         from epicycle.diagnosis.features import feature_options
+        from epicycle.model.system import System
         from epicycle.signals.files import Signal
         from epicycle.signals.sensor import Sensor, sensor_unit, speed_fluctuation
-        from epicycle.analysis.solve import simulate
         cfg = self.config()
         sim = simulate(System.from_config(cfg, warn=False), feature_options(cfg, self.revolutions + 1, self.fs))
         if not sim.status.ok or sim.arrays.sizes["time"] < 2:

@@ -132,8 +132,8 @@ def run_study(spec: StudySpec, store, workers=None, scheduler=None, resume=False
     """Run every case of ``spec`` not yet in ``store`` (created atomically; a resume verifies every
     stored case's checksum and recomputes the damaged ones) on the case runner; returns the store's
     Dataset (:func:`open_study`)."""
-    from epicycle.studies.runner import run_cases
     from epicycle.analysis.solve import warm_kernels
+    from epicycle.studies.runner import run_cases
     from epicycle.studies.store import (CaseWriter, StoreLock, clear_damaged_chunks, create_store, open_group,
                                         spec_digest, verify)
     store = str(store)

@@ -39,12 +39,12 @@ from pathlib import Path
 
 import numpy as np
 
-from epicycle.diagnosis.detection_case import EXTRAS
 from epicycle.cache import cache_dir
+from epicycle.diagnosis.detection_case import EXTRAS
 from epicycle.errors import ConfigError, SignalError
+from epicycle.model.train import characteristic_frequencies
 from epicycle.signals.files import Signal
 from epicycle.strict_json import dumps
-from epicycle.model.train import characteristic_frequencies
 
 __all__ = ["Diagnosis", "diagnose", "DiagnosisCalibration", "diagnosis_calibration", "blind_config", "locate_post",
            "MIN_MESH_LINE_DB", "LEVEL_FACTOR", "CALIBRATION_NUISANCE"]
@@ -224,8 +224,8 @@ def diagnosis_calibration(config, revolutions=10, fs=20000.0, healthy=100, crack
     import tomli_w
 
     from epicycle._version import __version__
-    from epicycle.diagnosis.detection_study import load_study, run_study
     from epicycle.diagnosis.detection_spec import default_lengths
+    from epicycle.diagnosis.detection_study import load_study, run_study
     pct = config.operating.torque_percent
     if pct is None:
         raise ConfigError("diagnose: the calibration needs operating.rated_torque_Nm (its populations are drawn at "

@@ -35,13 +35,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from epicycle.model.crack import severity
 from epicycle.cache import cache_dir
 from epicycle.errors import SignalError
+from epicycle.model.crack import severity
+from epicycle.model.train import characteristic_frequencies
 from epicycle.signals.files import Signal
 from epicycle.signals.spectrum import neighbour_amplitudes, order_amplitudes
 from epicycle.strict_json import dumps
-from epicycle.model.train import characteristic_frequencies
 
 __all__ = ["FEATURES", "Calibration", "calibration", "Inversion", "invert"]
 

@@ -20,11 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from epicycle.model.crack import table4
 from epicycle.errors import ConfigError, check_int
-from epicycle.solvers.options import SolverOptions
+from epicycle.model.crack import table4
 from epicycle.signals.sensor import Sensor
 from epicycle.signals.spectrum import order_amplitudes
+from epicycle.solvers.options import SolverOptions
 from epicycle.strict_json import dumps
 
 __all__ = ["CrackFeature", "crack_feature", "FeatureCase", "CASE_OUTPUTS", "FeatureCurves", "feature_curves",
@@ -139,8 +139,8 @@ class FeatureCase:
     def run(self) -> dict:
         """Simulate, read the sensor and compute the feature: a dict with :data:`CASE_OUTPUTS`,
         ``status`` ("success" or the solver's message), ``periodicity`` and ``warnings``."""
-        from epicycle.model.system import System
         from epicycle.analysis.solve import simulate
+        from epicycle.model.system import System
         cfg = self.config()
         system = System.from_config(cfg, warn=False)          # warnings travel in the result
         sim = simulate(system, feature_options(cfg, self.revolutions, self.fs))
@@ -157,8 +157,8 @@ class FeatureCase:
                    mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
                    mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
         if self.indicators:
-            from epicycle.signals.indicators import indicator_table
             from epicycle.signals.files import Signal
+            from epicycle.signals.indicators import indicator_table
             tr = cfg.train
             s = Signal(sig.values("total"), float(sig.attrs["fs_hz"]), float(sig.values("time")[0]),
                        np.asarray(sig.attrs["tach_times_s"]))
@@ -237,8 +237,8 @@ def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 
     sensor : Sensor or None
         The sensor (default: the configuration's); the amplitudes are in its unit (N or m/s^2).
     """
-    from epicycle.studies.runner import run_cases
     from epicycle.analysis.solve import warm_kernels
+    from epicycle.studies.runner import run_cases
 
     sensor = config.sensor if sensor is None else sensor
     lengths = np.asarray(lengths, dtype=float)

@@ -316,8 +316,8 @@ def _check_resumable(spec, store):
 
 
 def _run_locked(spec, store, workers, scheduler, resume, retry_failed, progress, threads):
-    from epicycle.studies.runner import run_cases
     from epicycle.analysis.solve import warm_kernels
+    from epicycle.studies.runner import run_cases
 
     exists = Path(store).exists()
     if exists and not resume:

@@ -15,8 +15,8 @@ from functools import cached_property
 import numpy as np
 
 from epicycle import kernels
-from epicycle.model.assembled import AssembledSystem, ElementResponse, MeshArrays
 from epicycle.errors import ConfigError
+from epicycle.model.assembled import AssembledSystem, ElementResponse, MeshArrays
 from epicycle.model.lateral import LateralParameters, lateral_dof_names, lateral_elements
 
 __all__ = ["LateralSystem", "assemble_lateral", "lateral_planetary_form"]

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from epicycle.errors import ConfigError, EpicycleWarning, caller_stacklevel
 from epicycle.model.assembled import AssembledSystem, MeshArrays
 from epicycle.model.crack import CarrierCrack
-from epicycle.errors import ConfigError, EpicycleWarning, caller_stacklevel
 from epicycle.model.mesh import MeshParameters
 from epicycle.model.operating import OperatingPoint
 from epicycle.model.torsional import crack_mesh_displacement, equation_matrices, pin_offsets

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 import epicycle
+from epicycle.analysis.initial_states import state_of
 from epicycle.cli.main import main
+from epicycle.errors import ConfigError
 from epicycle.model.equations import static_equilibrium
 from epicycle.model.system import System
-from epicycle.errors import ConfigError
-from epicycle.analysis.initial_states import state_of
 
 
 def _cfg(fan, **kw):

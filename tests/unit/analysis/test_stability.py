@@ -15,11 +15,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import epicycle
-from epicycle.model.equations import jacobian_python
-from epicycle.model.system import System
-from epicycle.model.mesh import mesh_stiffness
 from epicycle.analysis.modal import modes
 from epicycle.analysis.periodic import floquet_multipliers, rigid_mode
+from epicycle.model.equations import jacobian_python
+from epicycle.model.mesh import mesh_stiffness
+from epicycle.model.system import System
 
 
 #: a 20 % stiffness variation: the fundamental of Eq. (9), 2 k_a / pi, is 20 % of k_m

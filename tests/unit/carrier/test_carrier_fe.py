@@ -23,8 +23,8 @@ from epicycle.carrier.fracture import williams_field
 from epicycle.carrier.geometry import FAN2016_HUB_STIFFNESS, CarrierPlate, carrier_from_config
 from epicycle.carrier.meshing import CrackLine, SizeField, mesh_domain, polygon_loop
 from epicycle.cli.main import main
-from epicycle.model.crack import read_shift_table, shift_table_load_case
 from epicycle.errors import ConfigError
+from epicycle.model.crack import read_shift_table, shift_table_load_case
 
 COARSE = dict(mesh_size=0.012, tip_size=0.001)
 

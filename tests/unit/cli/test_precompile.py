@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from epicycle.errors import ConfigError
 from epicycle.cli.precompile import STEPPERS, CompileCase
+from epicycle.errors import ConfigError
 
 # specialisations per stepper: two models x (specialised, generic); the element responses take
 # the same array types for both models

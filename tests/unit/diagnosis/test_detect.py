@@ -16,8 +16,8 @@ import xarray as xr
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from epicycle.diagnosis.detection_study import DETECTORS, EXTRAS, detect, load_study, open_study, run_study
 from epicycle.diagnosis.detection_stats import auc, auc_null_band, detection_statistics, robust_scores, threshold
+from epicycle.diagnosis.detection_study import DETECTORS, EXTRAS, detect, load_study, open_study, run_study
 from epicycle.errors import ConfigError
 
 SMALL = """
@@ -336,8 +336,8 @@ def test_two_seeds_of_a_non_periodic_case_give_different_records(tmp_path):
         "solver.initial_state_seed"] + 1}))
     b, _ = other.signal()
     assert a.x.size == b.x.size and not np.array_equal(a.x, b.x)
-    from epicycle.model.system import System
     from epicycle.analysis.initial_states import random_state, rigid_body_modes
+    from epicycle.model.system import System
     system = System.from_config(case.config(), warn=False)
     y0 = random_state(system, 3, 1e-4)
     R = rigid_body_modes(system)
@@ -352,8 +352,8 @@ def test_studies_default_to_the_tooth_counts_phasing_and_the_reproduction_says_w
     own = load_study(_spec(tmp_path, SMALL.replace("revolutions = 2\n", 'revolutions = 2\nphasing = "in-phase"\n', 1),
                            "own.toml"))
     assert own.phasing == "in-phase"
-    from epicycle.config import load_preset
     from epicycle.cli.reproduce import phasing_note
+    from epicycle.config import load_preset
     assert "do not allow" in phasing_note(load_preset("fan2016"))
     assert "do not allow" not in phasing_note(load_preset("fan2016").replace({"mesh.phasing": "parker-lin"}))
 

@@ -9,9 +9,9 @@ import pytest
 from epicycle.config import load_preset
 from epicycle.diagnosis.detection_study import load_study
 from epicycle.diagnosis.diagnose import blind_config, diagnose, diagnosis_calibration
+from epicycle.diagnosis.pod import clopper_pearson
 from epicycle.errors import SignalError
 from epicycle.signals.files import Signal
-from epicycle.diagnosis.pod import clopper_pearson
 
 FAR = 0.05
 LENGTHS = [1.0, 3.0, 10.0, 30.0, 80.0, 145.0]

@@ -212,8 +212,8 @@ signals = true
 def test_bad_sweep_spec_values_are_refused_in_one_line(tmp_path, capsys, text, field):
     """Issue 31, item 7: every value of a sweep spec validated, a one-line error naming it, exit 2."""
     from epicycle.cli.main import main
-    from epicycle.errors import ConfigError
     from epicycle.diagnosis.sweep import load_spec
+    from epicycle.errors import ConfigError
     p = tmp_path / "s.toml"
     p.write_text(text)
     with pytest.raises(ConfigError) as exc:
@@ -237,8 +237,8 @@ _TOML_VALUES = st.one_of(st.integers(-10 ** 20, 10 ** 20), st.floats(allow_nan=T
        st.sampled_from(["preset", "config", "seed", "samples", "revolutions", "fs_hz", "indicators",
                         "crack.length_mm", "operating.input_torque_percent", "nonsense"]), _TOML_VALUES)
 def test_any_sweep_spec_value_is_accepted_or_refused_in_one_line(tmp_path_factory, section, key, value):
-    from epicycle.errors import ConfigError
     from epicycle.diagnosis.sweep import load_spec
+    from epicycle.errors import ConfigError
     from conftest import toml_literal
     text = f'[{section}]\n"{key}" = {toml_literal(value)}\n'
     if section != "axes":
@@ -257,8 +257,8 @@ def test_any_sweep_spec_value_is_accepted_or_refused_in_one_line(tmp_path_factor
 @given(st.binary(max_size=300))
 def test_any_bytes_as_a_sweep_spec_are_accepted_or_refused_in_one_line(tmp_path_factory, data):
     """File contents under attack: arbitrary bytes (any encoding) as the spec file."""
-    from epicycle.errors import ConfigError
     from epicycle.diagnosis.sweep import load_spec
+    from epicycle.errors import ConfigError
     p = tmp_path_factory.mktemp("bytes") / "s.toml"
     p.write_bytes(data)
     try:

@@ -15,8 +15,8 @@ from epicycle import kernels as K
 from epicycle.kernels import lateral as L
 from epicycle.kernels.planetary import CO, CO_KIND
 from epicycle.kernels.structured import rhs_structured
-from epicycle.model.system import System
 from epicycle.model.lateral_system import lateral_planetary_form
+from epicycle.model.system import System
 from epicycle.solvers.methods import RK4, Dopri5, RK4Variational
 from epicycle.solvers.options import SolverOptions
 

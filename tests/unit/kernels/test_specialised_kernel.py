@@ -10,10 +10,10 @@ from hypothesis import strategies as st
 
 import epicycle
 from epicycle import kernels as K
+from epicycle.errors import ConfigError
 from epicycle.model.equations import rhs_python
 from epicycle.model.system import System
 from epicycle.model.torsional import planetary_form
-from epicycle.errors import ConfigError
 from epicycle.solvers.methods import RK4, Dopri5
 from epicycle.solvers.options import SolverOptions
 

@@ -11,12 +11,12 @@ from hypothesis import strategies as st
 
 import epicycle
 from epicycle import kernels as K
-from epicycle.cli.main import main
-from epicycle.model.equations import rhs_python
-from epicycle.model.system import System
-from epicycle.errors import ConfigError
-from epicycle.model.lateral import lateral_dof_names, ring_acceleration
 from epicycle.analysis.modal import modes
+from epicycle.cli.main import main
+from epicycle.errors import ConfigError
+from epicycle.model.equations import rhs_python
+from epicycle.model.lateral import lateral_dof_names, ring_acceleration
+from epicycle.model.system import System
 
 TRAINS = {3: (36, 48), 4: (38, 46), 5: (38, 47), 6: (60, 30)}    # N: (z_s, z_p), equally spaced
 
@@ -321,9 +321,9 @@ def test_periodic_route_accelerometer_feature(lateral):
     """The accelerometer's order amplitudes from a periodic orbit's Fourier series (the motion term at
     orders k z_r +/- 1 only, the path term through the window) equal the sampled estimator on the
     orbit synthesised at 200 kHz, at N f_c, f_c and the orders z_r - 1, z_r + 1."""
-    from epicycle.model.system import System
-    from epicycle.diagnosis.features import feature_options
     from epicycle.analysis.periodic import find_periodic_orbit, orbit_order_amplitudes, simulate_periodic
+    from epicycle.diagnosis.features import feature_options
+    from epicycle.model.system import System
     from epicycle.signals.spectrum import order_amplitudes
     cfg = lateral.replace({"operating.input_torque_percent": 100.0, "crack.length_mm": 100.0,
                            "crack.model": "compliant-post", "mesh.error_amplitude_sun_planet_um": 2.0,

@@ -141,8 +141,8 @@ def test_indicators_cli_on_epicycle_csv_and_mat_files(cracked_signal, tmp_path, 
     # indicators equal those of the exact samples with the file's pulse times; the planet separation, which maps carrier-angle errors
     # x z_r/z_p onto planet-angle bins, only has to find the same planet.  The three files agree with
     # each other exactly.
-    from epicycle.signals.indicators import indicator_table
     from epicycle.signals.files import Signal
+    from epicycle.signals.indicators import indicator_table
     tr = epicycle.load_preset("fan2016").train
     pulses = read_signal(csv).tach_times
     assert pulses.size == sig.tach_times.size and np.max(np.abs(pulses - sig.tach_times)) <= 1 / sig.fs

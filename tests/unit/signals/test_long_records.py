@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import epicycle
-from epicycle.errors import SignalError
 from epicycle.diagnosis.diagnose import locate_post
+from epicycle.errors import SignalError
+from epicycle.signals.files import Signal, tach_pulses
 from epicycle.signals.indicators import indicator_table, tsa
 from epicycle.signals.indicators.tsa import revolution_average
-from epicycle.signals.files import Signal, tach_pulses
 from epicycle.signals.spectrum import _whole_revolutions, neighbour_amplitudes, order_amplitudes
 
 FS, FC = 20000.0, 5.8416

@@ -9,11 +9,11 @@ import epicycle
 from epicycle.cli.main import main
 from epicycle.diagnosis.feature_inversion import calibration, invert
 from epicycle.diagnosis.features import crack_feature, feature_curves, feature_options
-from epicycle.signals.files import Signal, read_signal, write_signal_csv
 from epicycle.model.mesh import parker_lin_phases, phasing_class
-from epicycle.solvers.options import Dopri5, SolverOptions
+from epicycle.signals.files import Signal, read_signal, write_signal_csv
 from epicycle.signals.sensor import Sensor, hann_weight, sensor_signals
 from epicycle.signals.spectrum import amplitude_spectrum, order_amplitudes
+from epicycle.solvers.options import Dopri5, SolverOptions
 
 NO_SEPARATION = {"operating.input_torque_percent": 100.0, "mesh.error_amplitude_sun_planet_um": 1.0,
                  "mesh.error_amplitude_ring_planet_um": 1.0}

@@ -6,9 +6,9 @@ import scipy.integrate._ivp.rk as scipy_rk
 
 from epicycle import kernels as K
 from epicycle.kernels import steppers
-from epicycle.solvers import stepping
 from epicycle.model.equations import mesh_response, rhs_python
 from epicycle.model.system import System
+from epicycle.solvers import stepping
 
 
 def _system(cfg):

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from epicycle.errors import ConfigError
 from epicycle.diagnosis.sweep import OUTPUTS, load_spec, open_sweep, run_sweep, sweep_status
+from epicycle.errors import ConfigError
 from epicycle.studies.store import StoreLock, case_checksum
 
 SPEC = """

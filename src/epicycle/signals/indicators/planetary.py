@@ -17,10 +17,10 @@ import math
 import numpy as np
 
 from epicycle.errors import SignalError
-from epicycle.signals.sensor import hann_weight
-from epicycle.signals.spectrum import order_amplitudes
 from epicycle.signals.indicators import metrics
 from epicycle.signals.indicators.tsa import difference_signal, regular_signal, residual_signal, tsa
+from epicycle.signals.sensor import hann_weight
+from epicycle.signals.spectrum import order_amplitudes
 
 __all__ = ["carrier_angle", "planet_separation", "planetary_sideband_ratio", "indicator_table"]
 
