@@ -156,3 +156,12 @@ def test_the_package_docstring_table_matches_the_tree():
     assert sorted(named) == tree
     ranks = [layer_of(name) for name in named]
     assert ranks == sorted(ranks), "the table is not in layer order"
+
+
+def test_the_unit_tests_mirror_the_layers():
+    """tests/unit/<layer>/ for the layers' own tests; only package-wide tests stand in tests/unit/."""
+    unit = Path(__file__).resolve().parent
+    folders = {p.name for p in unit.iterdir() if p.is_dir() and p.name != "__pycache__"}
+    layers = {name for name, _ in LAYERS}
+    assert folders <= layers, sorted(folders - layers)
+    assert {"model", "solvers", "analysis", "signals", "diagnosis", "studies", "cli"} <= folders
