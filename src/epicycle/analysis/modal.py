@@ -92,11 +92,11 @@ def canonical_basis(V, freq, rel=1e-6):
     by the space alone (to round-off)."""
     V = np.array(V, dtype=float, copy=True)
     mult = _multiplicities(np.asarray(freq, dtype=float), rel)
+    f_max = max(float(np.max(np.abs(freq))), 1e-300)
     done = set()
     for i, k in enumerate(mult):
         if k < 2 or i in done:
             continue
-        f_max = max(float(np.max(np.abs(freq))), 1e-300)
         cols = [j for j in range(len(freq)) if abs(freq[j] - freq[i]) <= rel * max(abs(freq[i]), 1e-3 * f_max)]
         done.update(cols)
         S = V[:, cols]
