@@ -79,6 +79,7 @@ SCHEMA = {
         "angle_deg": (_NUM, -360, 360, "deg"), "width_deg": (_NUM, 0.1, 360, "deg"),
         "noise_snr_db": (_NUM, -40, 200, "dB"), "seed": (_INT, 0, 2 ** 32 - 1), "fs_hz": (_NUM, 1, 1e8, "Hz"),
         "kind": (_STR,), "path_mass_kg": (_NUM, 1e-6, 1e6, "kg"), "terms": ("list of strings",),
+        "path": (_STR,), "path_file": (_STR,), "path_mode": (_STR,), "modes": ("list of tables",),
     },
     "operating": {
         "sun_speed_rpm": (_NUM, 1e-3, 1e6, "r/min"), "input_torque_Nm": (_NUM, 0, 1e8, "N m"),
@@ -178,6 +179,10 @@ def _check_value(path, spec, value):
                               "coefficients relative to the mean)")
         return [[check_int(path, r[0], 1, 1000), check_range(path, r[1], -10, 10), check_range(path, r[2], -10, 10)]
                 for r in value]
+    if kind == "list of tables":            # checked key by key where they are built
+        if not (isinstance(value, list) and all(isinstance(v, dict) for v in value)):
+            raise ConfigError(f"{path}: expected a list of tables ([[{path}]] in TOML)")
+        return value
     if kind == "list of 3 numbers":
         if not (isinstance(value, list) and len(value) == 3):
             raise ConfigError(f"{path} = {value!r}: expected a list of 3 numbers [a1, a2, a3] (Eq. (14), degrees)")
@@ -285,18 +290,32 @@ class Config:
         object.__setattr__(self, "lateral", self._build_lateral(d.get("lateral", {}), model_type, formulation))
         object.__setattr__(self, "solver", self._build_solver(d.get("solver", {})))
         object.__setattr__(self, "periodic", self._build_periodic(d.get("periodic", {})))
-        sn = d.get("sensor", {})
-        object.__setattr__(self, "sensor", Sensor(
-            angle=math.radians(sn.get("angle_deg", 0.0)),
-            width=math.radians(sn["width_deg"]) if "width_deg" in sn else None,
-            noise_snr_db=sn.get("noise_snr_db"), seed=sn.get("seed", 0), fs=sn.get("fs_hz"),
-            kind=sn.get("kind", "mesh-force"), path_mass=sn.get("path_mass_kg"),
-            terms=tuple(sn.get("terms", ("motion", "path")))))
-        if self.sensor.kind == "accelerometer" and model_type != "lateral":
-            raise ConfigError("sensor.kind = 'accelerometer': needs model.type = 'lateral' (the torsional model has "
-                              "no housing motion)")
+        object.__setattr__(self, "sensor", self._build_sensor(d.get("sensor", {}), model_type, self._folder()))
 
     # ------------------------------------------------------------------ builders
+    @staticmethod
+    def _build_sensor(sn, model_type, folder):
+        from epicycle.signals.paths import path_from_table
+        kind = sn.get("kind", "mesh-force")
+        path_keys = [k for k in ("path", "path_mass_kg", "path_file", "path_mode", "modes") if k in sn]
+        if kind != "accelerometer" and path_keys:
+            raise ConfigError(f"sensor.{path_keys[0]}: only with sensor.kind = 'accelerometer' (the mesh-force "
+                              "sensor sums the windowed mesh forces [N])")
+        lateral = model_type == "lateral"
+        terms = tuple(sn.get("terms", ("motion", "path") if lateral else ("path",)))
+        if kind == "accelerometer" and not lateral:
+            if "motion" in terms:
+                raise ConfigError("sensor.terms: 'motion' needs model.type = 'lateral' (the torsional model has no "
+                                  "housing motion; accepted: ['path'])")
+            if sn.get("path", "mass-scale") == "mass-scale" and "path_mass_kg" not in sn:
+                raise ConfigError("sensor.path_mass_kg: needed for the mass-scale path on the torsional model "
+                                  "(accepted: (0, 1e6] kg), or give sensor.path = 'frf' or 'modal'")
+        path = path_from_table(sn, folder) if kind == "accelerometer" else None
+        return Sensor(angle=math.radians(sn.get("angle_deg", 0.0)),
+                      width=math.radians(sn["width_deg"]) if "width_deg" in sn else None,
+                      noise_snr_db=sn.get("noise_snr_db"), seed=sn.get("seed", 0), fs=sn.get("fs_hz"),
+                      kind=kind, path_mass=sn.get("path_mass_kg"), terms=terms, path=path)
+
     @staticmethod
     def _build_lateral(lt, model_type, formulation):
         if model_type != "lateral":

@@ -331,7 +331,12 @@ def orbit_order_amplitudes(system, orbit, orders, sensor=None, n_window=1 << 14)
     accelerometer = getattr(sensor, "kind", "mesh-force") == "accelerometer"
     scale = 1.0
     if accelerometer:
+        from epicycle.errors import ConfigError
         from epicycle.signals.sensor import path_mass
+        if sensor.transmission_path.kind != "mass-scale":
+            raise ConfigError(f"sensor.path = {sensor.transmission_path.kind!r}: the orbit's order amplitudes take the "
+                              "mass-scale path only (a frequency-response or modal path acts on time records: "
+                              "crack_feature of a simulation)")
         scale = 1.0 / path_mass(system.config, sensor)
     out = {"sun": [], "ring": []}
     for o in np.atleast_1d(orders):

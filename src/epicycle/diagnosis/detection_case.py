@@ -64,8 +64,9 @@ class DetectionCase:
         sim = simulate(System.from_config(cfg, warn=False), feature_options(cfg, self.revolutions + 1, self.fs))
         if not sim.status.ok or sim.arrays.sizes["time"] < 2:
             return None, sim
+        # the configuration's sensor without its own noise (the study's noise is added below)
         sensor = Sensor(angle=cfg.sensor.angle, kind=cfg.sensor.kind, path_mass=cfg.sensor.path_mass,
-                        terms=cfg.sensor.terms)
+                        terms=cfg.sensor.terms, path=cfg.sensor.path)
         from epicycle.signals.sensor import sensor_arrays
         sig = sensor_arrays(sim, sensor)
         x, t0, tach = sig.values("total"), float(sig.values("time")[0]), np.asarray(sig.attrs["tach_times_s"])

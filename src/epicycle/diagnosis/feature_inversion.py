@@ -81,7 +81,8 @@ def calibration(config, feature="fc", lengths=None, sensor=None, revolutions=10,
 
     lengths = np.linspace(0.0, 145.0, 30) if lengths is None else np.asarray(lengths, dtype=float)
     sensor = sensor or config.sensor
-    sensor_key = (sensor.angle, sensor.width, sensor.kind, list(sensor.terms), sensor.path_mass)
+    sensor_key = (sensor.angle, sensor.width, sensor.kind, list(sensor.terms), sensor.path_mass,
+                  sensor.transmission_path.fingerprint())
     blob = dumps([config.to_toml(), feature, list(map(float, lengths)), sensor_key, revolutions, __version__])
     key = hashlib.sha256(blob.encode()).hexdigest()[:20]
     path = cache_dir() / f"calibration-{key}.json"

@@ -39,8 +39,8 @@ class CrackFeature:
 
     Units and sides follow the sensor: for the mesh-force sensor [N], ``A_sun``/``A_ring`` the
     sun- and ring-side channels; for the accelerometer [m/s^2], ``A_sun`` is the housing-motion
-    term and ``A_ring`` the transmission-path term (``A_sun_planet`` NaN, ``A_ring_planet`` the
-    cracked planet's path term)."""
+    term (0 for the torsional model, which has none) and ``A_ring`` the transmission-path term
+    (``A_sun_planet`` NaN, ``A_ring_planet`` the cracked planet's path term)."""
 
     A_sun: float
     A_ring: float
@@ -82,12 +82,12 @@ def crack_feature(signals, dataset=None, post: int = 1) -> CrackFeature:
     if dataset is not None and dataset.sizes["time"] == signals.sizes["time"]:
         w = signals.values("weight")[:, post - 1]
         if signals.attrs.get("sensor_kind", "mesh-force") == "accelerometer":    # the path term of the planet
-            m_path = float(signals.attrs["path_mass_kg"])
-            planet[1] = float(order_amplitudes(w * dataset.values("F_rp")[:, post - 1] / m_path, fs, f_c, [N], t0=t0)[0][0])
+            planet[1] = float(order_amplitudes(signals.values("path_planet")[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
         else:
             for i, var in enumerate(("F_sp", "F_rp")):
                 planet[i] = float(order_amplitudes(w * dataset.values(var)[:, post - 1], fs, f_c, [N], t0=t0)[0][0])
-    a, b = amps[sides[0]], amps[sides[1]]
+    # the torsional model's accelerometer has the path term only (no housing motion: 0)
+    a, b = (amps[sides[0]], amps[sides[1]]) if len(sides) == 2 else (0.0, amps[sides[0]])
     return CrackFeature(a, b, a + b, amps["total"], a_fc, planet[0], planet[1], N, K)
 
 

@@ -76,10 +76,17 @@ class Sensor:
         or ``"accelerometer"`` (lateral model only: the housing acceleration [m/s^2] on the radial
         axis at ``angle``, :func:`accelerometer_channels`).
     path_mass : float or None
-        Accelerometer: effective mass m_path [kg] of the transmission-path term; ``None``: the
-        ring mass of the lateral model.
+        Accelerometer with the mass-scale path: effective mass m_path [kg] of the path term;
+        ``None``: the ring mass of the lateral model.
     terms : tuple of str
-        Accelerometer: the terms summed into the ``total`` channel, of ``("motion", "path")``.
+        Accelerometer: the terms summed into the ``total`` channel, of ``("motion", "path")``
+        (the torsional model has no housing motion: ``("path",)`` only).
+    path : object or None
+        Accelerometer: the transmission path from the ring-mesh forces to the sensor
+        (:mod:`epicycle.signals.paths`: :class:`~epicycle.signals.paths.MassScalePath`,
+        :class:`~epicycle.signals.paths.FrequencyResponsePath`,
+        :class:`~epicycle.signals.paths.ModalHousingPath`); ``None``: the mass scale with
+        ``path_mass``.
     """
 
     angle: float = 0.0
@@ -91,6 +98,7 @@ class Sensor:
     kind: str = "mesh-force"
     path_mass: float | None = None
     terms: tuple = ("motion", "path")
+    path: object = None
 
     def __post_init__(self):
         check_range("sensor.angle_deg", math.degrees(self.angle), -3600, 3600, unit="deg")
@@ -106,9 +114,17 @@ class Sensor:
             raise ConfigError(f"sensor.kind = {self.kind!r}: not known (accepted: {', '.join(map(repr, SENSOR_KINDS))})")
         if self.path_mass is not None:
             check_range("sensor.path_mass_kg", self.path_mass, 0, 1e6, lo_open=True, unit="kg")
+        if self.path is not None and not hasattr(self.path, "acceleration"):
+            raise ConfigError("sensor.path: expected a transmission path (epicycle.signals.paths)")
         if not self.terms or any(t not in ACCELEROMETER_TERMS for t in self.terms) or len(set(self.terms)) != len(self.terms):
             raise ConfigError(f"sensor.terms = {list(self.terms)!r}: expected distinct terms of "
                               f"{list(ACCELEROMETER_TERMS)!r}")
+
+    @property
+    def transmission_path(self):
+        """The accelerometer's path object (``path``, or the mass scale of ``path_mass``)."""
+        from epicycle.signals.paths import MassScalePath
+        return self.path if self.path is not None else MassScalePath(self.path_mass)
 
     def weights(self, delta, n_planets):
         if self.weight is not None:
@@ -128,34 +144,43 @@ def sensor_unit(sensor) -> str:
 
 
 def path_mass(config, sensor):
-    """m_path [kg] of the accelerometer's path term: ``sensor.path_mass``, else the lateral model's ring mass."""
+    """m_path [kg] of the mass-scale path: ``sensor.path_mass``, else the lateral model's ring mass
+    (None for the torsional model)."""
     if sensor.path_mass is not None:
         return float(sensor.path_mass)
-    return float(config.lateral.ring_mass)
+    return float(config.lateral.ring_mass) if config.lateral is not None else None
 
 
-def accelerometer_channels(sim, sensor: Sensor, w) -> dict:
-    """The housing accelerometer's two terms [m/s^2] for a lateral-model :class:`Simulation`.
+def accelerometer_channels(sim, sensor: Sensor, w, delta, t) -> dict:
+    """The housing accelerometer's terms [m/s^2] for a :class:`Simulation`.
 
-    * ``motion``: the ring's (housing's) fixed-frame acceleration projected on the sensor's radial
-      axis at the fixed angle psi: a_X cos psi + a_Y sin psi (``a_ring`` of the result, exact
-      kinematics of the carrier-frame coordinates, :func:`epicycle.model.lateral.ring_acceleration`);
-    * ``path``: sum_n w(phi_n(t) - psi) F_rn(t) / m_path, each planet's ring-mesh force reaching the
-      sensor through a path whose weight depends on the planet's distance from it (the window of
-      the mesh-force sensor), over an effective mass m_path (``sensor.path_mass_kg``, default the
-      ring mass).  A phenomenological term after McFadden & Smith (1985) and Inalpolat & Kahraman
-      (2009); the motion term is the model's own.
+    * ``motion`` (lateral model only): the ring's (housing's) fixed-frame acceleration projected on
+      the sensor's radial axis at the fixed angle psi: a_X cos psi + a_Y sin psi (``a_ring`` of the
+      result, exact kinematics of the carrier-frame coordinates,
+      :func:`epicycle.model.lateral.ring_acceleration`);
+    * ``path``: each planet's ring-mesh force F_rn(t) reaching the sensor through the sensor's
+      transmission path (:mod:`epicycle.signals.paths`), which depends on the planet's angular
+      distance delta_n(t) from the sensor: the mass scale sum_n w(delta_n) F_rn / m_path (default;
+      m_path = ``sensor.path_mass_kg`` or the ring mass), a frequency response H(f, delta), or a
+      modal housing.  ``path_planet`` (T, N) holds each planet's share (the path is linear).
 
-    ``w`` (T, N): the window weights at the result's samples.
+    ``w`` (T, N): the window weights, ``delta`` (T, N): the angular distances [rad], ``t`` (T,) [s].
     """
     arrays = sim.arrays
-    if "a_ring" not in arrays:
-        raise ConfigError("sensor.kind = 'accelerometer': the result has no ring acceleration (needs model.type = "
-                          "'lateral')")
-    a = arrays.values("a_ring")
-    motion = a[:, 0] * math.cos(sensor.angle) + a[:, 1] * math.sin(sensor.angle)
-    path = np.sum(w * arrays.values("F_rp"), axis=1) / path_mass(sim.config, sensor)
-    return {"motion": motion, "path": path}
+    out = {}
+    if "motion" in sensor.terms:
+        if "a_ring" not in arrays:
+            raise ConfigError("sensor.terms = ['motion', ...]: the result has no ring acceleration (needs model.type = "
+                              "'lateral'; the torsional model's accelerometer has terms = ['path'])")
+        a = arrays.values("a_ring")
+        out["motion"] = a[:, 0] * math.cos(sensor.angle) + a[:, 1] * math.sin(sensor.angle)
+    path = sensor.transmission_path
+    F = arrays.values("F_rp")
+    m = path_mass(sim.config, sensor)
+    each = np.column_stack([path.acceleration(t, delta[:, [i]], F[:, [i]], w[:, [i]], mass=m)
+                            for i in range(F.shape[1])])
+    out["path"] = each.sum(axis=1)
+    return out, each
 
 
 def tach_pulse_times(t0, t1, f_c):
@@ -193,10 +218,12 @@ def sensor_arrays(sim, sensor: Sensor = Sensor()):
     t = arrays.values("time")
     if t.size < 2:
         raise ConfigError("sensor: the simulation has fewer than 2 samples")
-    w = sensor.weights(_wrap(planet_angles(t, fr["f_c"], N) - sensor.angle), N)
+    delta = _wrap(planet_angles(t, fr["f_c"], N) - sensor.angle)
+    w = sensor.weights(delta, N)
+    each = None
     if sensor.kind == "accelerometer":
-        parts, unit = accelerometer_channels(sim, sensor, w), "m/s^2"
-        names = ("motion", "path")
+        (parts, each), unit = accelerometer_channels(sim, sensor, w, delta, t), "m/s^2"
+        names = tuple(parts)
     else:
         parts, unit = {"sun": np.sum(w * arrays.values("F_sp"), axis=1), "ring": np.sum(w * arrays.values("F_rp"), axis=1)}, "N"
         names = ("sun", "ring")
@@ -210,6 +237,8 @@ def sensor_arrays(sim, sensor: Sensor = Sensor()):
             raise ConfigError(f"sensor.fs_hz = {sensor.fs:g}: below 2.5 f_m = {2.5 * f_mesh:.1f} Hz (accepted: a rate "
                               "that resolves the mesh frequency, or unset for the solver's)")
         parts = {k: scipy.signal.resample_poly(v, ratio.numerator, ratio.denominator) for k, v in parts.items()}
+        if each is not None:
+            each = scipy.signal.resample_poly(each, ratio.numerator, ratio.denominator, axis=0)
         fs = fs * ratio.numerator / ratio.denominator
         t = t[0] + np.arange(parts[names[0]].size) / fs
         w = sensor.weights(_wrap(planet_angles(t, fr["f_c"], N) - sensor.angle), N)
@@ -236,12 +265,14 @@ def sensor_arrays(sim, sensor: Sensor = Sensor()):
     }
     if sensor.kind == "accelerometer":
         attrs["accelerometer_terms"] = list(sensor.terms)
-        attrs["path_mass_kg"] = path_mass(sim.config, sensor)
+        attrs.update(sensor.transmission_path.describe(path_mass(sim.config, sensor)))
     long = {"sun": "sun-side sensor channel", "ring": "ring-side sensor channel",
             "motion": "housing (ring) acceleration on the sensor axis", "path": "transmission-path term",
             "total": " + ".join(summed)}
     data = {k: ("time", v, {"units": unit, "long_name": long[k]}) for k, v in channels.items()}
     data["weight"] = (("time", "planet"), w, {"long_name": "transmission-path weight"})
+    if each is not None:
+        data["path_planet"] = (("time", "planet"), each, {"units": unit, "long_name": "each planet's path term"})
     return ResultArrays(normalised(data), normalised({"time": ("time", t, {"units": "s"}), "planet": planet}), attrs)
 
 

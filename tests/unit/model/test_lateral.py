@@ -258,8 +258,10 @@ def test_netcdf_round_trip_and_cli(tmp_path, capsys):
     ({"model.type": "torsional", "lateral.planet_bearing_radial_N_per_m": 1e8}, "only with model.type = 'lateral'"),
     ({"model.type": "spatial"}, "model.type = 'spatial': not known"),
     ({"model.formulation": "paper"}, "model.formulation = 'paper': the lateral model"),
-    ({"model.type": "torsional", "sensor.kind": "accelerometer"}, "needs model.type = 'lateral'"),
+    ({"model.type": "torsional", "sensor.kind": "accelerometer"}, "sensor.path_mass_kg: needed for the mass-scale path on the torsional model"),
     ({"sensor.terms": ["motion", "wind"]}, "sensor.terms"),
+    ({"model.type": "torsional", "sensor.kind": "accelerometer", "sensor.terms": ["motion", "path"]},
+     "sensor.terms: 'motion' needs model.type = 'lateral'"),
     ({"lateral.support_damping_ratio": 2.0}, "lateral.support_damping_ratio"),
 ])
 def test_bad_lateral_config(lateral, changes, field):
@@ -276,7 +278,7 @@ def test_bad_lateral_config(lateral, changes, field):
 
 
 @pytest.mark.parametrize("argv,field", [
-    (["simulate", "--sensor", "accelerometer"], "sensor.kind = 'accelerometer': needs model.type = 'lateral'"),
+    (["simulate", "--sensor", "accelerometer"], "sensor.path_mass_kg: needed for the mass-scale path on the torsional model"),
     (["simulate", "--model", "lateral", "--formulation", "paper"], "model.formulation = 'paper'"),
     (["modes", "--preset", "fan2016", "--model", "cylindrical"], "--model"),
 ])

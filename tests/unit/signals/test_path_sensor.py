@@ -1,0 +1,129 @@
+"""The transmission paths in the sensor and everything downstream: configurations, simulated
+records, the N f_c feature, and the command line's refusals of bad path files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import epicycle
+from epicycle.cli.main import main
+from epicycle.errors import ConfigError
+from epicycle.signals.paths import modal_frf, path_from_table, write_frf
+from epicycle.signals.sensor import sensor_arrays
+
+# a breathing mode and a five-diameter mode: the only ring modes that five equally spaced planets
+# meshing in phase excite (sum_n cos(k (W t - 2 pi n / 5)) vanishes unless 5 divides k)
+MODES = [{"frequency_hz": 2400.0, "damping_ratio": 0.03, "modal_mass_kg": 4.0, "nodal_diameters": 0},
+         {"frequency_hz": 5200.0, "damping_ratio": 0.02, "modal_mass_kg": 2.0, "nodal_diameters": 5, "sensor_shape": 0.7}]
+
+
+def _short(cfg, **more):
+    return cfg.replace({"solver.duration_s": 0.18, "solver.lead_time_s": 0.05, **more})
+
+
+@pytest.fixture(scope="module")
+def torsional_sim():
+    cfg = _short(epicycle.load_preset("fan2016"))
+    return epicycle.simulate(cfg)
+
+
+def _accelerometer(sim, sensor_table, folder=None):
+    data = {k: dict(v) for k, v in sim.config.data.items()}
+    data["sensor"] = dict(kind="accelerometer", **sensor_table)
+    if folder is None:
+        return epicycle.Config(data)
+    import tomli_w                                                  # relative files: a config in that folder
+    (folder / "c.toml").write_text(tomli_w.dumps(data))
+    return epicycle.load_config(folder / "c.toml")
+
+
+def test_torsional_accelerometer_through_each_path(torsional_sim, tmp_path):
+    sim = torsional_sim
+    modal_cfg = _accelerometer(sim, {"path": "modal", "modes": MODES})
+    grid = np.radians(np.arange(0, 360, 1.0))
+    f = np.linspace(0.0, 10000.0, 4001)
+    write_frf(tmp_path / "housing.nc", f, np.degrees(grid), modal_frf(modal_cfg.sensor.path.modes, f, grid))
+    frf_cfg = _accelerometer(sim, {"path": "frf", "path_file": "housing.nc"}, folder=tmp_path)
+    mass_cfg = _accelerometer(sim, {"path_mass_kg": 6.0})
+    out = {}
+    for name, cfg in (("modal", modal_cfg), ("frf", frf_cfg), ("mass", mass_cfg)):
+        sig = sensor_arrays(sim, cfg.sensor)
+        assert sig.attrs["side_channels"] == ["path"] and sig.attrs["units"] == "m/s^2"
+        np.testing.assert_allclose(sig.values("path_planet").sum(axis=1), sig.values("path"), rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(sig.values("total"), sig.values("path"))
+        assert np.all(np.isfinite(sig.values("total")))
+        out[name] = sig
+    assert out["modal"].attrs["path"] == "modal" and out["frf"].attrs["path_file"] == "housing.nc"
+    assert out["mass"].attrs["path_mass_kg"] == 6.0
+    # the modal housing two ways (at rest; the tabulated modal sum, zero-padded): after the first
+    # millisecond both carry the same housing response
+    a, b = out["modal"].values("total"), out["frf"].values("total")
+    keep = slice(40, -40)
+    assert np.max(np.abs(a[keep] - b[keep])) < 0.05 * np.max(np.abs(a[keep]))
+    # two- and three-diameter modes stay silent under in-phase planets
+    silent = _accelerometer(sim, {"path": "modal", "modes": [dict(MODES[0], nodal_diameters=k) for k in (2, 3)]})
+    assert np.max(np.abs(sensor_arrays(sim, silent.sensor).values("total"))) < 1e-9 * np.max(np.abs(a))
+    # the mass scale is the window over 6 kg, not a structural response
+    w = sensor_arrays(sim, sim.config.sensor).values("ring")
+    np.testing.assert_allclose(out["mass"].values("total"), w / 6.0, rtol=1e-12)
+
+
+def test_features_follow_the_path(torsional_sim):
+    from epicycle.diagnosis.features import crack_feature
+    sim = torsional_sim
+    cfg = _accelerometer(sim, {"path": "modal", "modes": MODES})
+    sig = sensor_arrays(sim, cfg.sensor)
+    f = crack_feature(sig, sim.arrays, post=1)
+    assert f.A_sun == 0.0 and f.A_ring == f.A_total > 0 and np.isfinite(f.A_ring_planet)
+
+
+def test_lateral_model_accelerometer_with_a_modal_housing():
+    cfg = _short(epicycle.load_preset("fan2016_lateral"))
+    data = {k: dict(v) for k, v in cfg.data.items()}
+    data["sensor"].update(path="modal", modes=MODES)
+    cfg = epicycle.Config(data)
+    sim = epicycle.simulate(cfg)
+    sig = sensor_arrays(sim, cfg.sensor)
+    assert sig.attrs["side_channels"] == ["motion", "path"] and sig.attrs["path_modes_hz"] == [2400.0, 5200.0]
+    np.testing.assert_allclose(sig.values("total"), sig.values("motion") + sig.values("path"), rtol=1e-12)
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"sensor.path": "frf"}, "sensor.path: only with sensor.kind = 'accelerometer'"),
+    ({"sensor.kind": "accelerometer", "sensor.path_mass_kg": 5.0, "sensor.path_file": "x.csv"},
+     "sensor.path_file: only with sensor.path = 'frf'"),
+    ({"sensor.kind": "accelerometer", "sensor.path": "modal", "sensor.modes": [{"frequency_hz": 1e3}]},
+     "sensor.modes[0].damping_ratio: missing"),
+    ({"sensor.kind": "accelerometer", "sensor.path": "modal", "sensor.modes": 3}, "sensor.modes: expected a list of tables"),
+])
+def test_bad_path_configurations(changes, words):
+    with pytest.raises(ConfigError) as exc:
+        epicycle.load_preset("fan2016").replace(changes)
+    assert words in str(exc.value) and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("body, words", [
+    ("frequency_hz,angle_deg,real,imag\n0,0,1,0\n0,180,1,0\n10,0,1,0\n", "not a full grid"),
+    ("frequency_hz,angle_deg,real,imag\n0,0,1,0\n0,180,inf,0\n10,0,1,0\n10,180,1,0\n", "non-finite"),
+    ("frequency_hz,angle_deg,real,imag\n10,0,1,0\n10,180,1,0\n5,0,1,0\n5,180,1,0\n", "frequencies not increasing"),
+    ("frequency_hz,angle_deg,real,imag\n0,0,1,0\n0,45,1,0\n10,0,1,0\n10,45,1,0\n", "does not cover 360"),
+])
+def test_cli_refuses_bad_path_files(tmp_path, capsys, body, words):
+    (tmp_path / "h.csv").write_text(body)
+    cfg = tmp_path / "c.toml"
+    from epicycle.config import preset_text
+    text = preset_text("fan2016")
+    cfg.write_text(text + '\n[sensor]\nkind = "accelerometer"\npath = "frf"\npath_file = "h.csv"\n')
+    code = main(["simulate", "--config", str(cfg), "--json"])
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert code == 2 and len(err) == 1 and "sensor.path_file" in err[0] and words in err[0], err
+
+
+def test_path_describe_is_strict_json(tmp_path):
+    f = np.array([0.0, 10.0])
+    write_frf(tmp_path / "h.csv", f, [0.0], np.ones((2, 1)))
+    for table in ({"path": "frf", "path_file": "h.csv"}, {"path": "modal", "modes": MODES}, {"path_mass_kg": 3.0}):
+        json.dumps(path_from_table(table, tmp_path).describe(), allow_nan=False)
