@@ -18,7 +18,44 @@ from epicycle.result_arrays import (ResultArrays, arrays_from_dataset, arrays_to
                                     write_netcdf_arrays)
 from epicycle.strict_json import dumps
 
-__all__ = ["AttractorCheck", "Periodicity", "Simulation", "load_result", "build_dataset"]
+__all__ = ["AttractorCheck", "Periodicity", "Simulation", "load_result", "build_dataset", "load_regime",
+           "load_regime_text", "RATTLE_CONTACT_LOSS"]
+
+
+#: a run whose teeth leave the drive flank in more than this share of mesh samples runs in a
+#: rattle regime (the mesh forces are impacts, not a loaded mesh: docs/model.md section 15)
+RATTLE_CONTACT_LOSS = 0.01
+
+
+def load_regime(arrays) -> dict:
+    """How a run loads its teeth: ``dynamic_load_factor`` (the ring-planet mesh forces' standard
+    deviation over their mean, pooled over planets), ``peak_load_factor`` (their largest value over
+    the mean), the same for the sun-planet meshes (``..._sp``), ``contact_loss_fraction`` (the
+    share of samples and meshes off the drive flank: separated or on the back flank) and
+    ``rattle_regime`` (that share above :data:`RATTLE_CONTACT_LOSS`)."""
+    out = {}
+    for name, suffix in (("F_rp", ""), ("F_sp", "_sp")):
+        F = arrays.values(name)
+        mean = float(np.mean(F)) if F.size else math.nan
+        ok = F.size and mean != 0 and math.isfinite(mean)
+        out[f"dynamic_load_factor{suffix}"] = float(np.std(F) / abs(mean)) if ok else math.nan
+        out[f"peak_load_factor{suffix}"] = float(np.max(F) / mean) if ok else math.nan
+    contact = np.concatenate([arrays.values("contact_sp").ravel(), arrays.values("contact_rp").ravel()]) \
+        if "contact_sp" in arrays else np.zeros(0)
+    out["contact_loss_fraction"] = float(np.mean(contact != 1)) if contact.size else math.nan
+    out["rattle_regime"] = bool(out["contact_loss_fraction"] > RATTLE_CONTACT_LOSS)
+    return out
+
+
+def load_regime_text(regime: dict) -> str:
+    """One line for a person: the load factors and the contact loss, and the rattle warning."""
+    text = (f"load: dynamic load factor (ring-planet force std/mean) {regime['dynamic_load_factor']:.3g}, "
+            f"peak/mean {regime['peak_load_factor']:.3g}; teeth off the drive flank in "
+            f"{regime['contact_loss_fraction']:.1%} of mesh samples")
+    if regime["rattle_regime"]:
+        text += (f" -- rattle regime (above {RATTLE_CONTACT_LOSS:.0%}): the mesh forces are impacts inside the "
+                 "backlash, not a loaded mesh")
+    return text
 
 
 @dataclass(frozen=True)
@@ -215,6 +252,7 @@ class Simulation:
                 c = a.values(f"contact_{name}")
                 out[f"separated_fraction_{name}"] = [float(x) for x in (c == 0).mean(axis=0)]
                 out[f"back_flank_fraction_{name}"] = [float(x) for x in (c == -1).mean(axis=0)]
+            out.update(load_regime(a))
         return out
 
     def plot(self, planet: int | None = None, ax=None, **kwargs):

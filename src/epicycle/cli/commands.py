@@ -181,6 +181,8 @@ def _cmd_simulate(args, cfg=None):
             f"{a:.0%}/{b:.0%}" for a, b in zip(summ["separated_fraction_sp"], summ["separated_fraction_rp"])))
         lines.append("back-flank contact (sun, ring) per planet: " + ", ".join(
             f"{a:.0%}/{b:.0%}" for a, b in zip(summ["back_flank_fraction_sp"], summ["back_flank_fraction_rp"])))
+        from epicycle.result import load_regime_text
+        lines.append(load_regime_text(summ))
     for key in ("netcdf", "figure", "sensor_figures"):
         if key in summ:
             lines += [f"wrote {f}" for f in ([summ[key]] if isinstance(summ[key], str) else summ[key])]
@@ -238,6 +240,10 @@ def _cmd_features(args):
             f"{tq:g} %: {float(v):.3g}" for tq, v in zip(c.dataset.torque_percent.values, share.values[:, -1])))
     if res["failed"]:
         text.append(f"{res['failed']} runs failed (see the status column)")
+    from epicycle.diagnosis.features import rattle_message
+    if (msg := rattle_message(curves)) is not None:
+        print(f"epicycle: warning: {msg}", file=sys.stderr)
+        res["warnings"] = res["warnings"] + [msg]
     _print(res, args.json, "\n".join(text))
     return 0
 

@@ -125,12 +125,9 @@ def record_features(sig, n_planets, teeth_ring) -> dict:
 
 
 def regime(arrays) -> dict:
-    """The physical regime of a run: ``dynamic_load_factor`` (the spread of the ring-planet mesh
-    forces over their mean, pooled over planets) and ``contact_loss_fraction`` (the share of
-    samples and meshes not on the drive flank)."""
-    F = arrays.values("F_rp")
-    mean = float(np.mean(F))
-    contact = np.concatenate([arrays.values("contact_sp").ravel(), arrays.values("contact_rp").ravel()]) \
-        if "contact_sp" in arrays else np.zeros(0)
-    return {"dynamic_load_factor": float(np.std(F) / abs(mean)) if mean != 0 else math.nan,
-            "contact_loss_fraction": float(np.mean(contact != 1)) if contact.size else math.nan}
+    """The physical regime of a run (:func:`epicycle.result.load_regime`): ``dynamic_load_factor``
+    (the spread of the ring-planet mesh forces over their mean, pooled over planets) and
+    ``contact_loss_fraction`` (the share of samples and meshes not on the drive flank)."""
+    from epicycle.result import load_regime
+    r = load_regime(arrays)
+    return {k: r[k] for k in ("dynamic_load_factor", "contact_loss_fraction")}

@@ -44,6 +44,7 @@ import numpy as np
 
 from epicycle.diagnosis.detection_spec import PERIODICITY
 from epicycle.diagnosis.pod import PODFit, clopper_pearson, fit_ahat, fit_hit_miss
+from epicycle.result import RATTLE_CONTACT_LOSS  # one threshold for a run and for a population
 
 __all__ = ["DetectionResult", "detection_statistics", "auc", "auc_null_band", "gearbox_permutation_bands", "robust_scores",
            "robust_location_scale", "threshold", "FAR_GRID"]
@@ -52,8 +53,6 @@ FAR_GRID = np.concatenate([[0.0], np.logspace(-3, 0, 61)])
 #: crack lengths up to this [mm] are null populations (no crack the model can see): they are checked
 #: against their null band, and kept out of the pooled AUC, the POD fits and the detector choice
 NULL_MAX_MM = 1e-3
-#: a population whose median contact-loss share exceeds this runs in a rattle regime
-RATTLE_CONTACT_LOSS = 0.01
 
 
 def robust_location_scale(healthy):

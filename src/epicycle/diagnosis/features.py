@@ -28,6 +28,7 @@ from epicycle.solvers.options import SolverOptions
 from epicycle.strict_json import dumps
 
 __all__ = ["CrackFeature", "crack_feature", "FeatureCase", "CASE_OUTPUTS", "FeatureCurves", "feature_curves",
+           "rattle_message",
            "TABLE4_LENGTHS", "feature_options", "periodic_crack_feature"]
 
 TABLE4_LENGTHS = tuple(float(v) for v in table4()[0])
@@ -113,7 +114,7 @@ def feature_options(config, revolutions=10, fs=20000.0) -> SolverOptions:
 #: the per-case scalar outputs of a feature case (:meth:`FeatureCase.run`), defined once: the feature
 #: curves and the sweep store hold exactly these
 CASE_OUTPUTS = ("A_sun", "A_ring", "A_total", "A_channel", "A_fc", "A_sun_planet", "A_ring_planet",
-                "mean_F_sp_cracked", "mean_F_sp_others")
+                "mean_F_sp_cracked", "mean_F_sp_others", "dynamic_load_factor", "contact_loss_fraction")
 
 
 @dataclass(frozen=True)
@@ -156,6 +157,9 @@ class FeatureCase:
         out = dict(f.to_dict(), status="success", periodicity=sim.periodicity.verdict, warnings=list(sim.warnings),
                    mean_F_sp_cracked=float(means[cfg.crack.post - 1]),
                    mean_F_sp_others=float(np.delete(means, cfg.crack.post - 1).mean()))
+        from epicycle.result import load_regime
+        regime = load_regime(arrays)
+        out.update({k: regime[k] for k in ("dynamic_load_factor", "contact_loss_fraction")})
         if self.indicators:
             from epicycle.signals.files import Signal
             from epicycle.signals.indicators import indicator_table
@@ -214,6 +218,20 @@ class FeatureCurves:
             ds.attrs["config_toml"] = self.config.to_toml()
         ds.to_netcdf(path)
         return path
+
+
+def rattle_message(curves) -> str | None:
+    """The warning for feature curves whose runs rattle (:data:`epicycle.result.RATTLE_CONTACT_LOSS`),
+    or None."""
+    from epicycle.result import RATTLE_CONTACT_LOSS
+    loss = np.concatenate([c.dataset.contact_loss_fraction.values.ravel() for c in curves])
+    rattle = int(np.sum(loss > RATTLE_CONTACT_LOSS))
+    if not rattle:
+        return None
+    dlf = max(float(np.nanmax(c.dataset.dynamic_load_factor.values)) for c in curves)
+    return (f"rattle regime in {rattle} of {loss.size} runs (teeth off the drive flank in more than "
+            f"{RATTLE_CONTACT_LOSS:.0%} of mesh samples; dynamic load factor up to {dlf:.3g}): the N f_c amplitudes "
+            "are those of impacts inside the backlash")
 
 
 def feature_curves(config, lengths=TABLE4_LENGTHS, torques_percent=(25, 50, 75, 100), sensor=None,
