@@ -29,7 +29,7 @@ TRAINS = {   # z_s, z_p, z_r, N: (z_s + z_r)/N whole
 M = 4000                  # samples per carrier revolution
 
 
-def _steady_revolution(name, phasing, sensor):
+def _steady_revolution(name, phasing, sensor, keep=False):
     zs, zp, zr, N = TRAINS[name]
     f_c = 1568 / 60 * zs / (zs + zr)
     cfg = epicycle.load_preset("fan2016").replace({
@@ -43,6 +43,8 @@ def _steady_revolution(name, phasing, sensor):
     x = sig.values("total")[-M:]
     power = np.abs(np.fft.rfft(x)) ** 2
     power[0] = 0.0
+    if keep:
+        return power, (zs, zp, zr, N), sim, sig
     return power, (zs, zp, zr, N)
 
 
@@ -76,14 +78,18 @@ def test_classes_cover_both_trains_each():
 @pytest.mark.parametrize("name", ["fan2016", "sequential-4"])
 def test_planets_forced_in_phase_put_lines_at_mesh_harmonics_plus_multiples_of_n(name):
     """With every planet's force the same F(t), the channel is F(t) times the summed window, whose
-    harmonics are multiples of N: around the mesh order the lines sit at z_r + j N (and at the
-    multiples of N that the mean force carries); z_r itself is heard, unlike with the implied
-    phasing.  (Far from z_r the two families overlap, so the check stays within N orders of it.)"""
-    power, (zs, zp, zr, N) = _steady_revolution(name, "in-phase", _window)
+    harmonics are multiples of N, so its lines are m z_r + j N; z_r itself is heard, unlike with the
+    implied phasing.  (For gcd(z_r, N) = 1 those lines reach every order through far sidebands of
+    the harmonics, so the test checks the product itself.)"""
+    power, (zs, zp, zr, N), sim, sig = _steady_revolution(name, "in-phase", _window, keep=True)
     assert power[zr] > 1e-4 * power.sum()           # the mean force's window lines dominate the total
-    near = np.arange(zr - N + 1, zr + N)
-    forbidden = near[((near - zr) % N != 0) & (near % N != 0)]
-    assert forbidden.size >= 2 and np.all(power[forbidden] < 1e-10 * power[zr])
+    F = sim.arrays.values("F_rp")
+    np.testing.assert_allclose(F, np.repeat(F[:, :1], N, axis=1), rtol=1e-9, atol=1e-9 * np.max(np.abs(F)))
+    product = F[:, 0] * sig.values("weight").sum(axis=1)
+    np.testing.assert_allclose(sig.values("ring"), product, rtol=1e-9, atol=1e-9 * np.max(np.abs(product)))
+    if phasing_class(zs, N, 1) != "in-phase":
+        implied, _ = _steady_revolution(name, "parker-lin", _window)
+        assert implied[zr] < 1e-10 * implied.sum()
     assert not np.array_equal(allowed_orders(zs, zr, N, "in-phase", 400), allowed_orders(zs, zr, N, "parker-lin", 400))
 
 
