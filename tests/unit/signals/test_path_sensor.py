@@ -127,3 +127,15 @@ def test_path_describe_is_strict_json(tmp_path):
     write_frf(tmp_path / "h.csv", f, [0.0], np.ones((2, 1)))
     for table in ({"path": "frf", "path_file": "h.csv"}, {"path": "modal", "modes": MODES}, {"path_mass_kg": 3.0}):
         json.dumps(path_from_table(table, tmp_path).describe(), allow_nan=False)
+
+
+def test_the_papers_operating_points_rattle():
+    """docs/model.md section 15: the paper's operating points (25, 50, 100 % torque, the printed
+    errors and backlash) run in a rattle regime, and the run says so."""
+    from epicycle.result import load_regime, load_regime_text
+    for torque in (25.0, 50.0, 100.0):
+        cfg = epicycle.load_preset("fan2016").replace({"operating.input_torque_percent": torque,
+                                                       "solver.duration_s": 0.3, "solver.lead_time_s": 0.1})
+        regime = load_regime(epicycle.simulate(cfg).arrays)
+        assert regime["rattle_regime"] and "rattle regime" in load_regime_text(regime)
+        assert regime["dynamic_load_factor"] > 1.0
