@@ -87,7 +87,10 @@ def test_features_and_diagnose_name_what_their_cracked_runs_borrow(other_train, 
                         1, "--workers", 1, "--out-dir", tmp_path / "f", "--no-progress", "--json")
     assert rc == 0, err
     d = json.loads(out)
-    assert len(d["warnings"]) == 1 and d["warnings"][0].startswith("crack.coefficients_deg: Fan et al.'s Eq. (14)")
+    # what the runs borrow, then (when they rattle) the load regime's warning
+    borrowed = [w for w in d["warnings"] if not w.startswith("rattle regime")]
+    assert len(borrowed) == 1 and borrowed[0].startswith("crack.coefficients_deg: Fan et al.'s Eq. (14)")
+    assert len(d["warnings"]) - len(borrowed) <= 1
     assert err.count("warning: crack.coefficients_deg") == 1
     # diagnose: its messages open with them (the whole diagnosis calibrates populations: the slow tier's)
     from epicycle.diagnosis.diagnose import borrowed_messages

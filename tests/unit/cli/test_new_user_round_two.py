@@ -25,7 +25,7 @@ def _err(capsys, *argv):
     (["simulate", "--torque", "-50%"], "operating.input_torque_percent = '-50': out of range"),
     (["simulate", "--initial-state", "randm"], "neither a kind (accepted: zero, static, random) nor a result file"),
     (["simulate", "--sensor-angle", "400"], "sensor.angle_deg = 400.0: out of range (accepted: [-360, 360] deg)"),
-    (["features", "--sensor", "accelerometer", "--lengths", "0"], "sensor.kind = 'accelerometer': needs model.type"),
+    (["features", "--sensor", "accelerometer", "--lengths", "0"], "sensor.path_mass_kg: needed for the mass-scale path"),
 ])
 def test_bad_values_get_one_line_naming_the_form(capsys, argv, words):
     code, err = _err(capsys, *argv)
