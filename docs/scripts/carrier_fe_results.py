@@ -61,6 +61,12 @@ def run(workers=None):
         s = analyse_plate(plate, 0.0725)
         conv.append((plate.mesh_size, plate.tip_size, s.n_dofs, s.shift_deg[0]))
     out["convergence"] = conv
+    kconv = []
+    for k in range(3):
+        plate = CarrierPlate(mesh_size=0.012 / 2 ** k, tip_size=0.001 / 2 ** k)
+        s = analyse_plate(plate, 0.145)
+        kconv.append((plate.mesh_size, plate.tip_size, s.n_dofs, s.sif.copy()))
+    out["k_convergence"] = kconv
     kref = []
     for a, b in ((0.03, 0.1), (0.05, 0.1)):
         K, _ = _strip_with_crack(a, b, 3 * b)
@@ -120,17 +126,21 @@ def section(out) -> str:
                  + " only. ")
               + f"The largest computed change is at post {int(np.argmax(np.abs(d_comp))) + 1}.",
               f"* **The uncracked 0.17 deg.** With the hub clamped the plate itself shifts its posts by "
-              f"{S[0, 0] - res.hub_rotation_deg[0]:.4f} deg; the rest of Table 4's 0.17 deg is the hub's twist, which "
-              "the paper's constraint 'on the top of hub' (Table 3) leaves to the hub's length and section.",
+              f"{S[0, 0] - res.hub_rotation_deg[0]:.4f} deg; the hub's torsional stiffness is one parameter fitted so "
+              "that the uncracked shift is Table 4's 0.17 deg, so its split between hub and plate is assumed, not "
+              "found. Table 4 itself does not fit a hub twist: a hub twist is the same at every crack length, yet "
+              "its posts 4 and 5 fall from 0.17 to " + f"{S4[-1, 3]:.2f} and {S4[-1, 4]:.2f} deg.",
               f"* **Fitted law** (Eq. (14)'s form, post 1): a1 = {res.law.coefficients_deg[0]:.3g}, "
               f"a2 = {res.law.coefficients_deg[1]:.3g}, a3 = {res.law.coefficients_deg[2]:.3g} "
               "(Eq. (14): 5.313e-07, -4.906e-05, 2.856e-03).",
               ]
     contact = res.contact_warnings()
-    lines.append(f"* **Crack faces.** K_I < 0 (the faces press together; a linear analysis without contact "
-                 f"overstates the crack's compliance there) at {len(contact)} of "
+    closed = res.closed_fraction
+    lines.append(f"* **Crack faces** (frictionless contact). The faces are closed at the tip at {len(contact)} of "
                  f"{int(np.isfinite(res.sif[:, :, 0]).sum())} tips: "
-                 + (", ".join(f"{l:.4g} mm ({t})" for l, t in contact) if contact else "none") + ".")
+                 + (", ".join(f"{l:.4g} mm ({t})" for l, t in contact) if contact else "none")
+                 + "; the share of face node pairs in contact is " + ", ".join(
+                     f"{c:.0%} at {l:.4g} mm" for l, c in zip(res.lengths_mm, closed) if l > 0 and c > 0) + ".")
     lines += ["", "**What the unknown geometry leaves open**: post 1's rise at the longest crack, each assumption "
               "changed alone:", "", "| plate | longest crack [mm] | post 1 rise [deg] | largest change at another post [deg] |",
               "|---|---|---|---|",
@@ -168,6 +178,24 @@ def section(out) -> str:
                  "Centre crack in a strip (Tada, Paris & Irwin p. 2.1) at the default element sizes: "
                  + ", ".join(f"a/b = {a / b:g}: K_I error " + "/".join(f"{k / ref - 1:+.2%}" for k in ks)
                              for a, b, ks, ref in out["kref"]) + " (both tips).")
+    kc = out["k_convergence"]
+    lines += ["", "**Stress intensity at 145 mm under mesh refinement** (interaction integral with a weight "
+              "interpolated on the elements; K [MPa m^0.5]):", "",
+              "| mesh / tip size [mm] | DOFs | K_I hub-side tip | K_II hub-side tip | K_I rim-side tip | K_II rim-side tip |",
+              "|---|---|---|---|---|---|"]
+    for h, tp, n, sif in kc:
+        lines.append(f"| {h * 1e3:g} / {tp * 1e3:g} | {n:,} | " + " | ".join(f"{v / 1e6:.4f}" for v in sif.ravel()) + " |")
+    d1 = np.abs(kc[0][3] - kc[1][3]).ravel()
+    d2 = np.abs(kc[1][3] - kc[2][3]).ravel()
+    ref = np.repeat(np.max(np.abs(kc[2][3]), axis=1), 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        order = np.log2(d1 / d2)
+    lines += ["", "The finest two meshes differ by " + ", ".join(f"{v:.2%}" for v in d2 / ref)
+              + " of each tip's largest |K| (the coarser two by " + ", ".join(f"{v:.2%}" for v in d1 / ref) + "); "
+              "observed orders log2(d1/d2): " + ", ".join(f"{v:.2g}" for v in order) + ". "
+              + ("They are not one rate (the differences are at the level of the integral's dependence on its domain, "
+                 "not a steady discretisation error), so the table, not an order, is the convergence statement."
+                 if np.ptp(order[np.isfinite(order)]) > 1.0 else "")]
     lines += ["", "![computed shift curves beside Table 4](figures/carrier_fe_shift_curves.png)",
               "![von Mises stress at 145 mm](figures/carrier_fe_stress.png)", "<!-- carrier-fe:end -->"]
     return "\n".join(lines)

@@ -33,6 +33,7 @@ module or package        owns
 ``diagnosis``            the N f_c feature and its curves, sweeps, POD (MIL-HDBK-1823A),
                          detection studies and statistics, :func:`diagnose`, the paper's inversion
 ``carrier``              the carrier plate's static finite elements (Table 4 for any carrier)
+``damage``               damage tolerance: load cycles, crack growth, detection before critical
 ``cli``                  the ``epicycle`` command, ``epicycle compile``, the reproduction and report
 ======================== ========================================================================
 

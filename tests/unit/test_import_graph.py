@@ -28,6 +28,7 @@ LAYERS = (
     ("analysis", ("analysis",)),
     ("diagnosis", ("diagnosis",)),
     ("carrier", ("carrier",)),
+    ("damage", ("damage",)),
     ("cli", ("cli",)),
     ("api", ("",)),
 )

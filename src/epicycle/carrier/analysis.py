@@ -27,7 +27,7 @@ __all__ = ["PlateSolution", "CarrierFECase", "CarrierFEResult", "analyse_plate",
            "default_cache_dir", "FE_MODEL_VERSION"]
 
 #: Bumped whenever a change alters the numbers (it is part of the cache key).
-FE_MODEL_VERSION = 1
+FE_MODEL_VERSION = 2
 
 RIM, HUB, POST0, HOLE0 = 1, 2, 10, 100
 
@@ -40,7 +40,8 @@ class PlateSolution:
     displacement of its centre over r_c, along the load); ``hub_rotation_deg``; ``sif`` (n_tips, 2):
     (K_I, K_II) [Pa m^0.5] at each free tip; ``tips`` (n_tips, 2) [m]; ``max_von_mises`` [Pa] (element
     means); the fields for figures: ``p`` nodes [m], ``t`` triangles, ``u`` nodal displacement [m],
-    ``von_mises`` per element [Pa]; ``n_dofs``.
+    ``von_mises`` per element [Pa]; ``n_dofs``; ``closed_fraction`` the share of crack-face node
+    pairs in contact, ``tip_closed`` (n_tips,) whether the pair next to each tip is.
     """
 
     length: float
@@ -56,6 +57,8 @@ class PlateSolution:
     von_mises: np.ndarray
     n_dofs: int
     crack_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    closed_fraction: float = 0.0
+    tip_closed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def to_netcdf(self, path, plate=None):
         """The field as netCDF: nodes, triangles, displacement [m], von Mises stress [Pa] per triangle."""
@@ -89,7 +92,7 @@ class PlateSolution:
         stored = str(d.pop("_checksum", ""))
         if stored != _npz_checksum(d):
             raise ValueError("the entry's checksum does not match its values")
-        for k in ("length", "hub_rotation_deg", "max_von_mises"):
+        for k in ("length", "hub_rotation_deg", "max_von_mises", "closed_fraction"):
             d[k] = float(d[k])
         d["n_dofs"] = int(d["n_dofs"])
         return cls(**d)
@@ -165,7 +168,7 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
         region_E = {k: plate.post_youngs_modulus for k in range(1, plate.n_posts + 1)}
         region_loads = [(k, tuple(F * plate.tangential(k))) for k in range(1, plate.n_posts + 1)]
     sol = solve_plane_stress(mesh, plate.youngs_modulus, plate.poisson_ratio, plate.thickness, inserts,
-                             region_E=region_E, region_loads=region_loads)
+                             region_E=region_E, region_loads=region_loads, contact=plate.crack_face_contact)
     if plate.post_model == "rigid":             # the centre's tangential displacement over r_c
         tang = np.array([sol.insert_motion[k, :2] @ plate.tangential(k) for k in range(1, plate.n_posts + 1)])
         shift = np.rad2deg(tang / plate.post_circle_radius)
@@ -179,7 +182,18 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
                          sif=np.asarray(sif).reshape(-1, 2), tips=np.asarray(tips).reshape(-1, 2),
                          sif_radius=np.asarray(radii), max_von_mises=float(vm.max()), p=mesh.p, t=mesh.t,
                          u=sol.nodal_displacement(), von_mises=vm, n_dofs=int(sol.basis.N),
-                         crack_points=np.zeros((0, 2)) if crack is None else crack.points)
+                         crack_points=np.zeros((0, 2)) if crack is None else crack.points,
+                         **_contact_fields(sol, mesh))
+
+
+def _contact_fields(sol, mesh) -> dict:
+    """The crack faces' state: the share of face pairs closed, and for each tip whether the face
+    pair nearest to it is closed (K_I is then 0 up to the discretisation)."""
+    c = sol.contact
+    if c is None or not len(c.closed):
+        return {"closed_fraction": np.float64(0.0), "tip_closed": np.zeros(len(mesh.tips), dtype=bool)}
+    near = [bool(c.closed[int(np.argmin(np.hypot(*(c.pairs.position - tip).T)))]) for tip, _ in mesh.tips]
+    return {"closed_fraction": np.float64(c.closed_fraction), "tip_closed": np.asarray(near, dtype=bool)}
 
 
 def _analyse_solid(plate, length, mesh, crack):
@@ -313,14 +327,26 @@ class CarrierFEResult:
         return int(np.argmin(np.abs(self.lengths_mm)))
 
     def contact_warnings(self) -> list:
-        """Lengths and tips where K_I < 0: the faces press together there and this no-contact
-        analysis overstates the crack's compliance."""
+        """Lengths and tips where the crack faces press together at the tip.
+
+        With ``crack_face_contact`` (the default): where the face pair next to the tip is closed
+        (K_I there is 0 up to the discretisation).  Without: where K_I < 0, i.e. where the faces of
+        the open-crack solve pass through each other and its compliance is overstated.
+        """
         out = []
-        for i, l in enumerate(self.lengths_mm):
+        for i, (l, sol) in enumerate(zip(self.lengths_mm, self.solutions)):
+            closed = _closed_by_end(sol)
             for j, name in enumerate(("start", "end")):
-                if np.isfinite(self.sif[i, j, 0]) and self.sif[i, j, 0] < 0:
+                if not np.isfinite(self.sif[i, j, 0]):
+                    continue
+                if (closed[j] if self.plate.crack_face_contact else self.sif[i, j, 0] < 0):
                     out.append((float(l), name))
         return out
+
+    @property
+    def closed_fraction(self) -> np.ndarray:
+        """(L,) share of the crack faces' node pairs in contact at each length."""
+        return np.array([float(s.closed_fraction) for s in self.solutions])
 
     def shift_table_text(self) -> str:
         p = self.plate
@@ -342,6 +368,7 @@ class CarrierFEResult:
             "max_von_mises_MPa": self.max_von_mises / 1e6,
             "shift_law_coefficients_deg": list(self.law.coefficients_deg),
             "post_stiffness_N_per_m": self.post_stiffness, "model_post_stiffness_N_per_m": self.model_post_stiffness,
+            "crack_face_contact": p.crack_face_contact, "closed_fraction": self.closed_fraction,
             "contact": [{"length_mm": l, "tip": t} for l, t in self.contact_warnings()],
             "n_dofs": [s.n_dofs for s in self.solutions], "cached": self.cached, "seconds": self.seconds,
         }
@@ -382,6 +409,14 @@ class CarrierFEResult:
                 fig.savefig(path, dpi=110)
                 files[name] = path
         return files
+
+
+def _closed_by_end(sol: PlateSolution) -> np.ndarray:
+    out = np.zeros(2, dtype=bool)
+    pts = sol.crack_points
+    for tip, c in zip(sol.tips, np.asarray(sol.tip_closed, dtype=bool).reshape(-1)):
+        out[0 if len(pts) and np.allclose(tip, pts[0]) else 1] = c
+    return out
 
 
 def _sif_by_end(sol: PlateSolution) -> np.ndarray:

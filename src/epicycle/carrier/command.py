@@ -73,8 +73,9 @@ def run_carrier_fe(args, load, grid, print_result, check_out) -> int:
                  f"[deg, l in mm]; uncracked shift {res.shift_deg[res._i0, k]:.5f} deg")
     contact = res.contact_warnings()
     if contact:
-        lines.append(f"K_I < 0 (faces pressed together; this no-contact analysis overstates the crack's "
-                     f"compliance there) at {len(contact)} tip(s): "
+        what = ("crack faces closed at the tip (frictionless contact; K_I = 0 there)" if res.plate.crack_face_contact
+                else "K_I < 0 (faces pressed together; this no-contact analysis overstates the crack's compliance there)")
+        lines.append(f"{what} at {len(contact)} tip(s): "
                      + ", ".join(f"{l:g} mm {t}" for l, t in contact))
     lines.append(f"{len(res.lengths_mm)} lengths in {res.seconds:.1f} s ({res.cached} from the cache)")
     lines += [f"wrote {f}" for k, f in files.items() if not k.startswith("field_")]

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from epicycle.carrier.contact import ContactState, crack_face_pairs, solve_with_contact
+
 __all__ = ["RigidInsert", "EdgeTraction", "PlaneStressSolution", "solve_plane_stress", "plane_stress_lame"]
 
 
@@ -49,7 +51,8 @@ class EdgeTraction:
 
 @dataclass
 class PlaneStressSolution:
-    """Displacements of a plane-stress solve: ``u`` (all P2 DOFs, [m]), ``insert_motion`` (k, 3)."""
+    """Displacements of a plane-stress solve: ``u`` (all P2 DOFs, [m]), ``insert_motion`` (k, 3),
+    ``contact`` the crack faces' state (None without contact)."""
 
     mesh: object
     basis: object
@@ -58,6 +61,7 @@ class PlaneStressSolution:
     E_elem: np.ndarray
     nu: float
     thickness: float
+    contact: ContactState | None = None
 
     def nodal_displacement(self) -> np.ndarray:
         """(n_nodes, 2) displacement at the mesh vertices [m]."""
@@ -82,7 +86,7 @@ class PlaneStressSolution:
 
 
 def solve_plane_stress(mesh, E, nu, thickness, inserts=(), tractions=(), point_fixes=(), region_E=None,
-                       region_loads=()):
+                       region_loads=(), contact=False):
     """Solve K u = f for a plane-stress plate.
 
     Parameters
@@ -102,6 +106,10 @@ def solve_plane_stress(mesh, E, nu, thickness, inserts=(), tractions=(), point_f
         Young's modulus of other regions {attribute: E}.
     region_loads : sequence of (attribute, (F_x, F_y))
         A total force [N] spread uniformly over a region's area (an elastic insert's load).
+    contact : bool
+        Frictionless contact between the crack faces (:mod:`epicycle.carrier.contact`): the faces
+        may close but not overlap.  False: a linear solve in which the faces may pass through
+        each other.
 
     Returns
     -------
@@ -181,10 +189,17 @@ def solve_plane_stress(mesh, E, nu, thickness, inserts=(), tractions=(), point_f
         keep[basis.nodal_dofs[comp, node]] = False
     idx = np.flatnonzero(keep)
     z = np.zeros(n + n_master)
-    z[idx] = spsolve(Kz[idx][:, idx].tocsc(), fz[idx])
+    state = None
+    pairs = crack_face_pairs(mesh, basis) if contact else None
+    if pairs is not None and len(pairs):
+        C = (pairs.matrix(n) @ P).tocsr()[:, idx]
+        z[idx], mu, closed, iterations = solve_with_contact(Kz[idx][:, idx].tocsr(), fz[idx], C)
+        state = ContactState(pairs, C @ z[idx], mu, closed, iterations)
+    else:
+        z[idx] = spsolve(Kz[idx][:, idx].tocsc(), fz[idx])
     u = P @ z
     motion = z[master0:].reshape(-1, 3) if inserts else np.zeros((0, 3))
-    return PlaneStressSolution(mesh, basis, u, motion, E_elem, float(nu), float(thickness))
+    return PlaneStressSolution(mesh, basis, u, motion, E_elem, float(nu), float(thickness), state)
 
 
 def reduced_system(K, f, P, slave, inserts, width):

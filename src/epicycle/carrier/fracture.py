@@ -2,7 +2,9 @@
 
 The interaction (M-) integral superposes the finite-element field and Williams' near-tip field of a
 unit K_I or K_II, and integrates over a ring of elements around the tip with a weight q (1 at the tip,
-0 at ``radius``):
+0 at ``radius``; its nodal values are interpolated linearly on each triangle, so q and its gradient
+are polynomials inside every element and the result does not depend on where the domain's edge
+cuts an element):
 
     I = integral_A [ sigma_ij du^aux_i/dx_1 + sigma^aux_ij du_i/dx_1 - sigma^aux_ik eps_ik delta_1j ] dq/dx_j dA
 
@@ -74,21 +76,33 @@ def stress_intensity(solution, tip, direction, radius):
         other boundary.
     """
     basis = solution.basis
+    mesh = basis.mesh
     x = np.asarray(basis.global_coordinates())                  # (2, ne, nq)
     e1 = np.asarray(direction, float) / np.hypot(*direction)
     e2 = np.array([-e1[1], e1[0]])
     Q = np.stack([e1, e2])                                       # rows: local axes
+    # the weight q: nodal values 1 - r/radius (0 beyond) interpolated linearly on each triangle, so
+    # that q and its (element-wise constant) gradient are polynomials inside every element
+    pv = np.asarray(mesh.p, float)                               # (2, n_vertices)
+    tv = np.asarray(mesh.t)                                      # (3, ne)
+    q_node = np.clip(1.0 - np.hypot(pv[0] - tip[0], pv[1] - tip[1]) / radius, 0.0, None)
+    qe = q_node[tv]                                              # (3, ne)
+    near = (qe.max(axis=0) > 0) & (qe.min(axis=0) < 1)           # where q varies
+    near &= np.ptp(qe, axis=0) > 0
+    xa, xb, xc = pv[:, tv[0]], pv[:, tv[1]], pv[:, tv[2]]
+    det = (xb[0] - xa[0]) * (xc[1] - xa[1]) - (xc[0] - xa[0]) * (xb[1] - xa[1])
+    # gradient of the linear interpolant on each triangle
+    gx = ((qe[1] - qe[0]) * (xc[1] - xa[1]) - (qe[2] - qe[0]) * (xb[1] - xa[1])) / det
+    gy = ((qe[2] - qe[0]) * (xb[0] - xa[0]) - (qe[1] - qe[0]) * (xc[0] - xa[0])) / det
     dx = x - np.asarray(tip, float)[:, None, None]
     x1 = e1[0] * dx[0] + e1[1] * dx[1]
     x2 = e2[0] * dx[0] + e2[1] * dx[1]
-    r = np.hypot(x1, x2)
-    near = np.any(r < radius, axis=1)
-    r, x1, x2 = r[near], x1[near], x2[near]
-    theta = np.arctan2(x2, x1)
+    r = np.hypot(x1, x2)[near]
+    theta = np.arctan2(x2, x1)[near]
     w = basis.dx[near]
-    inside = r < radius
-    dq = np.where(inside, -1.0 / radius, 0.0)                   # q = 1 - r / radius
-    dq1, dq2 = dq * x1 / r, dq * x2 / r
+    nq = w.shape[1]
+    dq1 = np.repeat((e1[0] * gx + e1[1] * gy)[near][:, None], nq, 1)
+    dq2 = np.repeat((e2[0] * gx + e2[1] * gy)[near][:, None], nq, 1)
     g = basis.interpolate(solution.u).grad[:, :, near]          # global du_i/dx_j
     gl = np.einsum("ai,ijeq,bj->abeq", Q, g, Q)                  # local
     s = solution.stress_at_quadrature()[:, near]
@@ -105,9 +119,48 @@ def stress_intensity(solution, tip, direction, radius):
         # sigma_ij du^aux_i/dx1 q_,j + sigma^aux_ij du_i/dx1 q_,j - W_int q_,1
         t1 = (s11 * dua[0] + s12 * dua[1]) * dq1 + (s12 * dua[0] + s22 * dua[1]) * dq2
         t2 = (a11 * gl[0, 0] + a12 * gl[1, 0]) * dq1 + (a12 * gl[0, 0] + a22 * gl[1, 0]) * dq2
-        integral = float(np.sum((t1 + t2 - w_int * dq1) * w))
+        integral = float(np.sum((t1 + t2 - w_int * dq1) * w)) - _face_term(solution.contact, tip, Q, radius, mode,
+                                                                         float(np.median(E)), solution.nu,
+                                                                         solution.thickness)
         out.append(0.5 * float(np.median(E)) * integral)
     return tuple(out)
+
+
+def _face_term(contact, tip, Q, radius, mode, E, nu, thickness, n_gauss=64):
+    """The crack faces' tractions' share of the interaction integral (per unit thickness).
+
+    On traction-free faces the domain integral is the whole interaction integral.  Where the faces
+    press together with a pressure p(r) (r behind the tip), the integral loses
+    integral_0^radius p(r) q(r) [n . du^aux/dx_1]_(face 1) - [n . du^aux/dx_1]_(face 2) dr,
+    the auxiliary field taken on each face (theta = +-pi).  p is each pair's force over its carried
+    face length and thickness, interpolated linearly between the pairs (constant to the tip, which
+    carries no pair); du^aux ~ r^-1/2, so the integral is taken in s = sqrt(r) by Gauss-Legendre.
+    """
+    if contact is None or not np.any(contact.closed):
+        return 0.0
+    pairs = contact.pairs
+    d = pairs.position - np.asarray(tip, float)
+    x1, x2 = d @ Q[0], d @ Q[1]
+    r = np.hypot(x1, x2)
+    behind = (r < radius) & (x1 < 0) & (r > 0) & (np.abs(x2) < 1e-6 * radius + 1e-3 * r)
+    if not np.any(contact.closed[behind]):
+        return 0.0
+    k = np.flatnonzero(behind)
+    order = np.argsort(r[k])
+    k = k[order]
+    rk = r[k]
+    p = contact.force[k] / (thickness * pairs.length[k])
+    n = np.mean(pairs.normal[k], axis=0) @ Q.T                   # the faces' normal in the tip frame
+    n /= np.hypot(*n)
+    theta1 = math.pi if n[1] > 0 else -math.pi                   # face 1's material above the crack: +pi
+    xg, wg = np.polynomial.legendre.leggauss(n_gauss)
+    sg = 0.5 * math.sqrt(radius) * (xg + 1.0)
+    rg = sg * sg
+    _, du1 = williams_field(rg, np.full_like(rg, theta1), mode, E, nu)
+    _, du2 = williams_field(rg, np.full_like(rg, -theta1), mode, E, nu)
+    jump = n[0] * (du1[0] - du2[0]) + n[1] * (du1[1] - du2[1])
+    f = np.interp(rg, rk, p) * (1.0 - rg / radius) * jump * 2.0 * sg
+    return float(0.5 * math.sqrt(radius) * np.sum(wg * f))
 
 
 def tip_stress_intensities(solution, mesh, crack_points, tip_size):

@@ -92,6 +92,9 @@ class CarrierPlate:
         Target element edge [m] far away and at the crack tips.
     min_ligament : float
         Closest a crack tip may come to another boundary [m].
+    crack_face_contact : bool
+        Frictionless contact between the crack faces (plane stress): faces that the load presses
+        together close instead of passing through each other.  False: the linear open-crack solve.
     """
 
     n_posts: int = 5
@@ -120,6 +123,7 @@ class CarrierPlate:
     mesh_size: float = 0.006
     tip_size: float = 0.0005
     min_ligament: float = 0.002
+    crack_face_contact: bool = True
 
     # ---------------------------------------------------------------- positions
     def post_angles(self) -> np.ndarray:
@@ -158,6 +162,9 @@ class CarrierPlate:
         if self.analysis == "solid" and self.post_model != "rigid":
             raise ConfigError(f"carrier.post_model = {self.post_model!r}: the solid analysis takes rigid posts "
                               "(accepted: 'rigid' with carrier.analysis = 'solid')")
+        if not isinstance(self.crack_face_contact, bool):
+            raise ConfigError(f"carrier.crack_face_contact = {self.crack_face_contact!r}: not a boolean "
+                              "(accepted: true, false)")
         if self.post_model not in POST_MODELS:
             raise ConfigError(f"carrier.post_model = {self.post_model!r}: not known (accepted: {', '.join(POST_MODELS)})")
         if self.hub_constraint not in HUB_CONSTRAINTS:
@@ -307,6 +314,7 @@ _KEYS = {   # config key -> (field, scale to SI)
     "crack_side": ("crack_side", None), "crack_inward_fraction": ("crack_inward_fraction", 1.0),
     "mesh_size_mm": ("mesh_size", 1e-3), "tip_size_mm": ("tip_size", 1e-3), "min_ligament_mm": ("min_ligament", 1e-3),
     "analysis": ("analysis", None), "layers": ("layers", None), "post_load_height_mm": ("post_load_height", 1e-3),
+    "crack_face_contact": ("crack_face_contact", None),
 }
 
 #: Element sizes [m] of the solid analysis when the configuration gives none (its DOFs grow with the layers).

@@ -483,6 +483,11 @@ def _cmd_carrier_fe(args):
     return run_carrier_fe(args, _load, _grid, _print, _check_out)
 
 
+def _cmd_damage_tolerance(args):
+    from epicycle.damage.command import run_damage_tolerance
+    return run_damage_tolerance(args, _print, _check_out)
+
+
 def _cmd_compile(args):
     from epicycle.cli.precompile import run_compile_command
     return run_compile_command(args, _print)
@@ -582,5 +587,6 @@ COMMANDS = {
     "stability-map": _cmd_stability_map,
     "detect": _cmd_detect,
     "carrier-fe": _cmd_carrier_fe,
+    "damage-tolerance": _cmd_damage_tolerance,
     "compile": _cmd_compile,
 }

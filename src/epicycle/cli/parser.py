@@ -193,6 +193,18 @@ def build_parser():
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("damage-tolerance", help="crack growth from the carrier FE and the load spectrum, and the "
+                       "probability that the monitor detects the crack before it is critical")
+    p.add_argument("spec", metavar="SPEC", help="damage-tolerance spec TOML (docs/damage_tolerance.md)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the summary, tables and figures")
+    p.add_argument("--cache", metavar="DIR", help="carrier-fe result cache (default ~/.cache/epicycle/carrier-fe)")
+    p.add_argument("--no-cache", action="store_true", help="neither read nor write the carrier-fe cache")
+    p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("indicators", help="gear condition indicators of a signal (TSA on the carrier, planetary methods)")
     p.add_argument("signal", metavar="SIGNAL", help="epicycle netCDF, CSV, WAV, MATLAB .mat (v5, v7.3) or HDF5")
     _source_args(p)

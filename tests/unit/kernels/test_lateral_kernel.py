@@ -82,6 +82,7 @@ def test_lateral_form_equals_the_generic_dense_kernel(lateral, over, seed, t):
     np.testing.assert_allclose(xv_s, xv_g, rtol=1e-10, atol=1e-10 * np.max(np.abs(xv_g)))
 
 
+@pytest.mark.slow          # 27 s: compiles the general lateral layout
 def test_python_entry_point_dispatches_by_layout(lateral, fan):
     """rhs_structured from Python runs the model's kernel; the torsional form stays C-ordered."""
     for cfg in (lateral.replace({"crack.length_mm": 60.0}), fan.replace({"crack.length_mm": 60.0})):
