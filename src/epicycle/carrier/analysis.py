@@ -39,7 +39,7 @@ class PlateSolution:
     ``shift_deg`` (N,): each post's angular shift about the carrier axis [deg] (tangential
     displacement of its centre over r_c, along the load); ``hub_rotation_deg``; ``sif`` (n_tips, 2):
     (K_I, K_II) [Pa m^0.5] at each free tip; ``tips`` (n_tips, 2) [m]; ``max_von_mises`` [Pa] (element
-    means); the fields for figures: ``p`` nodes [m], ``t`` triangles, ``u`` nodal displacement [m],
+    means, beyond :data:`STRESS_CLEARANCE` of the crack's ends, where the field is singular); the fields for figures: ``p`` nodes [m], ``t`` triangles, ``u`` nodal displacement [m],
     ``von_mises`` per element [Pa]; ``n_dofs``; ``closed_fraction`` the share of crack-face node
     pairs in contact, ``tip_closed`` (n_tips,) whether the pair next to each tip is.
     """
@@ -180,10 +180,29 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
     return PlateSolution(length=float(length), shift_deg=shift,
                          hub_rotation_deg=float(np.rad2deg(sol.insert_motion[0, 2])),
                          sif=np.asarray(sif).reshape(-1, 2), tips=np.asarray(tips).reshape(-1, 2),
-                         sif_radius=np.asarray(radii), max_von_mises=float(vm.max()), p=mesh.p, t=mesh.t,
+                         sif_radius=np.asarray(radii), max_von_mises=_peak_away_from_singular_points(mesh, vm, crack),
+                         p=mesh.p, t=mesh.t,
                          u=sol.nodal_displacement(), von_mises=vm, n_dofs=int(sol.basis.N),
                          crack_points=np.zeros((0, 2)) if crack is None else crack.points,
                          **_contact_fields(sol, mesh))
+
+
+#: [m] the peak stress is reported beyond this distance from the crack's ends (its tips and where it
+#: meets a post), where the elastic field is singular and its element value grows with refinement
+STRESS_CLEARANCE = 0.0025
+
+
+def _peak_away_from_singular_points(mesh, vm, crack) -> float:
+    """The largest element von Mises stress [Pa] whose centroid lies beyond :data:`STRESS_CLEARANCE`
+    from both ends of the crack (all elements without a crack)."""
+    vm = np.asarray(vm, float)
+    if crack is None or len(crack.points) == 0:
+        return float(vm.max())
+    cen = mesh.p[mesh.t].mean(axis=1)
+    ends = np.asarray([crack.points[0], crack.points[-1]], float)
+    d = np.min(np.hypot(cen[:, None, 0] - ends[None, :, 0], cen[:, None, 1] - ends[None, :, 1]), axis=1)
+    far = d > STRESS_CLEARANCE
+    return float(vm[far].max()) if np.any(far) else float(vm.max())
 
 
 def _contact_fields(sol, mesh) -> dict:
@@ -213,7 +232,8 @@ def _analyse_solid(plate, length, mesh, crack):
     return PlateSolution(length=float(length), shift_deg=np.rad2deg(shift),
                          hub_rotation_deg=float(np.rad2deg(sol.insert_motion[0, 5])),
                          sif=np.zeros((0, 2)), tips=np.zeros((0, 2)), sif_radius=np.zeros(0),
-                         max_von_mises=float(vm.max()), p=mesh.p, t=mesh.t, u=sol.midplane_displacement(len(mesh.p),
+                         max_von_mises=_peak_away_from_singular_points(mesh, vm, crack), p=mesh.p, t=mesh.t,
+                         u=sol.midplane_displacement(len(mesh.p),
                                                                                                        plate.layers),
                          von_mises=vm, n_dofs=sol.n_dofs,
                          crack_points=np.zeros((0, 2)) if crack is None else crack.points)
@@ -365,7 +385,7 @@ class CarrierFEResult:
             "post_load_N": p.post_load, "lengths_mm": self.lengths_mm, "shift_deg": self.shift_deg,
             "hub_rotation_deg": self.hub_rotation_deg,
             "K_I_MPa_sqrt_m": self.sif[:, :, 0] / 1e6, "K_II_MPa_sqrt_m": self.sif[:, :, 1] / 1e6,
-            "max_von_mises_MPa": self.max_von_mises / 1e6,
+            "max_von_mises_MPa": self.max_von_mises / 1e6, "stress_clearance_mm": STRESS_CLEARANCE * 1e3,
             "shift_law_coefficients_deg": list(self.law.coefficients_deg),
             "post_stiffness_N_per_m": self.post_stiffness, "model_post_stiffness_N_per_m": self.model_post_stiffness,
             "crack_face_contact": p.crack_face_contact, "closed_fraction": self.closed_fraction,

@@ -202,9 +202,11 @@ class CarrierPlate:
     def tangent_path(self):
         """The paper's path at the cracked post: (T_p, unit direction outwards, inward length, outward length).
 
-        T_p is the tangent point on the post circle; the path runs inwards to the tangent point on the
-        hub circle and outwards to the rim (or the first lightening hole or post it meets), each
-        shortened by the minimum ligament.
+        T_p is the tangent point on the post circle; the path runs inwards towards the tangent point on
+        the hub circle and outwards towards the rim (or the first lightening hole or post it meets),
+        each end stopping where its distance to the nearest boundary (hub, rim, another post or a
+        hole) falls to the minimum ligament.  (The hub is tangent to the path, so a ligament taken
+        along the path would leave the tip s^2 / (2 r_hub) from the hub: 0.044 mm for 2 mm.)
         """
         k = self.crack_post
         P = self.post_centers()[k - 1]
@@ -216,18 +218,20 @@ class CarrierPlate:
         n = cb * er + side * math.sqrt(max(0.0, 1 - cb * cb)) * et
         Tp, Th = P + rp * n, rh * n
         d = (Tp - Th) / np.hypot(*(Tp - Th))
-        inward = min(float(np.hypot(*(Tp - Th))), self._first_hit(Tp, -d))
-        outward = self._first_hit(Tp, d)
-        return Tp, d, inward - self.min_ligament, outward - self.min_ligament
+        inward = min(float(np.hypot(*(Tp - Th))), self._first_hit(Tp, -d, self.min_ligament))
+        outward = self._first_hit(Tp, d, self.min_ligament)
+        return Tp, d, inward, outward
 
-    def _first_hit(self, x0, d):
-        """Distance from x0 along d to the first boundary other than the cracked post (and the hub)."""
+    def _first_hit(self, x0, d, ligament=0.0):
+        """Distance from x0 along d to where the line first comes within ``ligament`` of a boundary
+        other than the cracked post: the rim shrunk by it, the hub, other posts and holes grown by it."""
         b = float(x0 @ d)
-        c = float(x0 @ x0) - self.outer_radius ** 2
-        best = -b + math.sqrt(b * b - c)
-        circles = [(cen, self.post_radius) for i, cen in enumerate(self.post_centers()) if i != self.crack_post - 1]
-        circles += [(cen, self.hole_radius) for cen in self.hole_centers()]
-        circles += [(np.zeros(2), self.hub_radius)]
+        c = float(x0 @ x0) - (self.outer_radius - ligament) ** 2
+        best = -b + math.sqrt(max(b * b - c, 0.0))
+        circles = [(cen, self.post_radius + ligament) for i, cen in enumerate(self.post_centers())
+                   if i != self.crack_post - 1]
+        circles += [(cen, self.hole_radius + ligament) for cen in self.hole_centers()]
+        circles += [(np.zeros(2), self.hub_radius + ligament)]
         for cen, r in circles:
             w = x0 - cen
             bb, cc = float(w @ d), float(w @ w) - r * r

@@ -47,6 +47,7 @@ def plot_carrier_deformed(sol, ax=None, scale=None):
 
 def plot_carrier_stress(sol, ax=None):
     """Von Mises stress [MPa] per element."""
+    from epicycle.carrier.analysis import STRESS_CLEARANCE
     fig, axes = _axes(ax, (1, 1), (7.2, 6.5))
     a = axes[0, 0]
     tc = a.tripcolor(Triangulation(sol.p[:, 0] * 1e3, sol.p[:, 1] * 1e3, sol.t), facecolors=sol.von_mises / 1e6,
@@ -54,7 +55,7 @@ def plot_carrier_stress(sol, ax=None):
     fig.colorbar(tc, ax=a, label="von Mises stress [MPa] (clipped at the 99.5th percentile)")
     _crack(a, sol)
     a.set(aspect="equal", xlabel="x [mm]", ylabel="y [mm]", title=f"stress, crack {sol.length * 1e3:.4g} mm "
-          f"(max {sol.max_von_mises / 1e6:.4g} MPa)")
+          f"(max {sol.max_von_mises / 1e6:.4g} MPa beyond {STRESS_CLEARANCE * 1e3:g} mm of the crack's ends)")
     return fig
 
 

@@ -115,6 +115,9 @@ class DamageToleranceResult:
         else:
             lines.append(f"  crack: {s.initial_flaw * 1e3:g} mm does not grow ({g.stop})")
         lines.append(f"  POD: {s.pod.describe()}")
+        if not math.isfinite(g.life_hours):
+            lines.append("  the crack never becomes critical under this spectrum: no check interval is needed for it")
+            return "\n".join(lines)
         for T, p in self.probabilities.items():
             lines.append(f"  check every {T:g} h: P(detected before critical) = {p:.6f}")
         iv = self.interval

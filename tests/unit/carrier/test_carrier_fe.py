@@ -210,7 +210,7 @@ def test_cli_writes_everything_and_simulate_takes_the_table(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv,message", [
-    (["--lengths", "0:200:5"], "crack length 200 mm: longer than the crack path (accepted: at most"),
+    (["--lengths", "0:200:5"], "crack length 150 mm: longer than the crack path (accepted: at most 148.3 mm"),
     (["--lengths", "0,10"], "--lengths: expected at least 4 finite crack lengths"),
     (["--lengths", "10:40:4"], "--lengths: needs 0 mm"),
     (["--crack-post", "6"], "carrier.crack_post = 6: out of range"),
@@ -382,3 +382,33 @@ def test_any_bytes_as_a_cache_entry_are_rejected_not_raised(tmp_path, data):
     p.write_bytes(data)
     with pytest.raises((OSError, ValueError, KeyError, EOFError, TypeError, zipfile.BadZipFile)):
         PlateSolution.from_npz(p)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.012, 0.030), st.sampled_from([0, 5]), st.sampled_from(["leading", "trailing"]),
+       st.floats(0.001, 0.004))
+def test_the_longest_crack_keeps_the_minimum_ligament_to_every_boundary(rp, holes, side, lig):
+    """Issue 35: the ligament is the tip's distance to the nearest boundary, not a length along the path
+    (the path is tangent to the hub, so a length along it left the tip 0.044 mm from the hub)."""
+    try:
+        p = CarrierPlate(post_radius=rp, hole_count=holes, crack_side=side, min_ligament=lig).validate()
+    except ConfigError:
+        return
+    c = p.crack_path(p.max_crack_length())
+    for x in (c.points[0], c.points[-1]):
+        d = [p.outer_radius - np.hypot(*x), np.hypot(*x) - p.hub_radius]
+        d += [np.hypot(*(x - q)) - p.post_radius for i, q in enumerate(p.post_centers()) if i != p.crack_post - 1]
+        d += [np.hypot(*(x - q)) - p.hole_radius for q in p.hole_centers()]
+        assert min(d) >= lig * (1 - 1e-9)
+
+
+def test_peak_stress_is_reported_away_from_the_crack_ends_and_settles_with_the_mesh():
+    from epicycle.carrier.analysis import STRESS_CLEARANCE
+    peaks, raw = [], []
+    for ms, ts in ((0.012, 0.001), (0.006, 0.0005)):
+        s = analyse_plate(CarrierPlate(mesh_size=ms, tip_size=ts), 0.145)
+        peaks.append(s.max_von_mises)
+        raw.append(s.von_mises.max())
+    assert STRESS_CLEARANCE > 0
+    assert abs(peaks[1] - peaks[0]) < 0.05 * peaks[1]          # settled (the tip's value grows 30 %)
+    assert raw[1] > 1.2 * raw[0] and peaks[1] < raw[1]
