@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from epicycle.carrier.geometry import CarrierPlate
+from epicycle.carrier.geometry import STRESS_CLEARANCE, CarrierPlate
 
 __all__ = ["PlateSolution", "CarrierFECase", "CarrierFEResult", "analyse_plate", "analyse_carrier",
            "default_cache_dir", "FE_MODEL_VERSION"]
@@ -39,7 +39,8 @@ class PlateSolution:
     ``shift_deg`` (N,): each post's angular shift about the carrier axis [deg] (tangential
     displacement of its centre over r_c, along the load); ``hub_rotation_deg``; ``sif`` (n_tips, 2):
     (K_I, K_II) [Pa m^0.5] at each free tip; ``tips`` (n_tips, 2) [m]; ``max_von_mises`` [Pa] (element
-    means, beyond :data:`STRESS_CLEARANCE` of the crack's ends, where the field is singular); the fields for figures: ``p`` nodes [m], ``t`` triangles, ``u`` nodal displacement [m],
+    means, beyond :data:`STRESS_CLEARANCE` of the crack's ends, where the field is singular); the
+    fields for figures: ``p`` nodes [m], ``t`` triangles, ``u`` nodal displacement [m],
     ``von_mises`` per element [Pa]; ``n_dofs``; ``closed_fraction`` the share of crack-face node
     pairs in contact, ``tip_closed`` (n_tips,) whether the pair next to each tip is.
     """
@@ -185,11 +186,6 @@ def analyse_plate(plate: CarrierPlate, length: float) -> PlateSolution:
                          u=sol.nodal_displacement(), von_mises=vm, n_dofs=int(sol.basis.N),
                          crack_points=np.zeros((0, 2)) if crack is None else crack.points,
                          **_contact_fields(sol, mesh))
-
-
-#: [m] the peak stress is reported beyond this distance from the crack's ends (its tips and where it
-#: meets a post), where the elastic field is singular and its element value grows with refinement
-STRESS_CLEARANCE = 0.0025
 
 
 def _peak_away_from_singular_points(mesh, vm, crack) -> float:

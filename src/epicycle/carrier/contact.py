@@ -146,7 +146,11 @@ def solve_with_contact(A, b, C, max_iterations=200, block=64):
     active set cycles or does not settle.
     """
     from scipy.sparse.linalg import splu
-    lu = splu(A.tocsc())
+    try:
+        lu = splu(A.tocsc())
+    except RuntimeError:                  # singular (a part cut free): judged by the caller, as spsolve's NaN
+        k = C.shape[0]
+        return np.full(A.shape[0], np.nan), np.zeros(k), np.zeros(k, dtype=bool), 0
     z0 = lu.solve(np.asarray(b, float))
     C = C.tocsr()
     k = C.shape[0]

@@ -15,6 +15,10 @@ References
 Yau JF, Wang SS, Corten HT. A mixed-mode crack analysis of isotropic solids using conservation
 laws of elasticity. J Appl Mech 1980;47:335-341.
 Tada H, Paris PC, Irwin GR. The Stress Analysis of Cracks Handbook, 3rd ed. ASME 2000, p. 2.1.
+Erdogan F, Sih GC. On the crack extension in plates under plane loading and transverse shear.
+J Basic Eng 1963;85:519-527 (maximum tangential stress).
+Tanaka K. Fatigue crack propagation from a crack inclined to the cyclic tensile axis. Eng Fract
+Mech 1974;6:493-507.
 """
 
 from __future__ import annotations
@@ -23,7 +27,38 @@ import math
 
 import numpy as np
 
-__all__ = ["williams_field", "stress_intensity", "tip_stress_intensities", "tada_center_crack"]
+__all__ = ["mts_angle", "equivalent_k", "MIXED_MODE", "williams_field", "stress_intensity", "tip_stress_intensities", "tada_center_crack"]
+
+
+#: mixed-mode criteria of :func:`equivalent_k`
+MIXED_MODE = ("mts", "tanaka")
+
+
+def mts_angle(k1, k2):
+    """Kink angle [rad] of maximum tangential stress: tan(theta/2) = (K_I - sqrt(K_I^2 + 8 K_II^2)) / (4 K_II)."""
+    k1, k2 = np.broadcast_arrays(np.asarray(k1, float), np.asarray(k2, float))
+    out = np.zeros(k1.shape)
+    nz = k2 != 0
+    out[nz] = 2.0 * np.arctan((k1[nz] - np.sqrt(k1[nz] ** 2 + 8.0 * k2[nz] ** 2)) / (4.0 * k2[nz]))
+    return out
+
+
+def equivalent_k(k1, k2, criterion="mts"):
+    """Mode-I equivalent of (K_I, K_II) [Pa m^0.5]; K_I < 0 (closed faces) counts as 0.
+
+    ``mts``: K_eq = cos(theta/2) [K_I cos^2(theta/2) - 3/2 K_II sin theta] at the MTS angle (Erdogan &
+    Sih); ``tanaka``: K_eq = (K_I^4 + 8 K_II^4)^(1/4).
+    """
+    k1 = np.maximum(np.asarray(k1, float), 0.0)
+    k2 = np.asarray(k2, float)
+    if criterion == "tanaka":
+        return (k1 ** 4 + 8.0 * k2 ** 4) ** 0.25
+    if criterion != "mts":
+        from epicycle.errors import ConfigError
+        raise ConfigError(f"growth.mixed_mode = {criterion!r}: not known (accepted: {', '.join(MIXED_MODE)})")
+    th = mts_angle(k1, k2)
+    c = np.cos(th / 2)
+    return c * (k1 * c * c - 1.5 * k2 * np.sin(th))
 
 
 def tada_center_crack(sigma, a, b):
@@ -167,17 +202,21 @@ def tip_stress_intensities(solution, mesh, crack_points, tip_size):
     """(K_I, K_II) at every free tip of ``mesh``, and the domain radius used for each.
 
     The radius is 6 tip elements, cut to 0.9 x the distance to the nearest other boundary node and
-    0.9 x the shortest crack segment (the domain must hold straight faces only).
+    0.9 x the length of the crack segment that ends at the tip (the domain must hold straight faces
+    only).
     """
     from epicycle.carrier.meshing import CRACK_MARKER
     if not mesh.tips:
         return np.zeros((0, 2)), np.zeros(0)
     other = np.unique(mesh.boundary_edges[mesh.boundary_markers < CRACK_MARKER])
-    seg = float(np.min(np.hypot(*np.diff(np.asarray(crack_points, float), axis=0).T)))
+    pts = np.asarray(crack_points, float)
+    seg = np.hypot(*np.diff(pts, axis=0).T)
     sif, radii = [], []
     for tip, direction in mesh.tips:
         clear = float(np.min(np.hypot(*(mesh.p[other] - tip).T))) if len(other) else np.inf
-        radius = min(6 * tip_size, 0.9 * clear, 0.9 * seg)
+        # the segment that ends at this tip: the disc must hold its straight faces only
+        own = float(seg[0]) if np.hypot(*(pts[0] - tip)) <= np.hypot(*(pts[-1] - tip)) else float(seg[-1])
+        radius = min(6 * tip_size, 0.9 * clear, 0.9 * own)
         sif.append(stress_intensity(solution, tip, direction, radius))
         radii.append(radius)
     return np.asarray(sif), np.asarray(radii)

@@ -321,6 +321,10 @@ _KEYS = {   # config key -> (field, scale to SI)
     "crack_face_contact": ("crack_face_contact", None),
 }
 
+#: [m] the peak stress is reported beyond this distance from the crack's ends (its tips and where it
+#: meets a post), where the elastic field is singular and its element value grows with refinement
+STRESS_CLEARANCE = 0.0025
+
 #: Element sizes [m] of the solid analysis when the configuration gives none (its DOFs grow with the layers).
 SOLID_MESH_SIZE, SOLID_TIP_SIZE = 0.012, 0.002
 

@@ -47,7 +47,7 @@ def plot_carrier_deformed(sol, ax=None, scale=None):
 
 def plot_carrier_stress(sol, ax=None):
     """Von Mises stress [MPa] per element."""
-    from epicycle.carrier.analysis import STRESS_CLEARANCE
+    from epicycle.carrier.geometry import STRESS_CLEARANCE
     fig, axes = _axes(ax, (1, 1), (7.2, 6.5))
     a = axes[0, 0]
     tc = a.tripcolor(Triangulation(sol.p[:, 0] * 1e3, sol.p[:, 1] * 1e3, sol.t), facecolors=sol.von_mises / 1e6,

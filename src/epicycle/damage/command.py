@@ -19,8 +19,13 @@ def run_damage_tolerance(args, print_result, check_out) -> int:
     from epicycle.strict_json import dumps
     out = check_out(args.out, "dir", "--out")
     spec = read_spec(args.spec)
-    res = damage_tolerance(spec, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress,
-                           cache_dir=args.cache, use_cache=not args.no_cache)
+    try:
+        res = damage_tolerance(spec, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress,
+                               cache_dir=args.cache, use_cache=not args.no_cache)
+    except RuntimeError as exc:                   # a solver that failed: where and why, in one line
+        import sys
+        print(f"epicycle: error: {exc}", file=sys.stderr)
+        return 1
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = res.summary()

@@ -4,9 +4,11 @@ Each law is a pure function of arrays (``rate(delta_k, r)`` [m/cycle], delta_k [
 life from a0 to a_crit under a spectrum of cycle classes (linear summation, no load-interaction
 retardation) is
 
-    dt/da = 1 / sum_i n_i rate(delta_K_eq,i(a), R_i)       [hours per metre],
+    t(a) = int_a0^a da' / sum_i n_i rate(delta_K_eq,i(a'), R_i)       [flight hours],
 
-integrated by :func:`scipy.integrate.solve_ivp` (RK45 with error control on t(a)).
+by adaptive Gauss-Kronrod quadrature (:func:`scipy.integrate.quad`, relative error 1e-9) between
+output lengths, after the ends are found: where K_max first reaches K_IC, or where the rate first
+falls to 0 (the crack arrests below the threshold), each located on a grid and refined by bisection.
 
 References
 ----------
@@ -29,38 +31,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from epicycle.carrier.fracture import MIXED_MODE, equivalent_k, mts_angle
 from epicycle.errors import ConfigError
 
 __all__ = ["ParisLaw", "NasgroLaw", "mts_angle", "equivalent_k", "GrowthResult", "grow_crack", "MIXED_MODE"]
 
-MIXED_MODE = ("mts", "tanaka")
 MPA = 1e6
-
-
-def mts_angle(k1, k2):
-    """Kink angle [rad] of maximum tangential stress: tan(theta/2) = (K_I - sqrt(K_I^2 + 8 K_II^2)) / (4 K_II)."""
-    k1, k2 = np.broadcast_arrays(np.asarray(k1, float), np.asarray(k2, float))
-    out = np.zeros(k1.shape)
-    nz = k2 != 0
-    out[nz] = 2.0 * np.arctan((k1[nz] - np.sqrt(k1[nz] ** 2 + 8.0 * k2[nz] ** 2)) / (4.0 * k2[nz]))
-    return out
-
-
-def equivalent_k(k1, k2, criterion="mts"):
-    """Mode-I equivalent of (K_I, K_II) [Pa m^0.5]; K_I < 0 (closed faces) counts as 0.
-
-    ``mts``: K_eq = cos(theta/2) [K_I cos^2(theta/2) - 3/2 K_II sin theta] at the MTS angle (Erdogan &
-    Sih); ``tanaka``: K_eq = (K_I^4 + 8 K_II^4)^(1/4).
-    """
-    k1 = np.maximum(np.asarray(k1, float), 0.0)
-    k2 = np.asarray(k2, float)
-    if criterion == "tanaka":
-        return (k1 ** 4 + 8.0 * k2 ** 4) ** 0.25
-    if criterion != "mts":
-        raise ConfigError(f"growth.mixed_mode = {criterion!r}: not known (accepted: {', '.join(MIXED_MODE)})")
-    th = mts_angle(k1, k2)
-    c = np.cos(th / 2)
-    return c * (k1 * c * c - 1.5 * k2 * np.sin(th))
 
 
 def _positive(name, v, lo=0.0, hi=math.inf, open_lo=True):
@@ -153,6 +129,30 @@ class NasgroLaw:
                 f"{self.smax_over_flow:g} ({self.source})")
 
 
+def _integral(f, lo, hi, rtol, depth=0):
+    """int_lo^hi f by adaptive Gauss-Kronrod; an interval whose error estimate misses ``rtol`` (the
+    rate jumps where a cycle class crosses the threshold) is halved, up to 10 times."""
+    import warnings
+
+    from scipy.integrate import IntegrationWarning, quad
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IntegrationWarning)
+        try:
+            v, err = quad(f, lo, hi, epsabs=0.0, epsrel=rtol, limit=100)
+            if err <= max(rtol * abs(v), 1e-300):
+                return v
+        except IntegrationWarning:
+            pass
+    if depth >= 10:
+        v, err = quad(f, lo, hi, epsabs=0.0, epsrel=rtol, limit=200)
+        if err > 1e-6 * abs(v):
+            raise RuntimeError(f"crack growth: the life integral between {lo * 1e3:.6g} and {hi * 1e3:.6g} mm "
+                               f"does not converge (error estimate {err / max(abs(v), 1e-300):.2g} of its value)")
+        return v
+    mid = 0.5 * (lo + hi)
+    return _integral(f, lo, mid, rtol, depth + 1) + _integral(f, mid, hi, rtol, depth + 1)
+
+
 @dataclass(frozen=True)
 class GrowthResult:
     """Crack length ``length`` [m] against ``hours`` [flight hours] from a0 to the end, and why it
@@ -173,7 +173,8 @@ class GrowthResult:
         return np.where(h <= self.life_hours, out, np.nan)
 
 
-def grow_crack(k_of_length, classes, law, a0, a_end, k_ic, criterion="mts", rtol=1e-8) -> GrowthResult:
+def grow_crack(k_of_length, classes, law, a0, a_end, k_ic, criterion="mts", rtol=1e-9, n_scan=2000,
+               n_out=200) -> GrowthResult:
     """Integrate the crack length over flight hours.
 
     Parameters
@@ -189,7 +190,6 @@ def grow_crack(k_of_length, classes, law, a0, a_end, k_ic, criterion="mts", rtol
     k_ic : float
         Fracture toughness [Pa m^0.5]: the crack is critical when K_eq at the largest force reaches it.
     """
-    from scipy.integrate import solve_ivp
     fmax, fmin, per_hour = (np.asarray(v, float) for v in classes)
     if not 0 < a0 < a_end:
         raise ConfigError(f"growth.initial_flaw_mm = {a0 * 1e3:g}: out of range (accepted: > 0 and < the path's "
@@ -219,25 +219,36 @@ def grow_crack(k_of_length, classes, law, a0, a_end, k_ic, criterion="mts", rtol
         return GrowthResult(np.array([a0, a_end]), np.array([0.0, math.inf]), "no growth: below the threshold",
                             math.nan, math.inf, tuple(notes))
 
-    def dtda(a, t):
-        v = rate(a)
-        return [1.0 / v if v > 0 else 1e300]
+    # t(a) = int_a0^a da / rate(a): a quadrature.  The ends come first: the first length on a fine grid
+    # where K_max reaches K_IC or the rate falls to 0, each refined by bisection.
+    grid = np.linspace(a0, a_end, n_scan)
+    margin = np.array([k_margin(x) for x in grid])
+    rates = np.array([rate(x) for x in grid])
 
-    def critical(a, t):
-        return k_margin(a)
+    def first(bad, f):
+        i = int(np.argmax(bad))
+        if not bad[i]:
+            return None
+        lo, hi = grid[i - 1], grid[i]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if f(mid) else (mid, hi)
+        return hi
 
-    critical.terminal = True
-    sol = solve_ivp(dtda, (a0, a_end), [0.0], rtol=rtol, atol=1e-12, events=critical, dense_output=True,
-                    max_step=(a_end - a0) / 50)
-    if not sol.success:
-        raise RuntimeError(f"crack growth: the integration failed at a = {sol.t[-1] * 1e3:.4g} mm: {sol.message}")
-    if sol.t_events[0].size:
-        a_c, stop = float(sol.t_events[0][0]), "K_max reached the fracture toughness"
+    a_crit = first(margin >= 0, lambda x: k_margin(x) >= 0)
+    a_arr = first(rates <= 0, lambda x: rate(x) <= 0)
+    if a_arr is not None and (a_crit is None or a_arr < a_crit):
+        a_s, stop, end_crit = a_arr, f"arrested: below the threshold at {a_arr * 1e3:.4g} mm", False
+    elif a_crit is not None:
+        a_s, stop, end_crit = a_crit, "K_max reached the fracture toughness", True
     else:
-        a_c, stop = float(a_end), "the path's end"
-    a = np.linspace(a0, a_c, 200)
-    t = sol.sol(a)[0]
-    if not np.all(np.isfinite(t)) or t[-1] > 1e299:
-        return GrowthResult(np.array([a0, a_end]), np.array([0.0, math.inf]), "no growth: below the threshold",
-                            math.nan, math.inf, tuple(notes))
+        a_s, stop, end_crit = float(a_end), "the path's end", True
+    a = np.linspace(a0, a_s, n_out)
+    if not end_crit:
+        a = a[:-1]                         # the arrest length itself is never reached
+    steps = [_integral(lambda x: 1.0 / rate(x), lo, hi, rtol) for lo, hi in zip(a[:-1], a[1:])]
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    if not end_crit:
+        return GrowthResult(np.append(a, a_s), np.append(t, math.inf), stop, math.nan, math.inf, tuple(notes))
+    a_c = float(a_s)
     return GrowthResult(a, t, stop, a_c, float(t[-1]), tuple(notes))

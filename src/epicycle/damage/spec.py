@@ -21,6 +21,8 @@ curve and the monitoring target; every field checked with a one-line error namin
     mixed_mode = "mts"          # or "tanaka"
     initial_flaw_mm = 10.0
     lengths = 12                # FE crack lengths from the initial flaw to the path's end
+    path = "prescribed"         # or "mts": grown by maximum tangential stress, re-meshed every
+    path_step_mm = 5.0          #   path_step_mm (docs/damage_tolerance.md)
     [pod]
     kind = "logit"              # "logit"/"probit" (a50_mm, a90_mm), "step" (size_mm, probability),
     a50_mm = 40.0               # or "study" (file = a detect study's detection.nc, detector,
@@ -45,7 +47,8 @@ _SECTIONS = {"base", "spectrum", "growth", "pod", "monitor"}
 _SPECTRUM = {"post", "revolutions", "fs_hz", "flights_per_hour", "regime"}
 _REGIME = {"name", "input_torque_percent", "input_torque_Nm", "share_percent"}
 _GROWTH = {"law", "C", "m", "n", "p", "q", "threshold_MPa_sqrt_m", "K_c_MPa_sqrt_m", "alpha", "smax_over_flow",
-           "K_IC_MPa_sqrt_m", "mixed_mode", "initial_flaw_mm", "lengths", "source"}
+           "K_IC_MPa_sqrt_m", "mixed_mode", "initial_flaw_mm", "lengths", "source", "path", "path_step_mm"}
+PATHS = ("prescribed", "mts")
 _POD = {"kind", "a50_mm", "a90_mm", "size_mm", "probability", "file", "detector", "condition", "crack_model", "far"}
 _MONITOR = {"target", "intervals_h", "phases"}
 
@@ -68,6 +71,8 @@ class DamageToleranceSpec:
     intervals: tuple
     phases: int
     source: str
+    path: str = "prescribed"
+    path_step: float = 0.005
 
 
 def _table(d, name, keys):
@@ -168,6 +173,10 @@ def parse_spec(d: dict, folder=".", source="spec") -> DamageToleranceSpec:
         raise ConfigError(f"growth.mixed_mode = {mm!r}: not known (accepted: {', '.join(MIXED_MODE)})")
     a0 = check_range("growth.initial_flaw_mm", g.get("initial_flaw_mm", 10.0), 0.0, 1e4, lo_open=True, unit="mm") * 1e-3
     n_len = check_int("growth.lengths", g.get("lengths", 12), 4, 200)
+    path = g.get("path", "prescribed")
+    if path not in PATHS:
+        raise ConfigError(f"growth.path = {path!r}: not known (accepted: {', '.join(PATHS)})")
+    step = check_range("growth.path_step_mm", g.get("path_step_mm", 5.0), 0.5, 100.0, unit="mm") * 1e-3
     pod = _pod(_table(d, "pod", _POD), folder)
     m = _table(d, "monitor", _MONITOR)
     target = check_range("monitor.target", m.get("target", 0.999), 0.0, 1.0, lo_open=True, hi_open=True)
@@ -178,7 +187,7 @@ def parse_spec(d: dict, folder=".", source="spec") -> DamageToleranceSpec:
                       for i, v in enumerate(iv))
     phases = check_int("monitor.phases", m.get("phases", 64), 1, 10000)
     return DamageToleranceSpec(cfg, tuple(regimes), post, revs, fs, fph, law, k_ic, mm, a0, n_len, pod, target,
-                               intervals, phases, source)
+                               intervals, phases, source, path, step)
 
 
 def _pod(p, folder):

@@ -51,15 +51,20 @@ class SpectrumCase:
                 "nominal_post_force": op.load_torque / (cfg.train.n_planets * cfg.train.r_c)}
 
 
-def stress_intensity_per_newton(fe):
-    """a [m] -> (K_I, K_II) arrays over the free tips [Pa m^0.5 per N], PCHIP over the FE lengths > 0."""
+def stress_intensity_per_newton(lengths_m, sif_per_newton):
+    """a [m] -> (K_I, K_II) arrays over the free tips [Pa m^0.5 per N]: monotone cubic (PCHIP)
+    interpolation over the tabulated lengths > 0 (held constant beyond the table's ends)."""
     from scipy.interpolate import PchipInterpolator
-    L = np.asarray(fe.lengths_mm, float) * 1e-3
+    L = np.asarray(lengths_m, float)
     keep = L > 0
-    sif = np.asarray(fe.sif, float)[keep] / fe.plate.post_load          # (L, tip, mode)
+    sif = np.asarray(sif_per_newton, float)[keep]                   # (L, tip, mode)
+    L = L[keep]
     tips = [j for j in range(sif.shape[1]) if np.all(np.isfinite(sif[:, j, 0]))]
-    fits = [(PchipInterpolator(L[keep], sif[:, j, 0]), PchipInterpolator(L[keep], sif[:, j, 1])) for j in tips]
-    lo, hi = float(L[keep].min()), float(L[keep].max())
+    if len(L) < 2:
+        const = [(sif[0, j, 0], sif[0, j, 1]) for j in tips]
+        return lambda a: (np.array([c[0] for c in const]), np.array([c[1] for c in const]))
+    fits = [(PchipInterpolator(L, sif[:, j, 0]), PchipInterpolator(L, sif[:, j, 1])) for j in tips]
+    lo, hi = float(L.min()), float(L.max())
 
     def k(a):
         a = min(max(float(a), lo), hi)
@@ -69,13 +74,19 @@ def stress_intensity_per_newton(fe):
 
 @dataclass
 class DamageToleranceResult:
-    """What :func:`damage_tolerance` found: ``fe`` (the carrier FE result), ``cycles``
+    """What :func:`damage_tolerance` found: ``plate``; ``k_lengths_mm`` and ``k_per_newton`` (L, 2, 2)
+    the stress intensity table the growth used; ``fe`` (the carrier FE result on the prescribed
+    path) or ``path`` (the MTS-grown :class:`~epicycle.carrier.growth_path.GrownPath`); ``cycles``
     (:class:`~epicycle.damage.spectrum.CycleClasses`), ``growth``
     (:class:`~epicycle.damage.growth.GrowthResult`), ``probabilities`` {interval [h]: P}, ``interval``
     (:class:`~epicycle.damage.detection.IntervalResult`), ``regimes`` (each regime's load numbers)."""
 
     spec: object
+    plate: object
+    k_lengths_mm: np.ndarray
+    k_per_newton: np.ndarray
     fe: object
+    path: object
     cycles: object
     growth: object
     probabilities: dict
@@ -85,7 +96,13 @@ class DamageToleranceResult:
     def summary(self) -> dict:
         s, g = self.spec, self.growth
         return {
-            "spec": s.source, "plate": self.fe.plate.digest(), "post": s.post,
+            "spec": s.source, "plate": self.plate.digest(), "post": s.post,
+            "crack_path": s.path if self.path is None else {"kind": "mts", "stop": self.path.stop,
+                                                            "step_mm": s.path_step * 1e3,
+                                                            "kink_deg": self.path.kink_deg,
+                                                            "points_mm": self.path.points * 1e3},
+            "k_table": {"length_mm": self.k_lengths_mm,
+                        "K_per_N_start": self.k_per_newton[:, 0], "K_per_N_end": self.k_per_newton[:, 1]},
             "regimes": self.regimes,
             "cycles_per_hour": self.cycles.total_per_hour,
             "law": s.law.describe(), "mixed_mode": s.mixed_mode, "K_IC_MPa_sqrt_m": s.k_ic / 1e6,
@@ -109,6 +126,12 @@ class DamageToleranceResult:
         lines.append(f"  {self.cycles.total_per_hour:.4g} load cycles per flight hour "
                      f"(with {s.flights_per_hour:g} ground-air-ground cycles)")
         lines.append(f"  growth: {s.law.describe()}; mixed mode {s.mixed_mode}; K_IC {s.k_ic / 1e6:g} MPa m^0.5")
+        if self.path is not None:
+            lines.append(f"  path: grown by maximum tangential stress in {len(self.path.lengths)} steps of "
+                         f"{s.path_step * 1e3:g} mm to {self.path.lengths[-1] * 1e3:.4g} mm ({self.path.stop}); "
+                         f"kinks {np.abs(self.path.kink_deg).max():.3g} deg at most")
+        else:
+            lines.append("  path: prescribed (the tangent path of docs/carrier_fe.md)")
         if math.isfinite(g.life_hours):
             lines.append(f"  crack: {s.initial_flaw * 1e3:g} mm -> {g.critical_length * 1e3:.4g} mm in "
                          f"{g.life_hours:.4g} flight hours ({g.stop})")
@@ -153,14 +176,24 @@ def damage_tolerance(spec, *, workers=None, scheduler=None, progress=True, cache
     if not spec.initial_flaw * 1e3 < l_max:
         raise ConfigError(f"growth.initial_flaw_mm = {spec.initial_flaw * 1e3:g}: longer than the crack path "
                           f"(accepted: < {l_max:g} mm)")
-    lengths = np.concatenate([[0.0], np.linspace(spec.initial_flaw * 1e3, l_max, spec.n_lengths)])
     cases = [SpectrumCase(cfg.data, cfg.source, r.changes, spec.post, spec.revolutions, spec.fs) for r in spec.regimes]
     outs = run_cases(cases, workers=workers, scheduler=scheduler, progress=progress, desc="load spectrum")
     for r, o in zip(spec.regimes, outs):
         if not o.ok:
             raise RuntimeError(f"damage-tolerance: regime {r.name!r}: {o.error}")
-    fe = analyse_carrier(plate, lengths, workers=workers, scheduler=scheduler, progress=progress,
-                         cache_dir=cache_dir, use_cache=use_cache)
+    fe = path = None
+    if spec.path == "mts":
+        from epicycle.carrier.growth_path import carrier_mts_path
+        path = carrier_mts_path(plate, spec.initial_flaw, spec.path_step, l_max * 1e-3,
+                                m=getattr(spec.law, "m", getattr(spec.law, "n", 2.25)))
+        k_len, k_sif = path.lengths, path.sif / plate.post_load
+        l_end = float(path.lengths[-1])
+    else:
+        lengths = np.concatenate([[0.0], np.linspace(spec.initial_flaw * 1e3, l_max, spec.n_lengths)])
+        fe = analyse_carrier(plate, lengths, workers=workers, scheduler=scheduler, progress=progress,
+                             cache_dir=cache_dir, use_cache=use_cache)
+        k_len, k_sif = fe.lengths_mm * 1e-3, fe.sif / plate.post_load
+        l_end = l_max * 1e-3
     records = [(o.value["t"], o.value["F"]) for o in outs]
     cycles = spectrum_cycles(spec.regimes, records, spec.flights_per_hour)
     regimes = []
@@ -170,8 +203,14 @@ def damage_tolerance(spec, *, workers=None, scheduler=None, progress=True, cache
                         "nominal_N": float(o.value["nominal_post_force"]), "min_N": float(np.min(F)),
                         "max_N": float(np.max(F)), "cycles_per_hour": float(cycles.per_hour[cycles.regime == i].sum()),
                         "dynamic_load_factor": float(o.value["regime"]["dynamic_load_factor"])})
-    growth = grow_crack(stress_intensity_per_newton(fe), cycles.as_arrays(), spec.law, spec.initial_flaw,
-                        l_max * 1e-3, spec.k_ic, spec.mixed_mode)
+    if path is not None and len(path.lengths) < 2:
+        k = path.kink_deg[0]
+        raise ConfigError(f"growth.path = 'mts': the path could not take a step from {spec.initial_flaw * 1e3:g} mm "
+                          f"(kinks {k[0]:.3g} / {k[1]:.3g} deg: {path.stop}; accepted: a flaw and a step the path can "
+                          "grow by, or growth.path = 'prescribed')")
+    growth = grow_crack(stress_intensity_per_newton(k_len, k_sif), cycles.as_arrays(), spec.law, spec.initial_flaw,
+                        l_end, spec.k_ic, spec.mixed_mode)
     probs = {T: probability_detected(growth, spec.pod, T, spec.phases) for T in spec.intervals}
     iv = longest_interval(growth, spec.pod, spec.target, spec.phases)
-    return DamageToleranceResult(spec, fe, cycles, growth, probs, iv, regimes)
+    return DamageToleranceResult(spec, plate, np.asarray(k_len) * 1e3, np.asarray(k_sif), fe, path, cycles, growth,
+                                 probs, iv, regimes)
