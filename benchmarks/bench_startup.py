@@ -86,7 +86,8 @@ import sys, tempfile, warnings
 from pathlib import Path
 def rss(label):
     d = dict(line.split(":", 1) for line in open("/proc/self/status"))
-    print("STAGE", label, int(d["VmRSS"].split()[0]) / 1024, int(d["VmHWM"].split()[0]) / 1024)
+    print("STAGE", label, int(d["RssAnon"].split()[0]) / 1024, int(d["VmRSS"].split()[0]) / 1024,
+          int(d["VmHWM"].split()[0]) / 1024)
 rss("python")
 import epicycle; rss("import epicycle")
 from epicycle.cli.numba_start import skip_blas_probe; skip_blas_probe(); rss("numba, its BLAS probe skipped")
@@ -105,13 +106,27 @@ rss("to_netcdf()")
 
 
 def rss_stages():
-    """[(stage, RSS [MiB], peak RSS so far [MiB])] of the command's --out path, step by step in one
-    fresh process (Linux /proc/self/status; [] elsewhere)."""
+    """[(stage, anonymous RSS [MiB], RSS [MiB], peak RSS so far [MiB])] of the command's --out path,
+    step by step in one fresh process (Linux /proc/self/status; [] elsewhere).  The anonymous part
+    (RssAnon) is the program's own memory; the rest of the RSS is mapped files (the libraries)."""
     if not Path("/proc/self/status").exists():
         return []
     out = subprocess.run([sys.executable, "-c", STAGES], capture_output=True, text=True).stdout.splitlines()
     rows = [ln.split()[1:] for ln in out if ln.startswith("STAGE")]
-    return [(" ".join(r[:-2]), float(r[-2]), float(r[-1])) for r in rows]
+    return [(" ".join(r[:-3]), float(r[-3]), float(r[-2]), float(r[-1])) for r in rows]
+
+
+def library_versions() -> dict:
+    """The versions every figure of this benchmark ran on (numba's and llvmlite's set the RSS)."""
+    import platform
+    from importlib.metadata import version
+    out = {"python": platform.python_version()}
+    for name in ("numpy", "scipy", "numba", "llvmlite", "netCDF4", "xarray"):
+        try:
+            out[name] = version(name)
+        except Exception:                  # not installed
+            out[name] = "absent"
+    return out
 
 
 def main():
@@ -150,14 +165,21 @@ def main():
         print(f"wall time of epicycle simulate --crack-length 60 {k:31s} {v:.2f} s (median of {args.repeat})")
     stages = rss_stages()
     if stages:
-        print("the --out path step by step in one process (RSS after the step, peak so far, MiB):")
+        print("the --out path step by step in one process (anonymous memory, RSS after the step, peak RSS so far, MiB):")
     prev = 0.0
-    for label, now, peak in stages:
-        print(f"  {label:58s} {now:6.1f} ({now - prev:+6.1f})  peak {peak:6.1f}")
+    for label, anon, now, peak in stages:
+        print(f"  {label:58s} anon {anon:6.1f}  rss {now:6.1f} ({now - prev:+6.1f})  peak {peak:6.1f}")
         prev = now
+    anon_peak = max((a for _, a, _, _ in stages), default=None)
+    if anon_peak is not None:
+        print(f"anonymous memory of the --out path, largest after any step: {anon_peak:.1f} MiB "
+              f"(target <= 64 MiB: {'met' if anon_peak <= 64 else 'NOT met'}); peak RSS {stages[-1][3]:.1f} MiB")
+    versions = library_versions()
+    print("libraries: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
     print(json.dumps({"numpy_s": numpy_s, "preset_list_s": preset_s, "ratio": preset_s / numpy_s, "heavy": heavy,
                       "first_simulate_s": first, "first_dataset_s": dataset, "peak_rss_mib": rss,
-                      "simulate_wall_s": wall, "rss_stages_mib": stages}))
+                      "simulate_wall_s": wall, "rss_stages_mib": stages, "anonymous_peak_mib": anon_peak,
+                      "versions": versions}))
 
 
 if __name__ == "__main__":

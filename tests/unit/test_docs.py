@@ -127,10 +127,25 @@ def test_results_carrier_fe_section_matches_the_script():
     assert subprocess.run([sys.executable, str(script), "--check"], timeout=1800).returncode == 0
 
 
+@pytest.mark.slow
+def test_results_damage_tolerance_section_matches_the_script():
+    """The damage-tolerance section of docs/results.md (the fan2016 example, each assumption changed alone)."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "damage_tolerance_results.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=2400).returncode == 0
+
+
 def test_results_carrier_fe_block_exists():
     """Quick tier: the block the script writes is in the document, filled."""
     block = _generated_block("results.md", "carrier-fe")
     assert "computed / Table 4" in block and "observed order" in block and "3-D solid" in block
+
+
+def test_results_damage_tolerance_block_exists():
+    """Quick tier: the block the script writes is in the document, filled."""
+    block = _generated_block("results.md", "damage-tolerance")
+    assert "cycles per flight hour" in block and "| no threshold |" in block and "The path." in block
 
 
 def test_results_lateral_block_exists():

@@ -135,6 +135,8 @@ BASE = {"base": {"preset": "fan2016"}, "pod": {"kind": "step", "size_mm": 30, "p
     ({"pod": {"kind": "study"}}, "pod.file"),
     ({"monitor": {"target": 1.0}}, "monitor.target"),
     ({"spectrum": {"post": 9}}, "spectrum.post"),
+    ({"growth": {"path": "straight"}}, "growth.path"),
+    ({"growth": {"path": "mts", "path_step_mm": 0.1}}, "growth.path_step_mm"),
 ])
 def test_bad_specs_are_refused_naming_the_field(change, field):
     d = {**BASE, **change}
