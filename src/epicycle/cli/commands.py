@@ -386,9 +386,15 @@ def _cmd_sweep(args):
     if Path(args.out).exists() and not args.resume:
         raise ConfigError(f"--out {args.out}: the store exists (use --resume to continue it, or another --out)")
     spec = load_spec(args.spec)
-    run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-              retry_failed=args.retry_failed, progress=not args.no_progress, threads=args.threads)
+    ds = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                   retry_failed=args.retry_failed, progress=not args.no_progress, threads=args.threads)
     st = sweep_status(args.out)
+    if "contact_loss_fraction" in ds and "dynamic_load_factor" in ds:
+        from epicycle.diagnosis.features import rattle_text
+        msg = rattle_text(ds.contact_loss_fraction.values, ds.dynamic_load_factor.values, "the sweep's amplitudes")
+        if msg:
+            print(f"epicycle: warning: {msg}", file=sys.stderr)
+            st["warnings"] = [msg]
     _print(st, args.json, f"wrote {args.out}: " + ", ".join(f"{k} {v}" for k, v in st.items()) +
            "\nopen it with: epicycle.diagnosis.sweep.open_sweep(" + repr(args.out) + ")")
     return 0 if st["missing"] == 0 else 1

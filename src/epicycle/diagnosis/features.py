@@ -223,14 +223,23 @@ class FeatureCurves:
 def rattle_message(curves) -> str | None:
     """The warning for feature curves whose runs rattle (:data:`epicycle.result.RATTLE_CONTACT_LOSS`),
     or None."""
-    from epicycle.result import RATTLE_CONTACT_LOSS
     loss = np.concatenate([c.dataset.contact_loss_fraction.values.ravel() for c in curves])
-    rattle = int(np.sum(loss > RATTLE_CONTACT_LOSS))
+    dlf = np.concatenate([c.dataset.dynamic_load_factor.values.ravel() for c in curves])
+    return rattle_text(loss, dlf)
+
+
+def rattle_text(contact_loss, dynamic_load_factor, what="the N f_c amplitudes") -> str | None:
+    """The rattle warning for runs with these contact-loss shares and dynamic load factors (NaN: a
+    run not done), or None when none rattles."""
+    from epicycle.result import RATTLE_CONTACT_LOSS
+    loss = np.asarray(contact_loss, float).ravel()
+    done = np.isfinite(loss)
+    rattle = int(np.sum(loss[done] > RATTLE_CONTACT_LOSS))
     if not rattle:
         return None
-    dlf = max(float(np.nanmax(c.dataset.dynamic_load_factor.values)) for c in curves)
-    return (f"rattle regime in {rattle} of {loss.size} runs (teeth off the drive flank in more than "
-            f"{RATTLE_CONTACT_LOSS:.0%} of mesh samples; dynamic load factor up to {dlf:.3g}): the N f_c amplitudes "
+    dlf = float(np.nanmax(np.asarray(dynamic_load_factor, float)))
+    return (f"rattle regime in {rattle} of {int(done.sum())} runs (teeth off the drive flank in more than "
+            f"{RATTLE_CONTACT_LOSS:.0%} of mesh samples; dynamic load factor up to {dlf:.3g}): {what} "
             "are those of impacts inside the backlash")
 
 

@@ -265,3 +265,14 @@ def test_any_bytes_as_a_sweep_spec_are_accepted_or_refused_in_one_line(tmp_path_
         load_spec(p)
     except ConfigError as exc:
         assert "\n" not in str(exc)
+
+
+def test_a_sweep_that_rattles_says_so(tmp_path, capsys):
+    """Issue 34: the sweep warns, as features does, when its runs rattle (25 % torque: the teeth leave
+    the drive flank in most mesh samples, tests/unit/signals/test_path_sensor.py)."""
+    spec = _spec(tmp_path, '[base]\npreset = "fan2016"\n[axes]\n"crack.length_mm" = [0, 60]\n'
+                           '"operating.input_torque_percent" = [25]\n[run]\nrevolutions = 2\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "r.zarr"), "--threads", "--workers", "1",
+                 "--no-progress"]) == 0
+    err = [e for e in capsys.readouterr().err.splitlines() if "rattle regime" in e]
+    assert len(err) == 1 and "in 2 of 2 runs" in err[0] and "the sweep's amplitudes" in err[0], err
