@@ -121,7 +121,7 @@ SCHEMA = {
         "crack_path": (_STR,), "crack_polyline_mm": ("list of points",),
         "mesh_size_mm": (_NUM, 0.01, 1e4, "mm"), "tip_size_mm": (_NUM, 1e-3, 1e3, "mm"),
         "min_ligament_mm": (_NUM, 0.01, 1e3, "mm"), "analysis": (_STR,), "layers": (_INT, 1, 8),
-        "post_load_height_mm": (_NUM, 0, 1e4, "mm"),
+        "post_load_height_mm": (_NUM, 0, 1e4, "mm"), "crack_face_contact": (_BOOL,),
     },
     "solver": {
         "method": (_STR,), "rtol": (_NUM, 1e-14, 0.1), "atol": (_NUM, 1e-20, 1e-2),

@@ -117,6 +117,7 @@ def test_stress_intensity_converges_under_mesh_refinement():
     assert np.all(np.abs(s1 - s2) < 0.01 * scale), (s1, s2)
 
 
+@pytest.mark.slow      # 27 s: the short cracks close, a contact solve each
 def test_vanishing_crack_tends_to_the_uncracked_plate():
     plate = CarrierPlate(hub_constraint="clamped")
     s0 = analyse_plate(plate, 0.0).shift_deg

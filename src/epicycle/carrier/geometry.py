@@ -226,7 +226,10 @@ class CarrierPlate:
         """Distance from x0 along d to where the line first comes within ``ligament`` of a boundary
         other than the cracked post: the rim shrunk by it, the hub, other posts and holes grown by it."""
         b = float(x0 @ d)
-        c = float(x0 @ x0) - (self.outer_radius - ligament) ** 2
+        rim = self.outer_radius - ligament
+        if rim <= 0 or float(np.hypot(*x0)) >= rim:
+            return 0.0                       # the start itself is within the ligament of the rim
+        c = float(x0 @ x0) - rim ** 2
         best = -b + math.sqrt(max(b * b - c, 0.0))
         circles = [(cen, self.post_radius + ligament) for i, cen in enumerate(self.post_centers())
                    if i != self.crack_post - 1]
@@ -234,6 +237,8 @@ class CarrierPlate:
         circles += [(np.zeros(2), self.hub_radius + ligament)]
         for cen, r in circles:
             w = x0 - cen
+            if float(np.hypot(*w)) <= r:
+                return 0.0                   # the start itself is within the ligament of this boundary
             bb, cc = float(w @ d), float(w @ w) - r * r
             disc = bb * bb - cc
             if disc > 0:
@@ -259,7 +264,7 @@ class CarrierPlate:
         if self.crack_inward_fraction is not None:
             return float(self.crack_inward_fraction)
         _, _, Lin, Lout = self.tangent_path()
-        return Lin / (Lin + Lout)
+        return Lin / (Lin + Lout) if Lin + Lout > 0 else 0.5      # no room at all: refused by validate()
 
     def crack_path(self, length) -> CrackPath | None:
         """The crack of ``length`` [m] (None for 0); refused when the path is shorter."""

@@ -132,19 +132,12 @@ class NasgroLaw:
 def _integral(f, lo, hi, rtol, depth=0):
     """int_lo^hi f by adaptive Gauss-Kronrod; an interval whose error estimate misses ``rtol`` (the
     rate jumps where a cycle class crosses the threshold) is halved, up to 10 times."""
-    import warnings
-
-    from scipy.integrate import IntegrationWarning, quad
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", IntegrationWarning)
-        try:
-            v, err = quad(f, lo, hi, epsabs=0.0, epsrel=rtol, limit=100)
-            if err <= max(rtol * abs(v), 1e-300):
-                return v
-        except IntegrationWarning:
-            pass
+    from scipy.integrate import quad
+    ret = quad(f, lo, hi, epsabs=0.0, epsrel=rtol, limit=100, full_output=1)    # a 4th item: quad's complaint
+    v, err = ret[0], ret[1]
+    if len(ret) == 3 and err <= max(rtol * abs(v), 1e-300):
+        return v
     if depth >= 10:
-        v, err = quad(f, lo, hi, epsabs=0.0, epsrel=rtol, limit=200)
         if err > 1e-6 * abs(v):
             raise RuntimeError(f"crack growth: the life integral between {lo * 1e3:.6g} and {hi * 1e3:.6g} mm "
                                f"does not converge (error estimate {err / max(abs(v), 1e-300):.2g} of its value)")

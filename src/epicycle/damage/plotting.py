@@ -10,17 +10,15 @@ import numpy as np
 __all__ = ["plot_growth", "plot_intervals"]
 
 
-def _axes(ax):
-    import matplotlib.pyplot as plt
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
-        return fig, ax
-    return ax.figure, ax
+def _one_axes(ax):
+    from epicycle.plotting import _axes
+    fig, axes = _axes(ax, (1, 1), (6.4, 4.2))
+    return fig, axes[0, 0]
 
 
 def plot_growth(result, ax=None):
     """Crack length [mm] against flight hours; the background shades POD(a) of the monitor."""
-    fig, ax = _axes(ax)
+    fig, ax = _one_axes(ax)
     g = result.growth
     a_mm = g.length * 1e3
     finite = np.isfinite(g.hours)
@@ -43,7 +41,7 @@ def plot_growth(result, ax=None):
 
 def plot_intervals(result, ax=None):
     """P(detected at least once before critical) against the check interval [h]."""
-    fig, ax = _axes(ax)
+    fig, ax = _one_axes(ax)
     iv = result.interval
     ax.semilogx(iv.intervals, iv.probability, color="C0", label="P(detect before critical)")
     ax.axhline(iv.target, color="C3", ls="--", label=f"target {iv.target:g}")

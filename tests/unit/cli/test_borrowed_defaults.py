@@ -6,6 +6,7 @@ the fan2016 carrier plate) is announced once, by name, and recorded in the resul
 shift table made for one carrier is refused on another."""
 
 import json
+from pathlib import Path
 import re
 import subprocess
 import sys
@@ -60,7 +61,10 @@ def test_the_compliant_post_and_the_lateral_model_name_theirs(other_train):
 
 
 def test_carrier_fe_takes_the_load_of_this_train_and_names_the_plate_it_borrows(other_train, tmp_path):
-    rc, out, err = _cli("carrier-fe", other_train, "--lengths", "0,20,40,60", "--out", tmp_path / "fe", "--workers", 1,
+    # the open-crack solve keeps this message test quick (crack-face contact: tests/reference)
+    quick = tmp_path / "other_open.toml"
+    quick.write_text(Path(other_train).read_text() + "\n[carrier]\ncrack_face_contact = false\n")
+    rc, out, err = _cli("carrier-fe", quick, "--lengths", "0,20,40,60", "--out", tmp_path / "fe", "--workers", 1,
                         "--no-figures", "--no-progress", "--json")
     assert rc == 0, err
     d = json.loads(out)
