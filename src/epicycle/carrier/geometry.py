@@ -247,6 +247,16 @@ class CarrierPlate:
                     best = min(best, s)
         return best
 
+    def clearance(self, x) -> float:
+        """Distance [m] from a point to the nearest boundary but the cracked post's: rim, hub, the other
+        posts, the lightening holes (negative outside the material)."""
+        x = np.asarray(x, float)
+        d = [self.outer_radius - float(np.hypot(*x)), float(np.hypot(*x)) - self.hub_radius]
+        d += [float(np.hypot(*(x - c))) - self.post_radius for i, c in enumerate(self.post_centers())
+              if i != self.crack_post - 1]
+        d += [float(np.hypot(*(x - c))) - self.hole_radius for c in self.hole_centers()]
+        return min(d)
+
     def max_crack_length(self) -> float:
         """Longest crack the path admits [m]."""
         if self.crack_polyline is not None:

@@ -133,10 +133,6 @@ def carrier_mts_path(plate, start_length, step, max_length=None, m=2.25, progres
     own = plate.post_centers()[plate.crack_post - 1]
 
     def clearance(x):                     # every boundary by the ligament; the cracked post: not re-entered
-        d = [plate.outer_radius - np.hypot(*x), np.hypot(*x) - plate.hub_radius]
-        d += [np.hypot(*(x - c)) - plate.post_radius for i, c in enumerate(plate.post_centers())
-              if i != plate.crack_post - 1]
-        d += [np.hypot(*(x - c)) - plate.hole_radius for c in plate.hole_centers()]
-        return min(min(d) - plate.min_ligament, np.hypot(*(x - own)) - plate.post_radius - plate.tip_size)
+        return min(plate.clearance(x) - plate.min_ligament, np.hypot(*(x - own)) - plate.post_radius - plate.tip_size)
 
     return grow_path(solve, start.points, step, l_max, clearance, m=m, progress=progress)

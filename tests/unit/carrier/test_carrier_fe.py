@@ -396,10 +396,9 @@ def test_the_longest_crack_keeps_the_minimum_ligament_to_every_boundary(rp, hole
         return
     c = p.crack_path(p.max_crack_length())
     for x in (c.points[0], c.points[-1]):
-        d = [p.outer_radius - np.hypot(*x), np.hypot(*x) - p.hub_radius]
-        d += [np.hypot(*(x - q)) - p.post_radius for i, q in enumerate(p.post_centers()) if i != p.crack_post - 1]
-        d += [np.hypot(*(x - q)) - p.hole_radius for q in p.hole_centers()]
-        assert min(d) >= lig * (1 - 1e-9)
+        assert p.clearance(x) >= lig * (1 - 1e-9)
+        # and the ligament is reached at one end at least (the path is as long as it may be)
+    assert min(p.clearance(c.points[0]), p.clearance(c.points[-1])) == pytest.approx(lig, rel=1e-6)
 
 
 def test_peak_stress_is_reported_away_from_the_crack_ends_and_settles_with_the_mesh():
