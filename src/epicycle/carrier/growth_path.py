@@ -103,8 +103,7 @@ def grow_path(solve, points, step, max_length, clearance, m=2.25, max_steps=200,
             stop = "a tip would come within the minimum ligament of a boundary, or turn back into its own post"
             break
         grown = [share[0] > 0, share[1] > 0]
-        new = np.vstack(([ends[0]] if grown[0] else []) + [pts] + ([ends[1]] if grown[1] else []))
-        pts = new
+        pts = np.vstack(([ends[0]] if grown[0] else []) + [pts] + ([ends[1]] if grown[1] else []))
     n = len(lengths)
     shift_arr = np.array(shifts) if all(len(s) == len(shifts[0]) for s in shifts) else np.zeros((n, 0))
     return GrownPath(np.array(lengths), np.array(sifs), np.array(kinks), pts, tuple(paths), shift_arr, stop)

@@ -32,18 +32,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from epicycle.carrier.fracture import MIXED_MODE, equivalent_k, mts_angle
-from epicycle.errors import ConfigError
+from epicycle.errors import ConfigError, check_range
 
 __all__ = ["ParisLaw", "NasgroLaw", "mts_angle", "equivalent_k", "GrowthResult", "grow_crack", "MIXED_MODE"]
 
 MPA = 1e6
-
-
-def _positive(name, v, lo=0.0, hi=math.inf, open_lo=True):
-    ok = (v > lo if open_lo else v >= lo) and v < hi and math.isfinite(v)
-    if not ok:
-        rng = f"{'>' if open_lo else '>='} {lo:g}" + (f" and < {hi:g}" if math.isfinite(hi) else "")
-        raise ConfigError(f"growth.{name} = {v!r}: out of range (accepted: {rng})")
 
 
 @dataclass(frozen=True)
@@ -58,9 +51,9 @@ class ParisLaw:
     source: str = "Barsom & Rolfe 1999, martensitic steels"
 
     def __post_init__(self):
-        _positive("C", self.C)
-        _positive("m", self.m, 0.0, 10.0)
-        _positive("threshold_MPa_sqrt_m", self.threshold, 0.0, 100.0, open_lo=False)
+        check_range("growth.C", self.C, 0.0, None, lo_open=True)
+        check_range("growth.m", self.m, 0.0, 10.0, lo_open=True, hi_open=True)
+        check_range("growth.threshold_MPa_sqrt_m", self.threshold, 0.0, 100.0, hi_open=True)
 
     def rate(self, delta_k, r=0.0):
         dk = np.asarray(delta_k, float) / MPA
@@ -91,14 +84,14 @@ class NasgroLaw:
     source: str = "ASSUMED"
 
     def __post_init__(self):
-        _positive("C", self.C)
-        _positive("n", self.n, 0.0, 10.0)
-        _positive("p", self.p, 0.0, 10.0, open_lo=False)
-        _positive("q", self.q, 0.0, 10.0, open_lo=False)
-        _positive("threshold_MPa_sqrt_m", self.threshold, 0.0, 100.0, open_lo=False)
-        _positive("K_c_MPa_sqrt_m", self.K_c, 0.0, 1e4)
-        _positive("alpha", self.alpha, 1.0 - 1e-12, 3.0 + 1e-12)
-        _positive("smax_over_flow", self.smax_over_flow, 0.0, 1.0)
+        check_range("growth.C", self.C, 0.0, None, lo_open=True)
+        check_range("growth.n", self.n, 0.0, 10.0, lo_open=True, hi_open=True)
+        check_range("growth.p", self.p, 0.0, 10.0, hi_open=True)
+        check_range("growth.q", self.q, 0.0, 10.0, hi_open=True)
+        check_range("growth.threshold_MPa_sqrt_m", self.threshold, 0.0, 100.0, hi_open=True)
+        check_range("growth.K_c_MPa_sqrt_m", self.K_c, 0.0, 1e4, lo_open=True, hi_open=True)
+        check_range("growth.alpha", self.alpha, 1.0, 3.0)
+        check_range("growth.smax_over_flow", self.smax_over_flow, 0.0, 1.0, lo_open=True, hi_open=True)
 
     def opening(self, r):
         """Newman's f = K_op / K_max."""
