@@ -23,7 +23,8 @@ module or package        owns
                          path or any fsspec URL (``location``, ``lock``, ``store``)
 ``model``                train Eq. (1)-(3), mesh Eq. (8)-(13), crack Eq. (14)-(16), operating
                          point, lateral physics, torsional equations, the assembled model, the
-                         builder :meth:`System.from_config`, the kernels' readable twins
+                         builder :meth:`System.from_config`, the kernels' readable twins; the
+                         single gear pair (``gear_pair``)
 ``signals``              the ring sensor and accelerometer, spectra, signal files, indicators
 ``solvers``              method objects (:class:`Dopri5`, :class:`RK4`, :class:`RK4Variational`),
                          :class:`SolverOptions`, :class:`PeriodicOptions`, the steppers' twins
@@ -31,7 +32,8 @@ module or package        owns
 ``references``           the reference registry and the references of a model
 ``result``               :class:`Simulation`, periodicity and attractor verdicts, netCDF I/O
 ``analysis``             :func:`simulate`, initial states, periodicity, attractors, periodic
-                         orbits and Floquet multipliers, modes, speed sweeps, stability maps
+                         orbits and Floquet multipliers, modes, speed sweeps, stability maps;
+                         the gear pair's runs, sweeps and harmonic balance
 ``diagnosis``            the N f_c feature and its curves, sweeps, POD (MIL-HDBK-1823A),
                          detection studies and statistics, :func:`diagnose`, the paper's inversion
 ``carrier``              the carrier plate's static finite elements (Table 4 for any carrier)
@@ -81,6 +83,10 @@ _LAZY = {
     "ConfigError": ("errors", "ConfigError"),
     "EpicycleWarning": ("errors", "EpicycleWarning"),
     "library_versions": ("_version", "library_versions"),
+    "GearPair": ("model.gear_pair", "GearPair"),
+    "simulate_pair": ("analysis.gear_pair", "simulate_pair"),
+    "pair_frequency_response": ("analysis.gear_pair", "pair_frequency_response"),
+    "harmonic_balance": ("analysis.harmonic_balance", "harmonic_balance"),
 }
 
 __all__ = sorted(_LAZY)

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 
 __all__ = ["plot_mesh_forces", "plot_sensor", "plot_spectrum", "plot_feature_curves", "plot_speed_sweep",
            "plot_shift_law", "plot_tsa", "plot_floquet", "plot_modes", "plot_inversion", "plot_diagnosis", "plot_stability_map",
-           "plot_roc", "plot_pod"]
+           "plot_roc", "plot_pod", "plot_pair_time", "plot_pair_response"]
 
 
 def _axes(ax, shape, figsize, **kw):
@@ -479,4 +479,47 @@ def plot_pod(result, far=None, detectors=4):
         ax.set_ylabel(f"POD at false-alarm rate {f:g} (test part)")
         ax.set_title(f"{c:g} % torque, {m}", fontsize=10)
         ax.legend(fontsize=7, loc="upper left")
+    return fig
+
+
+def plot_pair_time(sim, periods=5, ax=None):
+    """A gear pair's mesh deflection over the half backlash (x / B; the flanks at +/-1) against mesh
+    cycles, the last ``periods`` periods of a :class:`~epicycle.analysis.gear_pair.PairSimulation`."""
+    fig, axes = _axes(ax, (1, 1), (6.4, 3.2))
+    a = axes[0, 0]
+    p = sim.pair
+    cycles = sim.time * p.mesh_frequency
+    keep = cycles >= cycles[-1] - periods
+    scale, label = (p.b, "x / B") if p.b > 0 else (1e-6, "x [um]")
+    a.plot(cycles[keep], sim.deflection[keep] / scale, lw=1.0)
+    if p.b > 0:
+        for level in (1.0, -1.0):
+            a.axhline(level, color="0.5", lw=0.8, ls="--")
+    a.set_xlabel("mesh cycles")
+    a.set_ylabel(label)
+    a.set_title(f"gear pair at omega_m / omega_n = {p.omega_m / p.natural_frequency:.3f}")
+    return fig
+
+
+def plot_pair_response(response, ax=None, harmonic_balance=None):
+    """First-harmonic amplitude of a gear pair's mesh deflection against omega_m / omega_n, upward
+    and downward sweeps (:class:`~epicycle.analysis.gear_pair.PairFrequencyResponse`), with the
+    harmonic-balance curve and its jumps if given."""
+    fig, axes = _axes(ax, (1, 1), (6.4, 4.0))
+    a = axes[0, 0]
+    if harmonic_balance is not None:
+        hb = harmonic_balance
+        a.plot(hb.ratio, hb.amplitude, color="0.6", lw=1.0, label="harmonic balance")
+        for r, amp in hb.jump_up_sweep + hb.jump_down_sweep:
+            a.plot(r, amp, "o", mfc="none", color="0.4", ms=6)
+    styles = {"up": ("C0", "^", "sweep up", None), "down": ("C3", "v", "sweep down", "none")}
+    for d, r in response.ratio.items():
+        color, marker, label, face = styles[d]
+        a.plot(r, response.amplitude[d], marker, color=color, mfc=face, ms=4, ls="none", label=label)
+    lo = min(float(r.min()) for r in response.ratio.values())
+    hi = max(float(r.max()) for r in response.ratio.values())
+    a.set_xlim(lo, hi)
+    a.set_xlabel("omega_m / omega_n")
+    a.set_ylabel("first-harmonic amplitude of x / B" if response.pair.b > 0 else "amplitude of x (scaled)")
+    a.legend(frameon=False)
     return fig

@@ -119,6 +119,15 @@ def test_results_lateral_section_matches_the_script():
 
 
 @pytest.mark.slow
+def test_model_gear_pair_table_matches_the_script():
+    """docs/model.md section 16: the gear pair's jumps by harmonic balance and by the time march."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "pair_results.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0
+
+
+@pytest.mark.slow
 def test_results_carrier_fe_section_matches_the_script():
     """The carrier-plate section of docs/results.md (Table 4 computed, the geometry's variants, checks)."""
     import subprocess
@@ -244,6 +253,20 @@ def test_the_readme_api_block_runs_as_a_script(tmp_path):
     assert p.returncode == 0, p.stderr[-3000:]
     assert "Nanny" not in p.stderr and "bootstrapping" not in p.stderr
     assert "without 'if __name__ == \"__main__\":'" in p.stderr and (tmp_path / "run.nc").is_file()
+
+
+def test_the_readme_gear_pair_block_runs_and_finds_both_jumps(tmp_path):
+    """The README's gear-pair block, run as a script with its last lines printing the two jumps:
+    each sweep leaves its branch (docs/model.md section 16's first pair)."""
+    import subprocess
+    import sys
+    readme = (SCRIPT.parents[2] / "README.md").read_text()
+    block = next(b.split("```", 1)[0] for b in readme.split("```python\n")[1:] if "GearPair" in b)
+    (tmp_path / "pair.py").write_text(block + "\nprint(response.jump('up')[0], response.jump('down')[0])\n")
+    p = subprocess.run([sys.executable, "pair.py"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    up, down = map(float, p.stdout.split()[-2:])
+    assert 0.85 < down < up < 0.95
 
 
 def test_a_guarded_script_keeps_its_workers(tmp_path):

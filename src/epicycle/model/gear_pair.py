@@ -1,0 +1,278 @@
+"""A single spur gear pair on fixed axes: :class:`GearPair` (its parameters) and :class:`PairSystem`
+(the assembled model the compiled kernels integrate).
+
+The pair is the classic nonlinear gear-pair oscillator (Kahraman & Singh 1990): two gears of
+inertia I_1, I_2 on base radii r_1, r_2, one mesh with the mean stiffness k_m, the square-wave
+variation of Eq. (9) (amplitude k_a, ``n_harmonics`` odd harmonics), the viscous damping c, the
+half backlash B of Eq. (12) and the transmission error e(t) = E sin(omega_m t + phi) of Eq. (8),
+driven by T_1 on the pinion and braked by T_2 = T_1 r_2 / r_1 on the gear.
+
+**One coordinate.**  With balanced torques the rigid-body rotation r_1 theta_1 = r_2 theta_2 carries
+no force and decouples exactly; the model's coordinate is the relative rotation referred to the
+pinion, q = theta_1 - (r_2 / r_1) theta_2 [rad] (deviation from the nominal rotation), so that the
+dynamic transmission error along the line of action is r_1 q and the mesh deflection
+x = r_1 q - e(t).  Its equation of motion
+
+    I_e q'' = T_1 - r_1 [k(t) f(x, B) + c xdot],   I_e = (1 / I_1 + r_1^2 / (r_2^2 I_2))^-1,
+
+is, for x, m_e x'' + c x' + k(t) f(x, B) = F_m - m_e e''(t) with m_e = I_e / r_1^2 and
+F_m = T_1 / r_1: Kahraman & Singh's form (their Eq. (4)), the error entering as a base
+excitation of amplitude m_e omega_m^2 E.
+
+The element is packed exactly as a mesh of the planetary models (:class:`~epicycle.model.assembled.MeshArrays`,
+:attr:`PairSystem.params`), so the generic right-hand side of :mod:`epicycle.kernels`, its
+contact-change location and the steppers integrate it unchanged; docs/model.md section 16.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from functools import cached_property
+
+import numpy as np
+
+from epicycle import kernels
+from epicycle.errors import ConfigError, check_int, check_range
+
+__all__ = ["GearPair", "PairSystem", "PAIR_FIELDS"]
+
+#: the [pair] table's keys: (attribute, factor to SI, low, high, unit); lo/hi open where marked
+PAIR_FIELDS = {
+    "teeth_pinion": ("teeth_pinion", 1, 5, 1000, ""),
+    "teeth_gear": ("teeth_gear", 1, 5, 10000, ""),
+    "base_radius_pinion_mm": ("r1", 1e-3, 1e-3, 1e4, "mm"),
+    "base_radius_gear_mm": ("r2", 1e-3, 1e-3, 1e5, "mm"),
+    "inertia_pinion_kgm2": ("I1", 1.0, 1e-12, 1e6, "kg m^2"),
+    "inertia_gear_kgm2": ("I2", 1.0, 1e-12, 1e8, "kg m^2"),
+    "mesh_stiffness_N_per_m": ("k_mean", 1.0, 1e3, 1e13, "N/m"),
+    "stiffness_variation_ratio": ("k_ratio", 1.0, 0.0, 1.0, ""),
+    "n_harmonics": ("n_harmonics", 1, 0, 63, ""),
+    "damping_ratio": ("zeta", 1.0, 0.0, 1.0, ""),
+    "half_backlash_um": ("b", 1e-6, 0.0, 1e4, "um"),
+    "error_amplitude_um": ("e_amp", 1e-6, 0.0, 1e4, "um"),
+    "error_phase_deg": ("e_phase", math.pi / 180, -3600.0, 3600.0, "deg"),
+    "input_torque_Nm": ("T1", 1.0, 0.0, 1e8, "N m"),
+    "pinion_speed_rpm": ("speed_rpm", 1.0, 1e-3, 1e6, "r/min"),
+}
+_INTS = ("teeth_pinion", "teeth_gear", "n_harmonics")
+_REQUIRED = ("teeth_pinion", "teeth_gear", "base_radius_pinion_mm", "base_radius_gear_mm", "inertia_pinion_kgm2",
+             "inertia_gear_kgm2", "mesh_stiffness_N_per_m", "pinion_speed_rpm")
+
+
+@dataclass(frozen=True)
+class GearPair:
+    """The parameters of a spur gear pair, SI units (build from a TOML table with :meth:`from_table`).
+
+    Parameters
+    ----------
+    teeth_pinion, teeth_gear : int
+        Tooth numbers z_1, z_2 (the mesh frequency is f_m = z_1 n_1 / 60).
+    r1, r2 : float
+        Base radii [m].
+    I1, I2 : float
+        Polar inertias [kg m^2].
+    k_mean : float
+        Mean mesh stiffness k_m [N/m].
+    k_ratio : float
+        Variation k_a / k_m of Eq. (9)'s square wave (0: constant stiffness).
+    n_harmonics : int
+        Odd harmonics of Eq. (9) (0: constant stiffness).
+    zeta : float
+        Mesh damping ratio: c = 2 zeta sqrt(k_m m_e).
+    b : float
+        Half backlash B [m] (0: always in contact, the linear pair).
+    e_amp, e_phase : float
+        Transmission error amplitude E [m] and phase [rad] of Eq. (8).
+    T1 : float
+        Input torque on the pinion [N m] (the gear carries T_1 r_2 / r_1).
+    speed_rpm : float
+        Pinion speed n_1 [r/min].
+    """
+
+    teeth_pinion: int
+    teeth_gear: int
+    r1: float
+    r2: float
+    I1: float
+    I2: float
+    k_mean: float
+    speed_rpm: float
+    k_ratio: float = 0.0
+    n_harmonics: int = 0
+    zeta: float = 0.05
+    b: float = 0.0
+    e_amp: float = 0.0
+    e_phase: float = 0.0
+    T1: float = 0.0
+
+    def __post_init__(self):
+        for key, (attr, scale, lo, hi, unit) in PAIR_FIELDS.items():
+            value = getattr(self, attr)
+            if key in _INTS:
+                check_int(f"pair.{key}", value, lo, hi)
+            else:
+                check_range(f"pair.{key}", value / scale, lo, hi, unit=unit)
+        if self.k_ratio > 0 and self.n_harmonics == 0:
+            raise ConfigError("pair.n_harmonics = 0: pair.stiffness_variation_ratio > 0 needs at least one "
+                              "harmonic (accepted: 1-63)")
+
+    @classmethod
+    def from_table(cls, table: dict) -> "GearPair":
+        """The pair of a ``[pair]`` table (keys of :data:`PAIR_FIELDS`, units in their names);
+        a missing or unknown key, or a value out of range, raises a one-line
+        :class:`~epicycle.errors.ConfigError` naming it."""
+        if not isinstance(table, dict):
+            raise ConfigError("pair: a table of the pair's parameters is needed (accepted: a [pair] table)")
+        unknown = sorted(set(table) - set(PAIR_FIELDS))
+        if unknown:
+            raise ConfigError(f"pair.{unknown[0]}: not known (accepted: {', '.join(PAIR_FIELDS)})")
+        missing = [k for k in _REQUIRED if k not in table]
+        if missing:
+            raise ConfigError(f"pair.{missing[0]}: missing (a gear pair needs {', '.join(_REQUIRED)})")
+        kw = {}
+        for key, value in table.items():
+            attr, scale = PAIR_FIELDS[key][:2]
+            if key in _INTS:
+                check_int(f"pair.{key}", value)
+                kw[attr] = value
+            else:
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise ConfigError(f"pair.{key} = {value!r}: a number is needed")
+                kw[attr] = float(value) * scale
+        return cls(**kw)
+
+    def to_table(self) -> dict:
+        """The ``[pair]`` table of this pair (the inverse of :meth:`from_table`)."""
+        out = {}
+        for key, (attr, scale, *_rest) in PAIR_FIELDS.items():
+            v = getattr(self, attr)
+            out[key] = int(v) if key in _INTS else float(v) / scale
+        return out
+
+    def replace(self, **changes) -> "GearPair":
+        """A copy with attributes changed (validated again)."""
+        kw = {f.name: getattr(self, f.name) for f in fields(self)}
+        kw.update(changes)
+        return GearPair(**kw)
+
+    # ---------------------------------------------------------------- derived quantities
+    @property
+    def equivalent_inertia(self) -> float:
+        """I_e = (1 / I_1 + r_1^2 / (r_2^2 I_2))^-1 [kg m^2], referred to the pinion."""
+        return 1.0 / (1.0 / self.I1 + self.r1 ** 2 / (self.r2 ** 2 * self.I2))
+
+    @property
+    def equivalent_mass(self) -> float:
+        """m_e = I_e / r_1^2 [kg], the mass of the line-of-action coordinate."""
+        return self.equivalent_inertia / self.r1 ** 2
+
+    @property
+    def natural_frequency(self) -> float:
+        """omega_n = sqrt(k_m / m_e) [rad/s] of the linear pair in contact."""
+        return math.sqrt(self.k_mean / self.equivalent_mass)
+
+    @property
+    def damping(self) -> float:
+        """c = 2 zeta sqrt(k_m m_e) [N s/m]."""
+        return 2.0 * self.zeta * math.sqrt(self.k_mean * self.equivalent_mass)
+
+    @property
+    def mesh_force(self) -> float:
+        """F_m = T_1 / r_1 [N], the static mesh force."""
+        return self.T1 / self.r1
+
+    @property
+    def static_deflection(self) -> float:
+        """x_s = F_m / k_m [m], the static tooth deflection beyond the backlash."""
+        return self.mesh_force / self.k_mean
+
+    @property
+    def mesh_frequency(self) -> float:
+        """f_m = z_1 n_1 / 60 [Hz]."""
+        return self.teeth_pinion * self.speed_rpm / 60.0
+
+    @property
+    def omega_m(self) -> float:
+        """The mesh angular frequency [rad/s]."""
+        return 2 * math.pi * self.mesh_frequency
+
+    def speed_for_frequency_ratio(self, ratio: float) -> float:
+        """The pinion speed [r/min] at which omega_m / omega_n = ``ratio``."""
+        return ratio * self.natural_frequency / (2 * math.pi) * 60.0 / self.teeth_pinion
+
+    def system(self) -> "PairSystem":
+        """The assembled model (:class:`PairSystem`)."""
+        return PairSystem(self)
+
+
+@dataclass(frozen=True)
+class PairSystem:
+    """The assembled gear pair: one coordinate (q, the pinion-referred relative rotation [rad]), one
+    element (the mesh), packed for :mod:`epicycle.kernels` (:attr:`params`) as the planetary models'
+    meshes are; the methods of :mod:`epicycle.solvers.methods` integrate it."""
+
+    pair: GearPair
+
+    family = "pair"
+    dof_names = ("relative",)
+    n_dof = 1
+    n_meshes = 1
+
+    @property
+    def omega_m(self) -> float:
+        return self.pair.omega_m
+
+    @cached_property
+    def M(self) -> np.ndarray:
+        return np.array([[self.pair.equivalent_inertia]])
+
+    @cached_property
+    def G(self) -> np.ndarray:
+        """x = G q + (imposed terms): the mesh deflection along the line of action is r_1 q - e(t)."""
+        return np.array([[self.pair.r1]])
+
+    @property
+    def H(self) -> np.ndarray:
+        return self.G.T
+
+    @property
+    def torque(self) -> np.ndarray:
+        return np.array([self.pair.T1])
+
+    @property
+    def damping_matrix(self) -> np.ndarray:
+        return self.H @ (self.pair.damping * self.G)
+
+    @property
+    def mean_stiffness_matrix(self) -> np.ndarray:
+        return self.H @ (self.pair.k_mean * self.G)
+
+    @cached_property
+    def params(self):
+        """The kernels' packed arrays (:class:`~epicycle.model.assembled.KernelParams`): the mesh's
+        row of the element table, one phase group, no planetary or dense form (the generic
+        right-hand side runs)."""
+        from epicycle.model.assembled import KernelParams
+        p = self.pair
+        P = np.zeros((1, kernels.N_COLUMNS))
+        P[0, kernels.GVAL] = p.r1
+        P[0, kernels.HVAL] = p.r1
+        P[0, kernels.KMEAN] = p.k_mean
+        P[0, kernels.KVAR] = 2.0 * p.k_ratio * p.k_mean / math.pi        # Eq. (9): (2 k_a / pi) sum sin(h u) / h
+        P[0, kernels.BLASH] = p.b
+        P[0, kernels.DAMP] = p.damping
+        P[0, kernels.EAMP] = p.e_amp
+        gidx = np.zeros((1, 2), dtype=np.int64)                           # DOF 0, phase group 0
+        PG = np.array([[1.0, 0.0, math.cos(p.e_phase), math.sin(p.e_phase)]])
+        return KernelParams(gidx, P, PG, np.linalg.inv(self.M), self.torque, np.zeros(1),
+                            int(p.n_harmonics if p.k_ratio > 0 else 0), float(p.omega_m), None, None, None, None)
+
+    def element_response(self, t, Y):
+        """Deflection x [m], elastic and damping force [N] and contact branch of the mesh along states
+        ``Y`` (T, 2) at times ``t`` (one compiled pass, as the planetary models')."""
+        from epicycle.model.assembled import ElementResponse
+        p = self.params
+        return ElementResponse(*kernels.element_response(np.ascontiguousarray(t, dtype=float),
+                                                          np.ascontiguousarray(Y, dtype=float),
+                                                          p.gidx, p.P, p.PG, p.nharm, p.omega))
