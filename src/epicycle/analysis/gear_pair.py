@@ -60,6 +60,18 @@ class PairSimulation:
         """The share of samples off the drive flank."""
         return float(np.mean(self.contact != 1)) if self.contact.size else math.nan
 
+    def to_dataset(self):
+        """The run as an xarray Dataset (time; q, qdot, deflection, force, contact), with the pair's
+        ``[pair]`` table, the solver's message and the package version in its attributes."""
+        import xarray as xr
+        t = {"time": ("time", self.time, {"units": "s"})}
+        data = {"q": ("time", self.q, {"units": "rad", "long_name": "relative rotation referred to the pinion"}),
+                "qdot": ("time", self.qdot, {"units": "rad/s"}),
+                "deflection": ("time", self.deflection, {"units": "m", "long_name": "mesh deflection x = r_1 q - e"}),
+                "force": ("time", self.force, {"units": "N", "long_name": "mesh force (elastic + damping)"}),
+                "contact": ("time", self.contact, {"long_name": "1 drive flank, 0 apart, -1 back flank"})}
+        return xr.Dataset(data, coords=t, attrs=_attributes(self.pair, status=self.status.message))
+
     def plot(self, ax=None):
         """Mesh deflection over the half backlash against mesh cycles (:func:`epicycle.plotting.plot_pair_time`)."""
         from epicycle.plotting import plot_pair_time
@@ -145,6 +157,18 @@ class PairFrequencyResponse:
             return None
         return float(r[i]), float(r[i + 1]), float(a[i]), float(a[i + 1])
 
+    def to_dataset(self):
+        """The sweep as an xarray Dataset (direction x ratio; amplitude, mean, peak_to_peak,
+        contact_loss), with the pair's ``[pair]`` table, the sweep's options and every run's solver
+        message in its attributes."""
+        import xarray as xr
+        dirs = list(self.ratio)
+        ratio = self.ratio[dirs[0]]
+        data = {k: (("direction", "ratio"), np.stack([getattr(self, k)[d] for d in dirs]))
+                for k in ("amplitude", "mean", "peak_to_peak", "contact_loss")}
+        return xr.Dataset(data, coords={"direction": dirs, "ratio": ratio},
+                          attrs=_attributes(self.pair, options=self.options, messages=self.messages))
+
     def plot(self, ax=None, harmonic_balance=None):
         """Amplitude against frequency ratio, both directions (and a
         :class:`~epicycle.analysis.harmonic_balance.HarmonicBalanceCurve` if given), by
@@ -203,3 +227,13 @@ def pair_frequency_response(pair, ratios, directions=("up", "down"), periods: in
     opts = {"periods": periods, "keep": keep, "points_per_period": points_per_period,
             "method": repr(method or Dopri5(rtol=1e-8, atol=1e-14)), "amplitude_scale_m": scale}
     return PairFrequencyResponse(pair, **out, options=opts)
+
+
+def _attributes(pair, **extra) -> dict:
+    """netCDF attributes of a pair's result: its ``[pair]`` table and ``extra`` as strict JSON, the
+    package version."""
+    from epicycle import __version__
+    from epicycle.strict_json import dumps
+    out = {"model_type": "gear pair", "epicycle_version": __version__, "pair": dumps(pair.to_table())}
+    out.update({k: v if isinstance(v, str) else dumps(v) for k, v in extra.items()})
+    return out

@@ -380,6 +380,11 @@ def _cmd_indicators(args):
     return run_indicators(args, _load, _print, _check_out, _refs)
 
 
+def _cmd_pair(args):
+    from epicycle.cli.pair_command import run_pair
+    return run_pair(args, _print, _check_out)
+
+
 def _cmd_reproduce(args):
     from epicycle.cli.report import write_report
     from epicycle.cli.reproduce import reproduce
@@ -576,4 +581,5 @@ COMMANDS = {
     "damage-tolerance": _cmd_damage_tolerance,
     "compile": _cmd_compile,
     "cluster": _cmd_cluster,
+    "pair": _cmd_pair,
 }

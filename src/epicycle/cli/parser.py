@@ -278,6 +278,16 @@ def build_parser():
     ps = psub.add_parser("show", help="print a preset's TOML (a template for your own configuration)")
     ps.add_argument("name")
 
+    p = sub.add_parser("pair", help="a single spur gear pair with backlash ([pair] file): one run, or the frequency "
+                       "response swept up and down with its jumps (docs/model.md section 16)")
+    p.add_argument("pair_file", metavar="FILE", help="TOML file with a [pair] table (docs/examples/gear_pair.toml)")
+    p.add_argument("--ratios", metavar="FROM:TO:STEP", help="sweep omega_m / omega_n up and down over these ratios")
+    p.add_argument("--periods", type=int, default=300, help="mesh periods per run (default 300)")
+    p.add_argument("--keep", type=int, default=40, help="of which the last are kept (default 40)")
+    p.add_argument("--out", metavar="DIR", help="write the result (netCDF) and its figure here")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("demo", help="the paper's default case: fan2016, 50%% torque, 60 mm crack on post 1")
     p.add_argument("--out-dir", default="epicycle-demo", metavar="DIR", help="where to write demo.nc and demo.png")
     p.add_argument("--duration", type=float, default=2.0, metavar="S", help="kept duration [s] (default 2)")
