@@ -11,12 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DetectionCase", "record_features", "regime", "DETECTORS", "EXTRAS"]
+__all__ = ["DetectionCase", "record_features", "fault_lines", "regime", "DETECTORS", "EXTRAS", "FAULT_LINES"]
 
 #: detectors computed for every case, on the summed sensor channel (a measurable signal)
 DETECTORS = ("nfc", "fc", "rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "m8a", "energy_ratio", "na4",
              "nb4", "energy_operator", "sideband_level_factor", "sideband_index", "sideband_ratio_h1",
              "sideband_ratio_h2", "sideband_ratio_h3", "planet_rms_max_over_median")
+#: detectors of a study with a tooth-fault population: the summed channel's amplitude at each
+#: fault's meeting rate (:func:`fault_lines`; docs/model.md section 14, "Tooth faults")
+FAULT_LINES = ("fault_line_sun", "fault_line_planet", "fault_line_ring")
 #: per-case quantities that are not detectors: the record's level and mesh line (the domain a
 #: diagnosis is calibrated for) and the physical regime (dynamic load factor, contact loss)
 EXTRAS = ("record_rms", "mesh_line", "mesh_line_db", "dynamic_load_factor", "contact_loss_fraction")
@@ -48,10 +51,16 @@ class DetectionCase:
     gearbox: int
     split: int
     user_detectors: tuple = ()
+    fault_lines: bool = False
 
     def config(self):
-        from epicycle.config import Config
-        return Config(self.config_data, self.config_source).replace(self.changes)
+        """The case's configuration (built once per case object: a tooth fault's tables take a second)."""
+        cfg = self.__dict__.get("_config")
+        if cfg is None:
+            from epicycle.config import Config
+            cfg = Config(self.config_data, self.config_source).replace(self.changes)
+            self.__dict__["_config"] = cfg
+        return cfg
 
     def signal(self):
         """(the measured record as a :class:`epicycle.signals.files.Signal`, the simulation)."""
@@ -97,6 +106,8 @@ class DetectionCase:
         out.update({k: float(table[k]) for k in DETECTORS if k in table})
         out.update(record_features(sig, tr.n_planets, tr.teeth_ring))
         out.update(regime(sim.arrays))
+        if self.fault_lines:
+            out.update(fault_lines(sig, cfg))
         for name, fn in self.user_detectors:
             out[name] = float(fn(sig, cfg))
         return out
@@ -122,6 +133,25 @@ def record_features(sig, n_planets, teeth_ring) -> dict:
     return {"nfc": float(a[0]), "fc": float(a[1]), "mesh_line": line,
             "mesh_line_db": float(20 * np.log10(line / floor)) if floor > 0 and line > 0 else math.nan,
             "record_rms": float(np.std(x))}
+
+
+def fault_lines(sig, config) -> dict:
+    """The amplitudes at the tooth faults' meeting rates over whole revolutions from the tach, in
+    carrier orders (:func:`epicycle.model.tooth_faults.tooth_fault_frequencies` over f_c, so that the
+    speed's fluctuation is followed): ``fault_line_sun`` at N (f_s - f_c), ``fault_line_planet`` the
+    root-sum-square of f_p and 2 f_p (planet relative to the carrier), ``fault_line_ring`` at N f_c
+    (the planet-pass rate, where a carrier crack shows too)."""
+    from epicycle.model.tooth_faults import tooth_fault_frequencies
+    from epicycle.model.train import characteristic_frequencies
+    from epicycle.signals.spectrum import order_amplitudes
+    fr = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
+    rates = tooth_fault_frequencies(config.train.n_planets, fr)
+    orders = [rates["sun"] / fr.f_c, rates["planet"][0] / fr.f_c, rates["planet"][1] / fr.f_c, rates["ring"] / fr.f_c]
+    f_c = 1.0 / float(np.mean(np.diff(sig.tach_times)))
+    start = max(0, int(round((sig.tach_times[0] - sig.t0) * sig.fs)))
+    a, _ = order_amplitudes(np.asarray(sig.x[start:], dtype=float), sig.fs, f_c, orders, t0=float(sig.tach_times[0]))
+    return {"fault_line_sun": float(a[0]), "fault_line_planet": float(math.hypot(a[1], a[2])),
+            "fault_line_ring": float(a[3])}
 
 
 def regime(arrays) -> dict:

@@ -36,11 +36,11 @@ from pathlib import Path
 
 import numpy as np
 
-from epicycle.diagnosis.detection_case import DETECTORS, EXTRAS, DetectionCase
+from epicycle.diagnosis.detection_case import DETECTORS, EXTRAS, FAULT_LINES, DetectionCase
 from epicycle.errors import ConfigError
 
-__all__ = ["StudySpec", "CrackPopulation", "load_study", "DETECTORS", "EXTRAS", "PERIODICITY", "default_lengths",
-           "NUISANCE_SOURCES"]
+__all__ = ["StudySpec", "CrackPopulation", "load_study", "DETECTORS", "EXTRAS", "FAULT_LINES", "FAULT_SIZES",
+           "PERIODICITY", "default_lengths", "NUISANCE_SOURCES"]
 
 PERIODICITY = ("unknown", "not periodic") + tuple(f"period-{n}" for n in range(1, 9))
 
@@ -83,9 +83,16 @@ class CrackPopulation:
     name: str
     changes: tuple          # ((dotted key, value), ...)
     files: tuple = ()       # (path, sha256) of the files the changes name
+    #: a tooth-fault population: the [fault] table's entries but its size ((key, value), ...), and
+    #: the fault key the study's lengths set (``fault_size``); its healthy cases carry no fault
+    fault: tuple = ()
+    fault_size: str = ""
 
     def as_dict(self) -> dict:
-        return dict(self.changes)
+        out = dict(self.changes)
+        if self.fault_size:
+            out.update({"fault": dict(self.fault), "fault_size": self.fault_size})
+        return out
 
 
 @dataclass(frozen=True)
@@ -118,9 +125,16 @@ class StudySpec:
         return tuple(p.name for p in self.populations_)
 
     @property
+    def tooth_faults(self) -> bool:
+        """True when a population is a tooth fault: its cases compute the fault lines too."""
+        return any(p.fault_size for p in self.populations_)
+
+    @property
     def detectors(self) -> tuple:
-        """Every detector of the study: the package's (:data:`DETECTORS`) and the user's."""
-        return DETECTORS + tuple(name for name, _ in self.user_detectors)
+        """Every detector of the study: the package's (:data:`DETECTORS`, and :data:`FAULT_LINES`
+        when a population is a tooth fault) and the user's."""
+        return (DETECTORS + (FAULT_LINES if self.tooth_faults else ())
+                + tuple(name for name, _ in self.user_detectors))
 
     @property
     def repeats(self) -> int:
@@ -129,9 +143,9 @@ class StudySpec:
     def with_detectors(self, detectors: dict) -> "StudySpec":
         """This study with user detectors ``{name: callable(signal, config) -> float}`` added."""
         for name, fn in detectors.items():
-            if not (isinstance(name, str) and name.isidentifier() and name not in DETECTORS + EXTRAS and callable(fn)):
+            if not (isinstance(name, str) and name.isidentifier() and name not in DETECTORS + FAULT_LINES + EXTRAS and callable(fn)):
                 raise ConfigError(f"detectors: {name!r} must be a new identifier with a callable "
-                                  f"(signal, config) -> float (taken: {', '.join(DETECTORS + EXTRAS)})")
+                                  f"(signal, config) -> float (taken: {', '.join(DETECTORS + FAULT_LINES + EXTRAS)})")
         return replace(self, user_detectors=self.user_detectors + tuple(detectors.items()))
 
     def digest_content(self) -> dict:
@@ -140,6 +154,7 @@ class StudySpec:
         return {"base": self.base.to_toml(), "seed": self.seed, "healthy": self.healthy, "cracked": self.cracked,
                 "lengths": list(self.lengths), "posts": list(self.posts),
                 "populations": [[p.name, [[k, v] for k, v in p.changes], [list(f) for f in p.files]]
+                                + ([[[k, v] for k, v in p.fault], p.fault_size] if p.fault_size else [])
                                 for p in self.populations_],
                 "torques": list(self.torques), "nuisance": {k: list(v) if isinstance(v, tuple) else v
                                                             for k, v in sorted(self.nuisance.items())},
@@ -183,7 +198,14 @@ class StudySpec:
             lo, hi = nz[key]
             return rng.uniform(lo, hi, size)
         ch = dict(pop.changes)
-        ch.update({"crack.length_mm": length, "crack.post": int(make.choice(self.posts)), "mesh.phasing": self.phasing})
+        post = int(make.choice(self.posts))
+        ch.update({"crack.length_mm": 0.0 if pop.fault_size else length, "crack.post": post,
+                   "mesh.phasing": self.phasing})
+        if pop.fault_size and length > 0:          # a tooth fault of this size (on the drawn planet)
+            ch.update({f"fault.{k}": v for k, v in pop.fault})
+            ch[f"fault.{pop.fault_size}"] = length
+            if dict(pop.fault)["gear"] == "planet":
+                ch["fault.planet"] = post
         for key, sp, rp in (("error_amplitude_um", "mesh.error_amplitude_sun_planet_um", "mesh.error_amplitude_ring_planet_um"),
                             ("error_phase_deg", "mesh.error_phase_sun_planet_deg", "mesh.error_phase_ring_planet_deg"),
                             ("half_backlash_um", "mesh.half_backlash_sun_planet_um", "mesh.half_backlash_ring_planet_um")):
@@ -211,7 +233,8 @@ class StudySpec:
         f_p = float(draw(rec, "speed_fluctuation_hz", default=1.0))
         phase = float(rec.uniform(0, 2 * np.pi))
         return DetectionCase(self.base.data, self.base.source, ch, revs, self.fs, noise, gain, tone,
-                             fl, f_p, phase, c, pop.name, length, ch["crack.post"], gearbox, split, self.user_detectors)
+                             fl, f_p, phase, c, pop.name, length, ch["crack.post"], gearbox, split, self.user_detectors,
+                             self.tooth_faults)
 
 
 # ---------------------------------------------------------------------------- validation
@@ -248,9 +271,42 @@ def _file_digest(path: Path) -> str:
         raise ConfigError(f"study.crack_models: {str(path)!r} cannot be read ({exc.strerror})") from None
 
 
-def _population(entry, folder: Path, base, index) -> CrackPopulation:
+#: the fault keys a tooth-fault population's ``size`` may name (the study's lengths set it)
+FAULT_SIZES = ("depth_mm", "length_mm", "width_mm", "face_fraction")
+
+
+def _fault_population(entry, base, index, lengths) -> CrackPopulation:
+    """A tooth-fault population ``{name, fault = {gear, kind, ...}, size}``: its cracked cases carry
+    the fault with ``fault.<size>`` = the case's length, its healthy ones none."""
+    where = f"study.crack_models[{index}]"
+    _known(where, entry, ("name", "fault", "size"))
+    name, fault, size = entry.get("name"), entry.get("fault"), entry.get("size")
+    if not (isinstance(name, str) and name.replace("-", "_").isidentifier()):
+        raise ConfigError(f"{where}.name = {name!r}: expected a name of letters, digits, '-' and '_'")
+    if not isinstance(fault, dict) or not {"gear", "kind"} <= set(fault):
+        raise ConfigError(f"{where}.fault: expected a table with gear and kind (the [fault] keys, docs/model.md "
+                          "section 14)")
+    if size not in FAULT_SIZES:
+        raise ConfigError(f"{where}.size = {size!r}: not known (accepted: {', '.join(map(repr, FAULT_SIZES))}: "
+                          "the fault key the study's lengths set)")
+    if size in fault:
+        raise ConfigError(f"{where}.fault.{size}: set by the study's lengths (size = {size!r}); leave it out")
+    if "planet" in fault:
+        raise ConfigError(f"{where}.fault.planet: drawn per gearbox from study.posts; leave it out")
+    changes = {f"fault.{k}": v for k, v in fault.items()}
+    for length in (min(lengths), max(lengths)):
+        try:
+            base.replace({**changes, f"fault.{size}": length, "crack.length_mm": 0.0})
+        except ConfigError as exc:
+            raise ConfigError(f"{where} ({name}) at {size} = {length:g}: {exc}") from None
+    return CrackPopulation(name, (), (), tuple(sorted(fault.items())), size)
+
+
+def _population(entry, folder: Path, base, index, lengths=(1.0,)) -> CrackPopulation:
     from epicycle.model.crack import CRACK_MODELS
     where = f"study.crack_models[{index}]"
+    if isinstance(entry, dict) and "fault" in entry:
+        return _fault_population(entry, base, index, lengths)
     if isinstance(entry, str):
         if entry not in CRACK_MODELS:
             raise ConfigError(f"{where} = {entry!r}: not a crack model (accepted: {', '.join(map(repr, CRACK_MODELS))}, "
@@ -318,7 +374,7 @@ def load_study(path) -> StudySpec:
     models = s.get("crack_models", ["imposed-shift"])
     if not (isinstance(models, list) and models):
         raise ConfigError("study.crack_models: expected a non-empty list of crack models")
-    populations = tuple(_population(e, p.parent, base, i) for i, e in enumerate(models))
+    populations = tuple(_population(e, p.parent, base, i, lengths) for i, e in enumerate(models))
     names = [q.name for q in populations]
     if len(set(names)) != len(names):
         raise ConfigError(f"study.crack_models: names {names} repeat (each population needs its own name)")

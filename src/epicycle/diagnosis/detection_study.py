@@ -101,7 +101,7 @@ def _template(spec: StudySpec):
     attrs = {"study_toml": spec.text, "config_toml": spec.base.to_toml(), "spec_sha256": spec_digest(spec),
              "epicycle_version": __version__, "condition_torque_percent": list(spec.torques),
              "crack_model_meaning": ", ".join(f"{i} {m}" for i, m in enumerate(models)),
-             "crack_model_changes_json": dumps({p.name: dict(p.changes) for p in spec.populations_}),
+             "crack_model_changes_json": dumps({p.name: p.as_dict() for p in spec.populations_}),
              "input_files_json": dumps(spec_input_files(spec)),
              "healthy_meaning": "length_mm = 0: the crack model's own healthy population",
              "split_meaning": "0 training (thresholds, detector choice), 1 test (false alarms, POD); by gearbox",
