@@ -35,15 +35,17 @@ SPEC = DOCS / "studies" / "fan2016_detection.toml"
 BLOCK = re.compile(r"<!-- detection:begin -->.*?<!-- detection:end -->", re.S)
 
 
-def section(res, ds_store) -> str:
-    """The generated section: the chosen detectors with their out-of-sample FAR and MIL-HDBK-1823A
-    a90 / a90/95, the paper's feature and the 1 f_c line, the null population (the shortest length)
-    against its band, the census and the regime; every sentence built from the numbers."""
+def section(res, ds_store, marker="detection", detectors=("nfc", "fc", "rms"), decision_rule=True, unit="mm") -> str:
+    """The generated section between ``<!-- marker:begin -->`` and ``<!-- marker:end -->``: the chosen
+    detectors with their out-of-sample FAR and MIL-HDBK-1823A a90 / a90/95, the ``detectors`` of
+    interest (default the paper's feature, the 1 f_c line and the rms), the null population (the
+    shortest length) against its band, with ``decision_rule`` that of ``epicycle diagnose``, the
+    census and the regime; every sentence built from the numbers (sizes in ``unit``)."""
     ds = res.dataset
     n = int(ds_store.sizes["case"])
     failed = int((ds_store.done.values == 2).sum())
     top = float(ds.length_mm.values.max())
-    lines = ["<!-- detection:begin -->",
+    lines = [f"<!-- {marker}:begin -->",
              f"{n} cases ({int(ds.n_healthy_train.sum() + ds.n_healthy_test.sum())} healthy, {failed} failed; "
              f"mesh phasing {ds.attrs.get('phasing', '')}). Detector chosen on the training gearboxes; FAR, POD and "
              "a90 from the held-out ones.", "",
@@ -51,10 +53,10 @@ def section(res, ds_store) -> str:
     far = float(ds.far.values[0])
     lines += [f"At a false-alarm rate of {far:g} (training threshold), per detector of interest:", "",
               "| torque | crack model | detector | AUC (95 % bootstrap) | AUC null band | measured FAR | "
-              "hit/miss a90 (a90/95) [mm] |", "|---|---|---|---|---|---|---|"]
+              f"hit/miss a90 (a90/95) [{unit}] |", "|---|---|---|---|---|---|---|"]
     for c in ds.condition.values:
         for m in ds.crack_model.values:
-            for d in ("nfc", "fc", "rms"):
+            for d in detectors:
                 s = ds.sel(condition=c, crack_model=m, detector=d)
                 f = s.sel(far=far)
                 hm = res.a90_text(str(f.hm_status.values), float(f.hm_a90), float(f.hm_a90_95),
@@ -83,7 +85,7 @@ def section(res, ds_store) -> str:
         chance = 1 - 0.95 ** len(pairs)
         n_gb = int(ds_store.gearbox.values[(ds_store.length_mm.values == L0) & (ds_store.split.values == 1)
                                            & (ds_store.condition.values == 0) & (ds_store.crack_model.values == 0)].size)
-        lines.append(f"* Null test, the {L0:g} mm population against its own crack model's healthy one (bands by "
+        lines.append(f"* Null test, the {L0:g} {unit} population against its own crack model's healthy one (bands by "
                      f"permuting whole gearboxes; {n_gb} held-out records per population): {outside} of {total} "
                      f"detector AUCs outside their own 95 % band; family-wise over the detectors, {len(out_pairs)} "
                      f"of {len(pairs)} condition and crack-model pairs outside their 95 % band (at least one is "
@@ -91,7 +93,7 @@ def section(res, ds_store) -> str:
                          f"{c:g} % {m}, {d} {a:.3f} against {lo:.3f}-{hi:.3f}" for c, m, a, d, lo, hi in out_pairs)
                          if out_pairs else "") + ".")
     else:
-        lines.append("* This study has no null population (a length up to 0.001 mm): no null test.")
+        lines.append(f"* This study has no null population (a size up to {NULL_MAX_MM:g} {unit}): no null test.")
     for m in ds.crack_model.values:
         parts = []
         for c in ds.condition.values:
@@ -101,16 +103,25 @@ def section(res, ds_store) -> str:
             det_text = noise(f"{det}, tied on training with {tied.replace(',', ', ')}") if tied else det
             st = str(f.hm_status.values)
             if st == "fitted" and float(f.hm_a90) <= top:
-                parts.append(f"{float(f.hm_a90):.3g} mm, a90/95 {float(f.hm_a90_95):.3g} mm ({det_text}, {c:g} % torque)")
+                parts.append(f"{float(f.hm_a90):.3g} {unit}, a90/95 {float(f.hm_a90_95):.3g} {unit} ({det_text}, {c:g} % torque)")
             elif st == "separated":
-                parts.append(f"between {float(f.hm_bracket_lo):.3g} and {float(f.hm_bracket_hi):.3g} mm, not resolved "
+                parts.append(f"between {float(f.hm_bracket_lo):.3g} and {float(f.hm_bracket_hi):.3g} {unit}, not resolved "
                              f"by the grid ({det_text}, {c:g} % torque)")
             else:
-                parts.append(f"not reached within {top:g} mm ({det_text}, {c:g} % torque: {st})")
+                parts.append(f"not reached within {top:g} {unit} ({det_text}, {c:g} % torque: {st})")
         lines.append(f"* {m} against its own healthy population, at a false-alarm rate of {far:g}: a90 " + "; ".join(parts) + ".")
     nfc = ds.auc.sel(detector="nfc").values
     lines.append(f"* The paper's feature N f_c (`nfc`) has AUC {np.nanmin(nfc):.3f} to {np.nanmax(nfc):.3f} over "
                  "conditions and crack models.")
+    if decision_rule:
+        _decision_rule(lines, ds, ds_store)
+    _census(lines, ds)
+    lines.append(f"<!-- {marker}:end -->")
+    return "\n".join(lines)
+
+
+def _decision_rule(lines, ds, ds_store):
+    from epicycle.diagnosis.detection_stats import NULL_MAX_MM
     lines += ["", "The decision rule of `epicycle diagnose` on this study (detector `fc`, the healthy records of both "
               "crack models pooled, a 95 % tolerance threshold from the training half at a false-alarm rate of "
               "0.05; the held-out half measures it; POD: the share of held-out cracked records above it):", ""]
@@ -132,6 +143,9 @@ def section(res, ds_store) -> str:
             parts.append(f"POD {m}: " + ", ".join(pods))
         lines.append(f"* {c:g} %: false alarms {far_m:.3f} ({lo:.3f}-{hi:.3f}) on {n_te} held-out healthy records; "
                      + "; ".join(parts))
+
+
+def _census(lines, ds):
     lines += ["", "Attractor census (periodicity verdicts, random initial states) and regime (medians: ring-mesh "
               "force spread over its mean, share of samples off the drive flank):", ""]
     for c in ds.condition.values:
@@ -142,8 +156,6 @@ def section(res, ds_store) -> str:
             loss = float(ds.contact_loss_fraction.sel(condition=c, population=pop))
             rattle = " (rattle regime)" if loss > float(ds.attrs["rattle_contact_loss"]) else ""
             lines.append(f"* {c:g} %, {pop}: {text}; spread/mean {dlf:.2f}, contact loss {loss:.2f}{rattle}")
-    lines.append("<!-- detection:end -->")
-    return "\n".join(lines)
 
 
 def main():

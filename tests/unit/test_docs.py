@@ -128,6 +128,15 @@ def test_model_gear_pair_table_matches_the_script():
 
 
 @pytest.mark.slow
+def test_detection_tooth_fault_section_matches_the_script():
+    """docs/detection.md's tooth-fault study (a sun root crack, 240 cases)."""
+    import subprocess
+    import sys
+    script = SCRIPT.parent / "tooth_fault_results.py"
+    assert subprocess.run([sys.executable, str(script), "--check"], timeout=3600).returncode == 0
+
+
+@pytest.mark.slow
 def test_results_carrier_fe_section_matches_the_script():
     """The carrier-plate section of docs/results.md (Table 4 computed, the geometry's variants, checks)."""
     import subprocess

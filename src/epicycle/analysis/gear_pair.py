@@ -232,7 +232,7 @@ def pair_frequency_response(pair, ratios, directions=("up", "down"), periods: in
 def _attributes(pair, **extra) -> dict:
     """netCDF attributes of a pair's result: its ``[pair]`` table and ``extra`` as strict JSON, the
     package version."""
-    from epicycle import __version__
+    from epicycle._version import __version__
     from epicycle.strict_json import dumps
     out = {"model_type": "gear pair", "epicycle_version": __version__, "pair": dumps(pair.to_table())}
     out.update({k: v if isinstance(v, str) else dumps(v) for k, v in extra.items()})

@@ -17,9 +17,10 @@ __all__ = ["DetectionCase", "record_features", "fault_lines", "regime", "DETECTO
 DETECTORS = ("nfc", "fc", "rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "m8a", "energy_ratio", "na4",
              "nb4", "energy_operator", "sideband_level_factor", "sideband_index", "sideband_ratio_h1",
              "sideband_ratio_h2", "sideband_ratio_h3", "planet_rms_max_over_median")
-#: detectors of a study with a tooth-fault population: the summed channel's amplitude at each
-#: fault's meeting rate (:func:`fault_lines`; docs/model.md section 14, "Tooth faults")
-FAULT_LINES = ("fault_line_sun", "fault_line_planet", "fault_line_ring")
+#: detectors of a study with a tooth-fault population: the summed channel's amplitude at a sun and a
+#: planet tooth's meeting rates (:func:`fault_lines`; docs/model.md section 14, "Tooth faults"); a
+#: ring tooth meets the planets at N f_c, read by ``nfc``
+FAULT_LINES = ("fault_line_sun", "fault_line_planet")
 #: per-case quantities that are not detectors: the record's level and mesh line (the domain a
 #: diagnosis is calibrated for) and the physical regime (dynamic load factor, contact loss)
 EXTRAS = ("record_rms", "mesh_line", "mesh_line_db", "dynamic_load_factor", "contact_loss_fraction")
@@ -138,20 +139,19 @@ def record_features(sig, n_planets, teeth_ring) -> dict:
 def fault_lines(sig, config) -> dict:
     """The amplitudes at the tooth faults' meeting rates over whole revolutions from the tach, in
     carrier orders (:func:`epicycle.model.tooth_faults.tooth_fault_frequencies` over f_c, so that the
-    speed's fluctuation is followed): ``fault_line_sun`` at N (f_s - f_c), ``fault_line_planet`` the
-    root-sum-square of f_p and 2 f_p (planet relative to the carrier), ``fault_line_ring`` at N f_c
-    (the planet-pass rate, where a carrier crack shows too)."""
+    speed's fluctuation is followed): ``fault_line_sun`` at N (f_s - f_c) and ``fault_line_planet``
+    the root-sum-square of f_p and 2 f_p (planet relative to the carrier).  A ring tooth's rate,
+    N f_c, is the ``nfc`` detector's (where a carrier crack shows too)."""
     from epicycle.model.tooth_faults import tooth_fault_frequencies
     from epicycle.model.train import characteristic_frequencies
     from epicycle.signals.spectrum import order_amplitudes
     fr = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     rates = tooth_fault_frequencies(config.train.n_planets, fr)
-    orders = [rates["sun"] / fr.f_c, rates["planet"][0] / fr.f_c, rates["planet"][1] / fr.f_c, rates["ring"] / fr.f_c]
+    orders = [rates["sun"] / fr.f_c, rates["planet"][0] / fr.f_c, rates["planet"][1] / fr.f_c]
     f_c = 1.0 / float(np.mean(np.diff(sig.tach_times)))
     start = max(0, int(round((sig.tach_times[0] - sig.t0) * sig.fs)))
     a, _ = order_amplitudes(np.asarray(sig.x[start:], dtype=float), sig.fs, f_c, orders, t0=float(sig.tach_times[0]))
-    return {"fault_line_sun": float(a[0]), "fault_line_planet": float(math.hypot(a[1], a[2])),
-            "fault_line_ring": float(a[3])}
+    return {"fault_line_sun": float(a[0]), "fault_line_planet": float(math.hypot(a[1], a[2]))}
 
 
 def regime(arrays) -> dict:

@@ -20,6 +20,7 @@ fourier        as ``paper``                                 1 + sum a_h cos + b_
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -177,12 +178,23 @@ def tooth_fault(table: dict):
 def faulted_tables(fault, model: str, gears: dict, train, phases, points: int):
     """The 2N mesh tables and healthy means of ``fault`` on the train (the potential-energy model
     only: the fault is a change of one tooth's compliance)."""
-    from epicycle.model.tooth_faults import fault_tables
     if model != "potential-energy":
         raise ConfigError(f"fault: a tooth fault needs mesh.stiffness_model = 'potential-energy' (got {model!r}: "
                           "the fault changes one tooth's compliance, which only that model computes)")
     sun, planet, ring = train_teeth(train, gears)
-    return fault_tables(fault, {"sun": sun, "planet": planet, "ring": ring}, train.n_planets, tuple(phases), points)
+    return _fault_tables(fault, sun, planet, ring, train.n_planets, tuple(float(p) for p in phases), int(points))
+
+
+@functools.lru_cache(maxsize=16)
+def _fault_tables(fault, sun, planet, ring, n_planets, phases, points):
+    """:func:`~epicycle.model.tooth_faults.fault_tables`, kept for the next configuration of the same
+    fault on the same teeth (a detection study's cases of one size: seconds each otherwise); the
+    tables are made read-only, since every such configuration shares them."""
+    from epicycle.model.tooth_faults import fault_tables
+    tables, means = fault_tables(fault, {"sun": sun, "planet": planet, "ring": ring}, n_planets, phases, points)
+    for shape, _, _ in tables:
+        shape.setflags(write=False)
+    return tables, means
 
 
 def _either(table, direct, derived_keys):

@@ -79,7 +79,7 @@ def test_a_small_tooth_fault_study_runs_end_to_end(tmp_path):
     detect(spec, tmp_path / "out", workers=1, progress=False)
     ds = open_study(tmp_path / "out" / "study.zarr")
     assert (ds.done.values == 1).all()
-    for name in ("fault_line_sun", "fault_line_planet", "fault_line_ring"):
+    for name in ("fault_line_sun", "fault_line_planet"):
         assert np.all(np.isfinite(ds[name].values)) and np.all(ds[name].values > 0)
     assert "fault" in ds.attrs["crack_model_changes_json"]
 
