@@ -468,7 +468,7 @@ def plot_pod(result, far=None, detectors=4):
                                    float(sub.hm_bracket_lo), float(sub.hm_bracket_hi))
             mark = " (chosen)" if det == chosen else ""
             bars = ax.errorbar(L, p, yerr=err, marker="o", capsize=3, ls="none", label=f"{det}{mark}: a90 {text}")
-            if str(sub.hm_status.values) == "fitted":
+            if str(sub.hm_status.values) == "fitted" and np.isfinite(float(sub.hm_a90)):
                 fit = result.hit_miss_fit(sub)
                 ax.plot(grid, fit.pod(grid), color=bars[0].get_color(), lw=1.2)
                 ax.plot(grid, fit.pod_lower(grid), color=bars[0].get_color(), lw=0.8, ls=":")

@@ -137,20 +137,29 @@ def record_features(sig, n_planets, teeth_ring) -> dict:
 
 
 def fault_lines(sig, config) -> dict:
-    """The amplitudes at the tooth faults' meeting rates over whole revolutions from the tach, in
-    carrier orders (:func:`epicycle.model.tooth_faults.tooth_fault_frequencies` over f_c, so that the
+    """The amplitudes at the tooth faults' meeting rates, in carrier orders
+    (:func:`epicycle.model.tooth_faults.tooth_fault_frequencies` over f_c from the tach, so that the
     speed's fluctuation is followed): ``fault_line_sun`` at N (f_s - f_c) and ``fault_line_planet``
-    the root-sum-square of f_p and 2 f_p (planet relative to the carrier).  A ring tooth's rate,
-    N f_c, is the ``nfc`` detector's (where a carrier crack shows too)."""
+    the root-sum-square of f_p and 2 f_p (planet relative to the carrier).  These orders are not
+    whole carrier orders, so the record's carrier-order lines would leak into them through a
+    rectangular window (a line 3.7 bins away by 9 % of its amplitude); a Hann window over the
+    record's whole revolutions cuts that to its sidelobes' 1/distance^3 (amplitude 2 |sum w x e^(-i phi)| / sum w,
+    the mean removed).  A ring tooth's rate, N f_c, is the ``nfc`` detector's (where a carrier
+    crack shows too)."""
     from epicycle.model.tooth_faults import tooth_fault_frequencies
     from epicycle.model.train import characteristic_frequencies
-    from epicycle.signals.spectrum import order_amplitudes
     fr = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
     rates = tooth_fault_frequencies(config.train.n_planets, fr)
-    orders = [rates["sun"] / fr.f_c, rates["planet"][0] / fr.f_c, rates["planet"][1] / fr.f_c]
+    orders = (rates["sun"] / fr.f_c, rates["planet"][0] / fr.f_c, rates["planet"][1] / fr.f_c)
     f_c = 1.0 / float(np.mean(np.diff(sig.tach_times)))
     start = max(0, int(round((sig.tach_times[0] - sig.t0) * sig.fs)))
-    a, _ = order_amplitudes(np.asarray(sig.x[start:], dtype=float), sig.fs, f_c, orders, t0=float(sig.tach_times[0]))
+    x = np.asarray(sig.x[start:], dtype=float)
+    K = int(np.floor(x.size * f_c / sig.fs + 1e-9))
+    M = min(x.size, int(round(K * sig.fs / f_c))) if K >= 1 else x.size
+    x = x[:M] - np.mean(x[:M])
+    w = np.hanning(M)
+    t = float(sig.tach_times[0]) + np.arange(M) / sig.fs
+    a = [2 * abs(np.sum(w * x * np.exp(-2j * np.pi * o * f_c * t))) / np.sum(w) for o in orders]
     return {"fault_line_sun": float(a[0]), "fault_line_planet": float(math.hypot(a[1], a[2]))}
 
 

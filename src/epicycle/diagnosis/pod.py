@@ -136,9 +136,10 @@ class PODFit:
         mu + w sigma + z sqrt(V_mumu + 2 w V_musigma + w^2 V_sigmasigma) = ln a."""
         from scipy.optimize import brentq
         a = np.asarray(a, dtype=float)
-        if not self.ok:
-            return np.full(a.shape, np.nan)
-        V = np.asarray(self.cov)
+        V = np.asarray(self.cov, dtype=float)
+        if not self.ok or V.shape != (2, 2) or not (np.all(np.isfinite(V)) and math.isfinite(self.mu)
+                                                  and math.isfinite(self.sigma) and self.sigma > 0):
+            return np.full(a.shape, np.nan)       # no fit, or a degenerate one (a flat curve: a90 infinite)
 
         def g(w, la):
             return self.mu + w * self.sigma + z * math.sqrt(max(V[0, 0] + 2 * w * V[0, 1] + w * w * V[1, 1], 0.0)) - la

@@ -95,3 +95,17 @@ def test_clopper_pearson_is_the_beta_quantiles():
     assert clopper_pearson(4, 100) == pytest.approx((beta.ppf(0.025, 4, 97), beta.ppf(0.975, 5, 96)))
     lo, hi = clopper_pearson(0, 50)
     assert lo == 0.0 and hi == pytest.approx(1 - 0.025 ** (1 / 50))
+
+
+def test_a_flat_hit_miss_fit_has_no_lower_bound_and_raises_nothing():
+    """A nearly flat POD (no detector separates: slope ~ 0, a90 infinite, the covariance ~1e67, as a
+    tooth-fault study's detectors gave) has no lower bound: NaN, not a root finder's exception."""
+    from epicycle.diagnosis.pod import PODFit
+    cov = ((7.6e67, 3.1e67), (3.1e67, 1.3e67))
+    flat = PODFit("hit/miss", "logit", "fitted", 30.0, math.inf, cov, (), (), 0)   # rebuilt from a90 = inf
+    assert np.all(np.isnan(flat.pod_lower(np.array([0.5, 1.0, 2.0]))))
+    steep = PODFit("hit/miss", "logit", "fitted", 30.0, 1e30, cov, (), (), 0)      # finite: a bound in [0, 1]
+    low = steep.pod_lower(np.array([0.5, 1.0, 2.0]))
+    assert np.all((low >= 0) & (low <= 1))
+    nan_cov = PODFit("hit/miss", "logit", "fitted", 1.0, 0.5, ((np.nan, np.nan), (np.nan, np.nan)), (), (), 0)
+    assert np.all(np.isnan(nan_cov.pod_lower(np.array([1.0]))))
