@@ -46,7 +46,8 @@ def main():
         block = section(res, res.study, marker="tooth-fault",
                         detectors=("fault_line_sun", "fault_line_planet", "nfc", "rms"), decision_rule=False)
         if not args.check:
-            res.plot_pod(float(res.dataset.far.values[0])).savefig(DOCS / "figures" / "tooth_fault_pod.png", dpi=100)
+            res.plot_pod(float(res.dataset.far.values[0]), size_label="sun root-crack depth [mm]").savefig(
+                DOCS / "figures" / "tooth_fault_pod.png", dpi=100)
     sys.exit(write_or_check(DOC, BLOCK, block, "tooth-fault", args.check, tolerance=(0.15, 0.05)))
 
 

@@ -445,7 +445,7 @@ def plot_roc(result, condition=None, crack_model=None, detectors=4, ax=None):
     return fig
 
 
-def plot_pod(result, far=None, detectors=4):
+def plot_pod(result, far=None, detectors=4, size_label="crack length [mm]"):
     """POD against crack length (log axis) at false-alarm rate ``far`` (default: the first), a
     panel per (condition, crack model): the detector chosen on the training part and the next
     best by test AUC, the test part's hit fractions with Clopper-Pearson 95 % intervals, the
@@ -475,7 +475,7 @@ def plot_pod(result, far=None, detectors=4):
         ax.axhline(0.9, ls="--", color="0.4", lw=1)
         ax.set_xscale("log")
         ax.set_ylim(-0.02, 1.02)
-        ax.set_xlabel("crack length [mm]")
+        ax.set_xlabel(size_label)
         ax.set_ylabel(f"POD at false-alarm rate {f:g} (test part)")
         ax.set_title(f"{c:g} % torque, {m}", fontsize=10)
         ax.legend(fontsize=7, loc="upper left")

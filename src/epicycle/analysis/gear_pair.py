@@ -235,5 +235,7 @@ def _attributes(pair, **extra) -> dict:
     from epicycle._version import __version__
     from epicycle.strict_json import dumps
     out = {"model_type": "gear pair", "epicycle_version": __version__, "pair": dumps(pair.to_table())}
+    if pair.stiffness_shape:
+        out["stiffness_shape"] = dumps(list(pair.stiffness_shape))
     out.update({k: v if isinstance(v, str) else dumps(v) for k, v in extra.items()})
     return out

@@ -51,9 +51,9 @@ def pair_parameters(pair) -> tuple:
     if pair.b <= 0:
         raise ConfigError("pair.half_backlash_um = 0: the harmonic balance of the backlash needs a gap "
                           "(accepted: > 0 um; without one the pair is linear)")
-    if pair.k_ratio > 0:
-        raise ConfigError(f"pair.stiffness_variation_ratio = {pair.k_ratio:g}: the harmonic balance here is "
-                          "the time-invariant oscillator's (accepted: 0)")
+    if pair.k_ratio > 0 or pair.stiffness_shape:
+        raise ConfigError(f"pair.stiffness_variation_ratio = {pair.k_ratio:g}{' (and a stiffness shape)' if pair.stiffness_shape else ''}: "
+                          "the harmonic balance here is the time-invariant oscillator's (accepted: 0, no shape)")
     if pair.T1 <= 0:
         raise ConfigError("pair.input_torque_Nm = 0: the harmonic balance needs a mean load (accepted: > 0 N m)")
     return pair.static_deflection / pair.b, pair.e_amp / pair.b, pair.zeta

@@ -222,9 +222,11 @@ class DetectionResult:
         from epicycle.plotting import plot_roc
         return plot_roc(self, condition, crack_model, detectors, ax=ax)
 
-    def plot_pod(self, far=None, detectors=4):
+    def plot_pod(self, far=None, detectors=4, size_label="crack length [mm]"):
+        """POD against size (:func:`epicycle.plotting.plot_pod`; ``size_label`` the x axis: a
+        tooth-fault study's sizes are its fault key's)."""
         from epicycle.plotting import plot_pod
-        return plot_pod(self, far, detectors)
+        return plot_pod(self, far, detectors, size_label)
 
     @staticmethod
     def hit_miss_fit(sub) -> PODFit:

@@ -88,6 +88,10 @@ class GearPair:
         Input torque on the pinion [N m] (the gear carries T_1 r_2 / r_1).
     speed_rpm : float
         Pinion speed n_1 [r/min].
+    stiffness_shape : tuple of float
+        A tabulated stiffness instead of Eq. (9): k(t) = k_m (1 + shape(u)) at the positions
+        u = i / T of one mesh cycle (linear between them, periodic), e.g. the potential-energy curve
+        of :meth:`from_teeth`; () for Eq. (9).
     """
 
     teeth_pinion: int
@@ -105,6 +109,7 @@ class GearPair:
     e_amp: float = 0.0
     e_phase: float = 0.0
     T1: float = 0.0
+    stiffness_shape: tuple = ()
 
     def __post_init__(self):
         for key, (attr, scale, lo, hi, unit) in PAIR_FIELDS.items():
@@ -113,6 +118,14 @@ class GearPair:
                 check_int(f"pair.{key}", value, lo, hi)
             else:
                 check_range(f"pair.{key}", value / scale, lo, hi, unit=unit)
+        if self.stiffness_shape:
+            shape = np.asarray(self.stiffness_shape, dtype=float)
+            if shape.ndim != 1 or shape.size < 4 or not np.all(np.isfinite(shape)) or np.any(1.0 + shape <= 0):
+                raise ConfigError("stiffness_shape: expected at least 4 finite values of k / k_m - 1 over one mesh "
+                                  "cycle, each above -1 (a positive stiffness)")
+            if self.k_ratio > 0:
+                raise ConfigError("pair.stiffness_variation_ratio: Eq. (9)'s variation or a tabulated stiffness "
+                                  "shape, not both (accepted: 0 with a shape)")
         if self.k_ratio > 0 and self.n_harmonics == 0:
             raise ConfigError("pair.n_harmonics = 0: pair.stiffness_variation_ratio > 0 needs at least one "
                               "harmonic (accepted: 1-63)")
@@ -141,6 +154,21 @@ class GearPair:
                     raise ConfigError(f"pair.{key} = {value!r}: a number is needed")
                 kw[attr] = float(value) * scale
         return cls(**kw)
+
+    @classmethod
+    def from_teeth(cls, pinion, wheel, I1: float, I2: float, speed_rpm: float, points: int = 256, **kw) -> "GearPair":
+        """The pair of two :class:`~epicycle.model.teeth.ToothGeometry` (external spur gears, one
+        material) with its potential-energy mesh stiffness (docs/model.md section 14): the base
+        radii m z cos(alpha) / 2, k_m the curve's mean, the curve over one mesh cycle at ``points``
+        positions as :attr:`stiffness_shape`; ``kw`` the other parameters (zeta, b, e_amp, T1, ...)."""
+        from epicycle.model.teeth import mesh_stiffness_curve
+        if pinion.internal or wheel.internal:
+            raise ConfigError("pair: two external gears (an internal gear meshes in a planetary train)")
+        curve = mesh_stiffness_curve(pinion, wheel, points)
+        shape = tuple(float(v) for v in np.asarray(curve.stiffness) / curve.mean - 1.0)
+        r = [g.module * g.teeth * math.cos(g.pressure_angle) / 2 for g in (pinion, wheel)]
+        return cls(pinion.teeth, wheel.teeth, r[0], r[1], I1, I2, float(curve.mean), speed_rpm,
+                   stiffness_shape=shape, **kw)
 
     def to_table(self) -> dict:
         """The ``[pair]`` table of this pair (the inverse of :meth:`from_table`)."""
@@ -265,8 +293,14 @@ class PairSystem:
         P[0, kernels.EAMP] = p.e_amp
         gidx = np.zeros((1, 2), dtype=np.int64)                           # DOF 0, phase group 0
         PG = np.array([[1.0, 0.0, math.cos(p.e_phase), math.sin(p.e_phase)]])
-        return KernelParams(gidx, P, PG, np.linalg.inv(self.M), self.torque, np.zeros(1),
-                            int(p.n_harmonics if p.k_ratio > 0 else 0), float(p.omega_m), None, None, None, None)
+        nharm = int(p.n_harmonics if p.k_ratio > 0 else 0)
+        if p.stiffness_shape:                                              # k = k_m + k_m shape(u)
+            from epicycle.model.assembled import stiffness_table_groups
+            P[0, kernels.KVAR] = p.k_mean
+            PG, _ = stiffness_table_groups(PG, [(np.asarray(p.stiffness_shape, dtype=float), 1, 0.0)])
+            nharm = -1
+        return KernelParams(gidx, P, np.ascontiguousarray(PG), np.linalg.inv(self.M), self.torque, np.zeros(1),
+                            nharm, float(p.omega_m), None, None, None, None)
 
     def element_response(self, t, Y):
         """Deflection x [m], elastic and damping force [N] and contact branch of the mesh along states

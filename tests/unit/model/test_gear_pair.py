@@ -129,3 +129,59 @@ def test_any_pair_table_builds_or_is_refused_in_one_line(table):
 def test_bad_initial_state_is_refused():
     with pytest.raises(ConfigError, match="^y0"):
         simulate_pair(pair(), y0=[np.nan, 0.0])
+
+
+def _teeth():
+    from epicycle.model.teeth import ToothGeometry
+    return (ToothGeometry(25, 3e-3, math.radians(20), 20e-3, bore_radius=10e-3, name="pinion"),
+            ToothGeometry(30, 3e-3, math.radians(20), 20e-3, bore_radius=12e-3, name="gear"))
+
+
+def test_a_pair_from_its_teeth_runs_the_potential_energy_curve():
+    """GearPair.from_teeth: base radii m z cos(alpha) / 2, k_m the potential-energy curve's mean, and
+    the kernel's k(t) that curve at every mesh position (linear between its points)."""
+    from epicycle.model.teeth import mesh_stiffness_curve
+    g1, g2 = _teeth()
+    p = GearPair.from_teeth(g1, g2, 2e-3, 4e-3, 1000, zeta=0.05, b=B, T1=50.0)
+    curve = mesh_stiffness_curve(g1, g2, 256)
+    assert p.r1 == pytest.approx(3e-3 * 25 * math.cos(math.radians(20)) / 2, rel=1e-15)
+    assert p.k_mean == pytest.approx(curve.mean, rel=1e-15)
+    t = np.linspace(0, 3 / p.mesh_frequency, 97)
+    Y = np.zeros((t.size, 2))
+    Y[:, 0] = (B + 5e-6) / p.r1
+    x, f_el, _, _ = p.system().element_response(t, Y)
+    u = (t * p.mesh_frequency) % 1.0
+    ref = np.interp(u, np.arange(257) / 256, np.append(curve.stiffness, curve.stiffness[0]))
+    assert np.max(np.abs(f_el[:, 0] / (x[:, 0] - B) - ref)) < 1e-12 * curve.mean
+
+
+def test_the_tabulated_pair_equals_the_deflection_form_integrated_by_scipy():
+    """The same independent integration as above with k(t) = k_m (1 + shape(u)) interpolated here."""
+    from scipy.integrate import solve_ivp
+    g1, g2 = _teeth()
+    p0 = GearPair.from_teeth(g1, g2, 2e-3, 4e-3, 1000, zeta=0.05, b=B, e_amp=0.5e-6, T1=30.0)
+    p = p0.replace(speed_rpm=p0.speed_for_frequency_ratio(0.45))
+    sim = simulate_pair(p, periods=20, keep=20, points_per_period=32)
+    assert sim.status.ok
+    shape = np.append(p.stiffness_shape, p.stiffness_shape[0])
+    m, c, w, E, Fm = p.equivalent_mass, p.damping, p.omega_m, p.e_amp, p.mesh_force
+
+    def f(t, y):
+        k = p.k_mean * (1 + np.interp((w * t / (2 * math.pi)) % 1.0, np.arange(shape.size) / (shape.size - 1), shape))
+        x = y[0]
+        fx = x - B if x > B else (x + B if x < -B else 0.0)
+        return [y[1], (Fm + m * w * w * E * math.sin(w * t) - c * y[1] - k * fx) / m]
+
+    y0 = static_state(p)
+    ref = solve_ivp(f, (0.0, sim.time[-1]), [p.r1 * y0[0], p.r1 * y0[1] - E * w], method="DOP853", t_eval=sim.time,
+                    rtol=1e-11, atol=1e-16, max_step=2 * math.pi / w / 512)
+    assert np.max(np.abs(ref.y[0] - sim.deflection)) < 1e-5 * B
+
+
+@pytest.mark.parametrize("shape, field", [((0.1, -0.1), "stiffness_shape"), ((0.1, -1.2, 0.0, 0.3), "stiffness_shape"),
+                                          ((0.1, np.nan, 0.0, 0.3), "stiffness_shape")])
+def test_bad_stiffness_shapes_are_refused(shape, field):
+    with pytest.raises(ConfigError, match=f"^{field}"):
+        pair().replace(stiffness_shape=shape)
+    with pytest.raises(ConfigError, match="^pair.stiffness_variation_ratio"):
+        pair().replace(stiffness_shape=(0.1, -0.1, 0.1, -0.1), k_ratio=0.2, n_harmonics=3)
