@@ -158,27 +158,38 @@ def _census(lines, ds):
             lines.append(f"* {c:g} %, {pop}: {text}; spread/mean {dlf:.2f}, contact loss {loss:.2f}{rattle}")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def study_section_main(doc, spec_path, results, block, marker, section_kwargs, figures):
+    """The command line of a study-section script: run (or resume) the study of ``spec_path``, build
+    its section (:func:`section` with ``section_kwargs``), then write it into ``results`` between the
+    ``block`` markers (``figures(res)`` writes the figures) or, with ``--check``, compare: words and
+    verdicts exactly, numbers within 15 % or 0.05 (the study's cases are irregular runs, whose
+    numbers change with the build: docs/model.md, "Floating-point reproducibility")."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check", action="store_true")
     ap.add_argument("--study-dir", type=Path)
     ap.add_argument("--workers", type=int)
     args = ap.parse_args()
     from epicycle.diagnosis.detection_study import detect, load_study
-    spec = load_study(SPEC)
+    spec = load_study(spec_path)
     with tempfile.TemporaryDirectory() as tmp:
         out = args.study_dir or Path(tmp)
         fresh = not (out / "study.zarr").exists()
         res = detect(spec, out, workers=args.workers, resume=not fresh, progress=True)
-        block = section(res, res.study)
+        block_text = section(res, res.study, marker=marker, **section_kwargs)
         if not args.check:
-            for c in res.dataset.condition.values:
-                for m in res.dataset.crack_model.values:
-                    res.plot_roc(c, m).savefig(DOCS / "figures" / f"detection_roc_{c:g}pct_{m}.png", dpi=100)
-            res.plot_pod(float(res.dataset.far.values[0])).savefig(DOCS / "figures" / "detection_pod.png", dpi=100)
-    # words and verdicts exactly, numbers within 15 % or 0.05: the study's cases are irregular runs,
-    # whose numbers change with the build (docs/model.md, "Floating-point reproducibility")
-    sys.exit(write_or_check(RESULTS, BLOCK, block, "detection", args.check, tolerance=(0.15, 0.05)))
+            figures(res)
+    sys.exit(write_or_check(results, block, block_text, marker, args.check, tolerance=(0.15, 0.05)))
+
+
+def _figures(res):
+    for c in res.dataset.condition.values:
+        for m in res.dataset.crack_model.values:
+            res.plot_roc(c, m).savefig(DOCS / "figures" / f"detection_roc_{c:g}pct_{m}.png", dpi=100)
+    res.plot_pod(float(res.dataset.far.values[0])).savefig(DOCS / "figures" / "detection_pod.png", dpi=100)
+
+
+def main():
+    study_section_main(__doc__, SPEC, RESULTS, BLOCK, "detection", {}, _figures)
 
 
 if __name__ == "__main__":

@@ -15,41 +15,25 @@ verdicts exactly, numbers within 15 % or 0.05 (irregular runs), ties marked as n
 
 from __future__ import annotations
 
-import argparse
 import re
 import sys
-import tempfile
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from detection_results import section  # noqa: E402
-from doc_blocks import write_or_check  # noqa: E402
+from detection_results import study_section_main  # noqa: E402
 
 DOC = DOCS / "detection.md"
 SPEC = DOCS / "studies" / "fan2016_sun_tooth.toml"
 BLOCK = re.compile(r"<!-- tooth-fault:begin -->.*?<!-- tooth-fault:end -->", re.S)
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--check", action="store_true")
-    ap.add_argument("--study-dir", type=Path)
-    ap.add_argument("--workers", type=int)
-    args = ap.parse_args()
-    from epicycle.diagnosis.detection_study import detect, load_study
-    spec = load_study(SPEC)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = args.study_dir or Path(tmp)
-        fresh = not (out / "study.zarr").exists()
-        res = detect(spec, out, workers=args.workers, resume=not fresh, progress=True)
-        block = section(res, res.study, marker="tooth-fault",
-                        detectors=("fault_line_sun", "fault_line_planet", "nfc", "rms"), decision_rule=False)
-        if not args.check:
-            res.plot_pod(float(res.dataset.far.values[0]), size_label="sun root-crack depth [mm]").savefig(
-                DOCS / "figures" / "tooth_fault_pod.png", dpi=100)
-    sys.exit(write_or_check(DOC, BLOCK, block, "tooth-fault", args.check, tolerance=(0.15, 0.05)))
+def _figures(res):
+    res.plot_pod(float(res.dataset.far.values[0]), size_label="sun root-crack depth [mm]").savefig(
+        DOCS / "figures" / "tooth_fault_pod.png", dpi=100)
 
 
 if __name__ == "__main__":
-    main()
+    study_section_main(__doc__, SPEC, DOC, BLOCK, "tooth-fault",
+                       {"detectors": ("fault_line_sun", "fault_line_planet", "nfc", "rms"), "decision_rule": False},
+                       _figures)

@@ -84,74 +84,39 @@ def test_timing_mask_leaves_other_numbers():
     assert mt.mask("success: 1,234 steps, 235.3 ms; 0.45 s; R^2 = 0.729") == "success: 1,234 steps, <time>; <time>; R^2 = 0.729"
 
 
-@pytest.mark.slow
-def test_results_stability_numbers_match_the_script():
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "stability_figure.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0
+#: the slow tier's document checks: (the test's name, the script of docs/scripts run with --check, its
+#: timeout [s], what its generated section holds)
+DOC_CHECKS = [
+    ("results_stability_numbers", "stability_figure.py", 600, "docs/results.md's stability-map numbers"),
+    ("results_post_inertia_table", "post_inertia.py", 600, "docs/results.md's post-inertia table"),
+    ("results_crack_numbers", "results_numbers.py", 900,
+     "every <!-- v:NAME --> value of docs/results.md (crack runs, both crack models, sampling rate)"),
+    ("results_lateral_section", "lateral_results.py", 1200,
+     "docs/results.md's lateral model (Figs. 11-15 on the accelerometer, both models)"),
+    ("model_gear_pair_table", "pair_results.py", 600,
+     "docs/model.md section 16: the gear pair's jumps by harmonic balance and by the time march"),
+    ("detection_tooth_fault_section", "tooth_fault_results.py", 3600,
+     "docs/detection.md's tooth-fault study (a sun root crack, 240 cases)"),
+    ("results_carrier_fe_section", "carrier_fe_results.py", 1800,
+     "docs/results.md's carrier plate (Table 4 computed, the geometry's variants, checks)"),
+    ("results_damage_tolerance_section", "damage_tolerance_results.py", 2400,
+     "docs/results.md's damage tolerance (the fan2016 example, each assumption changed alone)"),
+    ("results_detection_section", "detection_results.py", 5400,
+     "docs/results.md's detection section from a fresh run of docs/studies/fan2016_detection.toml "
+     "(its case count and time on 2 cores: benchmarks/RESULTS.md, bench_detect.py)"),
+    ("model_reproducibility_section", "build_reproducibility.py", 3600,
+     "docs/model.md's floating-point reproducibility table (fresh compile against cache load, with and "
+     "without reassociation; four fresh compiles in cache directories of their own, about 3 minutes)"),
+]
 
 
 @pytest.mark.slow
-def test_results_post_inertia_table_matches_the_script():
+@pytest.mark.parametrize("script, timeout", [pytest.param(sc, t, id=n) for n, sc, t, _ in DOC_CHECKS])
+def test_generated_document_section_matches_its_script(script, timeout):
+    """Each generated section of the documents against a fresh run of its script (``DOC_CHECKS``)."""
     import subprocess
     import sys
-    script = SCRIPT.parent / "post_inertia.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0
-
-
-@pytest.mark.slow
-def test_results_crack_numbers_match_the_script():
-    """Every <!-- v:NAME --> value of docs/results.md (crack runs, both crack models, sampling rate)."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "results_numbers.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=900).returncode == 0
-
-
-@pytest.mark.slow
-def test_results_lateral_section_matches_the_script():
-    """The lateral model's section of docs/results.md (Figs. 11-15 on the accelerometer, both models)."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "lateral_results.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=1200).returncode == 0
-
-
-@pytest.mark.slow
-def test_model_gear_pair_table_matches_the_script():
-    """docs/model.md section 16: the gear pair's jumps by harmonic balance and by the time march."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "pair_results.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=600).returncode == 0
-
-
-@pytest.mark.slow
-def test_detection_tooth_fault_section_matches_the_script():
-    """docs/detection.md's tooth-fault study (a sun root crack, 240 cases)."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "tooth_fault_results.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=3600).returncode == 0
-
-
-@pytest.mark.slow
-def test_results_carrier_fe_section_matches_the_script():
-    """The carrier-plate section of docs/results.md (Table 4 computed, the geometry's variants, checks)."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "carrier_fe_results.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=1800).returncode == 0
-
-
-@pytest.mark.slow
-def test_results_damage_tolerance_section_matches_the_script():
-    """The damage-tolerance section of docs/results.md (the fan2016 example, each assumption changed alone)."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "damage_tolerance_results.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=2400).returncode == 0
+    assert subprocess.run([sys.executable, str(SCRIPT.parent / script), "--check"], timeout=timeout).returncode == 0
 
 
 def test_results_carrier_fe_block_exists():
@@ -182,26 +147,6 @@ def test_results_number_markers_are_all_known():
     assert same == text and not changed
     with pytest.raises(SystemExit, match="unknown"):
         rn.substitute(text + "<!-- v:no_such_value -->1<!-- /v -->", values)
-
-
-@pytest.mark.slow
-def test_results_detection_section_matches_the_study():
-    """docs/results.md's detection section from a fresh run of docs/studies/fan2016_detection.toml
-    (its case count and time on 2 cores: benchmarks/RESULTS.md, bench_detect.py)."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "detection_results.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=5400).returncode == 0
-
-
-@pytest.mark.slow
-def test_model_reproducibility_section_matches_the_script():
-    """docs/model.md's floating-point reproducibility table (fresh compile against cache load, with and
-    without reassociation; four fresh compiles in cache directories of their own, about 3 minutes)."""
-    import subprocess
-    import sys
-    script = SCRIPT.parent / "build_reproducibility.py"
-    assert subprocess.run([sys.executable, str(script), "--check"], timeout=3600).returncode == 0
 
 
 def test_model_reproducibility_block_exists():
