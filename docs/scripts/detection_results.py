@@ -158,12 +158,13 @@ def _census(lines, ds):
             lines.append(f"* {c:g} %, {pop}: {text}; spread/mean {dlf:.2f}, contact loss {loss:.2f}{rattle}")
 
 
-def study_section_main(doc, spec_path, results, block, marker, section_kwargs, figures):
+def study_section_main(doc, spec_path, results, block, marker, section_kwargs, figures, extra=None):
     """The command line of a study-section script: run (or resume) the study of ``spec_path``, build
     its section (:func:`section` with ``section_kwargs``), then write it into ``results`` between the
     ``block`` markers (``figures(res)`` writes the figures) or, with ``--check``, compare: words and
     verdicts exactly, numbers within 15 % or 0.05 (the study's cases are irregular runs, whose
-    numbers change with the build: docs/model.md, "Floating-point reproducibility")."""
+    numbers change with the build: docs/model.md, "Floating-point reproducibility"); ``extra(spec)``
+    returns more lines for the section's end."""
     ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check", action="store_true")
     ap.add_argument("--study-dir", type=Path)
@@ -176,6 +177,9 @@ def study_section_main(doc, spec_path, results, block, marker, section_kwargs, f
         fresh = not (out / "study.zarr").exists()
         res = detect(spec, out, workers=args.workers, resume=not fresh, progress=True)
         block_text = section(res, res.study, marker=marker, **section_kwargs)
+        if extra is not None:
+            end = f"<!-- {marker}:end -->"
+            block_text = block_text.replace(end, "\n".join(extra(spec)) + "\n" + end)
         if not args.check:
             figures(res)
     sys.exit(write_or_check(results, block, block_text, marker, args.check, tolerance=(0.15, 0.05)))

@@ -28,6 +28,24 @@ SPEC = DOCS / "studies" / "fan2016_sun_tooth.toml"
 BLOCK = re.compile(r"<!-- tooth-fault:begin -->.*?<!-- tooth-fault:end -->", re.S)
 
 
+def _noise_free(spec):
+    """The study's last gearbox (the deepest crack) and the same gearbox without its fault, both
+    without the noise floor, the other tone and the speed fluctuation: what the fault itself does to
+    the detectors of the fault, against what the study's noise floor does."""
+    import dataclasses
+    c = spec.case(spec.n_cases - 1)
+    clean = dataclasses.replace(c, noise={"rms": 0.0, "snr_relative_db": None, "seed": 0}, tone=(0.0, 0.0, 0.0),
+                                fluctuation=0.0)
+    healthy = dataclasses.replace(clean, changes={k: v for k, v in c.changes.items() if not k.startswith("fault.")})
+    a, b = clean.run(), healthy.run()
+    lo, hi = spec.nuisance["noise_rms"]
+    return ["", f"The deepest crack's last gearbox without noise, other tone or speed fluctuation, with and without "
+            f"its {c.length_mm:g} mm crack: fault_sidebands_sun {a['fault_sidebands_sun']:.2f} against "
+            f"{b['fault_sidebands_sun']:.2f} N, fault_line_sun {a['fault_line_sun']:.2f} against "
+            f"{b['fault_line_sun']:.2f} N; the study's noise floor is {lo:g}-{hi:g} N rms of white noise over the "
+            "record's whole band."]
+
+
 def _figures(res):
     res.plot_pod(float(res.dataset.far.values[0]), size_label="sun root-crack depth [mm]").savefig(
         DOCS / "figures" / "tooth_fault_pod.png", dpi=100)
@@ -35,5 +53,6 @@ def _figures(res):
 
 if __name__ == "__main__":
     study_section_main(__doc__, SPEC, DOC, BLOCK, "tooth-fault",
-                       {"detectors": ("fault_line_sun", "fault_line_planet", "nfc", "rms"), "decision_rule": False},
-                       _figures)
+                       {"detectors": ("fault_line_sun", "fault_sidebands_sun", "fault_line_planet", "nfc", "rms"),
+                        "decision_rule": False},
+                       _figures, extra=_noise_free)

@@ -17,10 +17,13 @@ __all__ = ["DetectionCase", "record_features", "fault_lines", "regime", "DETECTO
 DETECTORS = ("nfc", "fc", "rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "m8a", "energy_ratio", "na4",
              "nb4", "energy_operator", "sideband_level_factor", "sideband_index", "sideband_ratio_h1",
              "sideband_ratio_h2", "sideband_ratio_h3", "planet_rms_max_over_median")
-#: detectors of a study with a tooth-fault population: the summed channel's amplitude at a sun and a
-#: planet tooth's meeting rates (:func:`fault_lines`; docs/model.md section 14, "Tooth faults"); a
-#: ring tooth meets the planets at N f_c, read by ``nfc``
-FAULT_LINES = ("fault_line_sun", "fault_line_planet")
+#: detectors of a study with a tooth-fault population (:func:`fault_lines`; docs/model.md section 14,
+#: "Tooth faults"): the summed channel's amplitude at a sun and a planet tooth's meeting rates, and
+#: the root-sum-square of the sidebands those rates put around the first three mesh harmonics; a ring
+#: tooth meets the planets at N f_c, read by ``nfc``
+FAULT_LINES = ("fault_line_sun", "fault_line_planet", "fault_sidebands_sun", "fault_sidebands_planet")
+#: mesh harmonics and sideband orders of the ``fault_sidebands_*`` detectors
+FAULT_SIDEBAND_HARMONICS, FAULT_SIDEBAND_ORDERS = (1, 2, 3), (1, 2)
 #: per-case quantities that are not detectors: the record's level and mesh line (the domain a
 #: diagnosis is calibrated for) and the physical regime (dynamic load factor, contact loss)
 EXTRAS = ("record_rms", "mesh_line", "mesh_line_db", "dynamic_load_factor", "contact_loss_fraction")
@@ -137,30 +140,49 @@ def record_features(sig, n_planets, teeth_ring) -> dict:
 
 
 def fault_lines(sig, config) -> dict:
-    """The amplitudes at the tooth faults' meeting rates, in carrier orders
-    (:func:`epicycle.model.tooth_faults.tooth_fault_frequencies` over f_c from the tach, so that the
-    speed's fluctuation is followed): ``fault_line_sun`` at N (f_s - f_c) and ``fault_line_planet``
-    the root-sum-square of f_p and 2 f_p (planet relative to the carrier).  These orders are not
-    whole carrier orders, so the record's carrier-order lines would leak into them through a
-    rectangular window (a line 3.7 bins away by 9 % of its amplitude); a Hann window over the
-    record's whole revolutions cuts that to its sidelobes' 1/distance^3 (amplitude 2 |sum w x e^(-i phi)| / sum w,
-    the mean removed).  A ring tooth's rate, N f_c, is the ``nfc`` detector's (where a carrier
-    crack shows too)."""
+    """The tooth faults' lines, in carrier orders (:func:`epicycle.model.tooth_faults.tooth_fault_frequencies`
+    over f_c from the tach, so that the speed's fluctuation is followed): ``fault_line_sun`` at a sun
+    tooth's meeting rate N (f_s - f_c), ``fault_line_planet`` the root-sum-square at a planet
+    tooth's f_p and 2 f_p (relative to the carrier), and ``fault_sidebands_sun`` /
+    ``fault_sidebands_planet`` the root-sum-square of the sidebands h f_m +/- j f_fault for the mesh
+    harmonics h of :data:`FAULT_SIDEBAND_HARMONICS` and the orders j of :data:`FAULT_SIDEBAND_ORDERS`
+    (a tooth's stiffness change, one mesh cycle per meeting, modulates the mesh: its signature sits
+    around the mesh harmonics more than at the meeting rate itself).  None of these is a whole
+    carrier order, so the record's carrier-order lines would leak into them through a rectangular
+    window (a line 3.7 bins away by 9 % of its amplitude); a Hann window over the record's whole
+    revolutions cuts that to its sidelobes' 1/distance^3 (amplitude 2 |sum w x e^(-i phi)| / sum w, the
+    mean removed).  A ring tooth's rate, N f_c, is the ``nfc`` detector's (where a carrier crack
+    shows too)."""
     from epicycle.model.tooth_faults import tooth_fault_frequencies
     from epicycle.model.train import characteristic_frequencies
-    fr = characteristic_frequencies(config.train, config.operating.sun_speed_rpm)
-    rates = tooth_fault_frequencies(config.train.n_planets, fr)
-    orders = (rates["sun"] / fr.f_c, rates["planet"][0] / fr.f_c, rates["planet"][1] / fr.f_c)
+    tr = config.train
+    fr = characteristic_frequencies(tr, config.operating.sun_speed_rpm)
+    rates = tooth_fault_frequencies(tr.n_planets, fr)
+    o_sun, o_planet = rates["sun"] / fr.f_c, rates["planet"][0] / fr.f_c
+    mesh = float(tr.teeth_ring)                                   # f_m in carrier orders
+    bands = {name: [h * mesh + sign * j * o for h in FAULT_SIDEBAND_HARMONICS for j in FAULT_SIDEBAND_ORDERS
+                    for sign in (-1, 1)] for name, o in (("sun", o_sun), ("planet", o_planet))}
+    orders = [o_sun, o_planet, 2 * o_planet] + bands["sun"] + bands["planet"]
+    a = _hann_order_amplitudes(sig, orders)
+    nb = len(bands["sun"])
+    return {"fault_line_sun": float(a[0]), "fault_line_planet": float(math.hypot(a[1], a[2])),
+            "fault_sidebands_sun": float(np.sqrt(np.sum(a[3:3 + nb] ** 2))),
+            "fault_sidebands_planet": float(np.sqrt(np.sum(a[3 + nb:] ** 2)))}
+
+
+def _hann_order_amplitudes(sig, orders) -> np.ndarray:
+    """Amplitudes at carrier ``orders`` over the record's whole revolutions from its tach, through a
+    Hann window (:func:`fault_lines`)."""
     f_c = 1.0 / float(np.mean(np.diff(sig.tach_times)))
     start = max(0, int(round((sig.tach_times[0] - sig.t0) * sig.fs)))
     x = np.asarray(sig.x[start:], dtype=float)
     K = int(np.floor(x.size * f_c / sig.fs + 1e-9))
     M = min(x.size, int(round(K * sig.fs / f_c))) if K >= 1 else x.size
     x = x[:M] - np.mean(x[:M])
-    w = np.hanning(M)
-    t = float(sig.tach_times[0]) + np.arange(M) / sig.fs
-    a = [2 * abs(np.sum(w * x * np.exp(-2j * np.pi * o * f_c * t))) / np.sum(w) for o in orders]
-    return {"fault_line_sun": float(a[0]), "fault_line_planet": float(math.hypot(a[1], a[2]))}
+    wx = np.hanning(M) * x
+    phase = 2 * np.pi * f_c * (float(sig.tach_times[0]) + np.arange(M) / sig.fs)
+    norm = 2.0 / np.sum(np.hanning(M))
+    return np.array([norm * abs(np.sum(wx * np.exp(-1j * o * phase))) for o in orders])
 
 
 def regime(arrays) -> dict:

@@ -79,7 +79,7 @@ def test_a_small_tooth_fault_study_runs_end_to_end(tmp_path):
     detect(spec, tmp_path / "out", workers=1, progress=False)
     ds = open_study(tmp_path / "out" / "study.zarr")
     assert (ds.done.values == 1).all()
-    for name in ("fault_line_sun", "fault_line_planet"):
+    for name in ("fault_line_sun", "fault_line_planet", "fault_sidebands_sun", "fault_sidebands_planet"):
         assert np.all(np.isfinite(ds[name].values)) and np.all(ds[name].values > 0)
     assert "fault" in ds.attrs["crack_model_changes_json"]
 
@@ -110,3 +110,29 @@ def test_the_paper_stiffness_base_refuses_a_tooth_fault_population(tmp_path):
     (tmp_path / "teeth.toml").write_text(epicycle.load_preset("fan2016_loaded").to_toml())
     with pytest.raises(ConfigError, match=r"^study\.crack_models\[0\] \(sun-root-crack\) at depth_mm = 1: fault"):
         load_study(p)
+
+
+def test_fault_lines_read_their_tones_beside_a_strong_carrier_order():
+    """A record of 10 revolutions with a tone of 10 at the sun tooth's meeting order, tones of 3 and 4
+    at the mesh order +/- that order, and a carrier-order line of 1000 at order 17 (3.7 bins from the
+    meeting order 17.37 of fan2016): the Hann-windowed line reads 10 within 0.15 % of the strong line
+    (its sidelobe there), where a rectangular window is off by several per cent of it; the sidebands'
+    root-sum-square reads 5 within 1 %."""
+    from epicycle.diagnosis.detection_case import fault_lines
+    from epicycle.model.train import characteristic_frequencies
+    from epicycle.signals.files import Signal
+    cfg = epicycle.load_preset("fan2016")
+    fr = characteristic_frequencies(cfg.train, cfg.operating.sun_speed_rpm)
+    o = 5 * fr.f_s_c / fr.f_c
+    fs, K = 20000.0, 10
+    t = np.arange(int(round(K * fs / fr.f_c))) / fs
+    w = 2 * np.pi * fr.f_c * t
+    x = (10 * np.sin(o * w + 0.3) + 3 * np.cos((132 - o) * w) + 4 * np.cos((132 + o) * w + 1.0)
+         + 1000 * np.sin(17 * w))
+    sig = Signal(x, fs, 0.0, np.arange(K + 1) / fr.f_c, "test", "total", units="N")
+    out = fault_lines(sig, cfg)
+    assert abs(out["fault_line_sun"] - 10.0) < 1.5
+    rect = 2 * abs(np.mean((x - x.mean()) * np.exp(-1j * o * w)))
+    assert abs(rect - 10.0) > 40
+    assert out["fault_sidebands_sun"] == pytest.approx(5.0, rel=0.01)
+    assert out["fault_line_planet"] < 0.5
