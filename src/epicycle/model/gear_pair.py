@@ -55,6 +55,21 @@ PAIR_FIELDS = {
     "input_torque_Nm": ("T1", 1.0, 0.0, 1e8, "N m"),
     "pinion_speed_rpm": ("speed_rpm", 1.0, 1e-3, 1e6, "r/min"),
 }
+#: with ``stiffness_model = "potential-energy"`` the teeth instead of the base radii and the stiffness:
+#: (factor to SI, low, high, unit), the ToothGeometry keyword it sets
+TOOTH_FIELDS = {
+    "module_mm": (1e-3, 0.05, 100.0, "mm", "module"),
+    "pressure_angle_deg": (math.pi / 180, 10.0, 35.0, "deg", "pressure_angle"),
+    "face_width_mm": (1e-3, 0.1, 5000.0, "mm", "face_width"),
+    "addendum_coefficient": (1.0, 0.5, 1.5, "", "addendum"),
+    "dedendum_coefficient": (1.0, 0.8, 2.0, "", "dedendum"),
+    "youngs_modulus_GPa": (1e9, 1.0, 1000.0, "GPa", "youngs_modulus"),
+    "poisson_ratio": (1.0, 0.0, 0.499, "", "poisson_ratio"),
+    "bore_radius_pinion_mm": (1e-3, 0.0, 1e4, "mm", None),
+    "bore_radius_gear_mm": (1e-3, 0.0, 1e5, "mm", None),
+}
+_DERIVED = ("base_radius_pinion_mm", "base_radius_gear_mm", "mesh_stiffness_N_per_m", "stiffness_variation_ratio",
+            "n_harmonics")
 _INTS = ("teeth_pinion", "teeth_gear", "n_harmonics")
 _REQUIRED = ("teeth_pinion", "teeth_gear", "base_radius_pinion_mm", "base_radius_gear_mm", "inertia_pinion_kgm2",
              "inertia_gear_kgm2", "mesh_stiffness_N_per_m", "pinion_speed_rpm")
@@ -137,14 +152,23 @@ class GearPair:
         :class:`~epicycle.errors.ConfigError` naming it."""
         if not isinstance(table, dict):
             raise ConfigError("pair: a table of the pair's parameters is needed (accepted: a [pair] table)")
-        unknown = sorted(set(table) - set(PAIR_FIELDS))
+        model = table.get("stiffness_model", "given")
+        if model not in ("given", "potential-energy"):
+            raise ConfigError(f"pair.stiffness_model = {model!r}: not known (accepted: 'given', 'potential-energy')")
+        if model == "potential-energy":
+            return cls._from_tooth_table(table)
+        unknown = sorted(set(table) - set(PAIR_FIELDS) - {"stiffness_model"})
         if unknown:
-            raise ConfigError(f"pair.{unknown[0]}: not known (accepted: {', '.join(PAIR_FIELDS)})")
+            extra = (" (a tooth key: only with pair.stiffness_model = 'potential-energy')"
+                     if unknown[0] in TOOTH_FIELDS or unknown[0] == "stiffness_table_points" else "")
+            raise ConfigError(f"pair.{unknown[0]}: not known{extra} (accepted: {', '.join(PAIR_FIELDS)})")
         missing = [k for k in _REQUIRED if k not in table]
         if missing:
             raise ConfigError(f"pair.{missing[0]}: missing (a gear pair needs {', '.join(_REQUIRED)})")
         kw = {}
         for key, value in table.items():
+            if key == "stiffness_model":
+                continue
             attr, scale = PAIR_FIELDS[key][:2]
             if key in _INTS:
                 check_int(f"pair.{key}", value)
@@ -154,6 +178,67 @@ class GearPair:
                     raise ConfigError(f"pair.{key} = {value!r}: a number is needed")
                 kw[attr] = float(value) * scale
         return cls(**kw)
+
+    @classmethod
+    def _from_tooth_table(cls, table):
+        """:meth:`from_table` with ``stiffness_model = "potential-energy"``: the teeth give the base
+        radii and the stiffness curve (:meth:`from_teeth`)."""
+        from epicycle.model.teeth import ToothGeometry
+        given = sorted(k for k in _DERIVED if k in table)
+        if given:
+            raise ConfigError(f"pair.{given[0]}: not with pair.stiffness_model = 'potential-energy', which derives "
+                              "it from the teeth (leave it out)")
+        accepted = set(PAIR_FIELDS) | set(TOOTH_FIELDS) | {"stiffness_model", "stiffness_table_points"}
+        unknown = sorted(set(table) - accepted)
+        if unknown:
+            raise ConfigError(f"pair.{unknown[0]}: not known (accepted: {', '.join(sorted(accepted - set(_DERIVED)))})")
+        for key in ("module_mm", "pressure_angle_deg", "face_width_mm"):
+            if key not in table:
+                raise ConfigError(f"pair.{key}: missing (pair.stiffness_model = 'potential-energy' needs module_mm, "
+                                  "pressure_angle_deg and face_width_mm)")
+        teeth_kw, bores = {}, {}
+        for key, (scale, lo, hi, unit, attr) in TOOTH_FIELDS.items():
+            if key not in table:
+                continue
+            value = table[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"pair.{key} = {value!r}: a number is needed")
+            check_range(f"pair.{key}", float(value), lo, hi, unit=unit)
+            if attr is None:
+                bores[key] = float(value) * scale if value > 0 else None
+            else:
+                teeth_kw[attr] = float(value) * scale
+        points = table.get("stiffness_table_points", 256)
+        check_int("pair.stiffness_table_points", points, 16, 16384)
+        rest = {k: v for k, v in table.items() if k in PAIR_FIELDS}
+        for key in ("teeth_pinion", "teeth_gear", "inertia_pinion_kgm2", "inertia_gear_kgm2", "pinion_speed_rpm"):
+            if key not in rest:
+                raise ConfigError(f"pair.{key}: missing")
+        for key in ("teeth_pinion", "teeth_gear"):
+            check_int(f"pair.{key}", rest[key], *PAIR_FIELDS[key][2:4])
+        ha, hf = teeth_kw.get("addendum", 1.0), teeth_kw.get("dedendum", 1.25)
+        if hf <= ha:
+            raise ConfigError(f"pair.dedendum_coefficient = {hf:g}: must exceed the addendum coefficient {ha:g} "
+                              "(no tip-root clearance otherwise)")
+        gears = []
+        for side, z in (("pinion", rest["teeth_pinion"]), ("gear", rest["teeth_gear"])):
+            r_root = teeth_kw["module"] * (z / 2 - hf)
+            bore = bores.get(f"bore_radius_{side}_mm")
+            if r_root <= 0 or (bore is not None and bore >= r_root):
+                raise ConfigError(f"pair.bore_radius_{side}_mm = {(bore or 0) * 1e3:g}: accepted between 0 and the "
+                                  f"root radius {max(r_root, 0) * 1e3:.3f} mm (pair.teeth_{side} = {z}, "
+                                  f"module {teeth_kw['module'] * 1e3:g} mm)")
+            g = ToothGeometry(z, name=f"pair.{side}", bore_radius=bore, **teeth_kw)
+            if g.undercut:
+                z_min = math.ceil(2 * g.addendum / math.sin(g.pressure_angle) ** 2)
+                raise ConfigError(f"pair.teeth_{side} = {z}: the teeth are undercut (accepted for "
+                                  f"pair.stiffness_model = 'potential-energy': at least {z_min} teeth at "
+                                  f"{math.degrees(g.pressure_angle):g} deg and addendum {g.addendum:g})")
+            gears.append(g)
+        base = dict(rest, base_radius_pinion_mm=1.0, base_radius_gear_mm=1.0, mesh_stiffness_N_per_m=1e8)
+        p = cls.from_table(base)                        # the other fields, validated as usual
+        return cls.from_teeth(gears[0], gears[1], p.I1, p.I2, p.speed_rpm, points, zeta=p.zeta, b=p.b,
+                              e_amp=p.e_amp, e_phase=p.e_phase, T1=p.T1)
 
     @classmethod
     def from_teeth(cls, pinion, wheel, I1: float, I2: float, speed_rpm: float, points: int = 256, **kw) -> "GearPair":
