@@ -129,7 +129,11 @@ def record_features(sig, n_planets, teeth_ring) -> dict:
     x = np.asarray(sig.x[start:], dtype=float)
     t0 = float(sig.tach_times[0])
     group = [teeth_ring + k for k in range(-n_planets, n_planets + 1)]
-    a, K = order_amplitudes(x, sig.fs, f_c, [n_planets, 1] + group, t0=t0)
+    a, K = order_amplitudes(x, sig.fs, f_c, [n_planets, 1], t0=t0)
+    # the mesh group apart: evenly spaced orders take order_amplitudes' product recurrence (one
+    # complex exponential for the group instead of a sine and a cosine per order)
+    g, _ = order_amplitudes(x, sig.fs, f_c, group, t0=t0)
+    a = np.concatenate([a, g])
     j = int(np.argmax(a[2:]))
     line = float(a[2 + j])
     nb = neighbour_amplitudes(x, sig.fs, f_c, group[j])[0] if K > 1 else np.array([np.nan])

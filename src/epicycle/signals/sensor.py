@@ -49,8 +49,11 @@ def hann_weight(delta, width):
     w(delta) = cos^2(pi delta / width) for |delta| < width / 2, else 0; ``delta`` is the planet's
     angular distance from the sensor [rad], wrapped to [-pi, pi).
     """
-    d = np.asarray(delta)
-    return np.where(np.abs(d) < width / 2, np.cos(np.pi * d / width) ** 2, 0.0)
+    d = np.asarray(delta, dtype=float)
+    out = np.zeros(d.shape)
+    inside = np.abs(d) < width / 2
+    out[inside] = np.cos(np.pi * d[inside] / width) ** 2       # the cosine only where the window is open
+    return out
 
 
 @dataclass(frozen=True)

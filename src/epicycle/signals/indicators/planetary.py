@@ -66,15 +66,21 @@ def planet_separation(sig, teeth_sun, teeth_planet, teeth_ring, n_planets, senso
     for a in range(0, sig.x.size, _CHUNK):               # in chunks of samples: memory bounded by the chunk
         x = sig.x[a:a + _CHUNK]
         th = carrier_angle(sig.t0 + np.arange(a, a + x.size) / sig.fs, sig.tach_times)
+        # planet k's bin is the same angle for every k; each planet's samples are those its window
+        # holds (the others weigh 0 and would add exact zeros to the sums)
+        b_planet = np.floor(np.mod(th * teeth_ring / teeth_planet, 2 * np.pi) / (2 * np.pi) * P).astype(int) % P
         for k in range(n_planets):
             beta = -2 * np.pi * k / n_planets
             w = hann_weight((th + beta - sensor_angle + np.pi) % (2 * np.pi) - np.pi, width)
-            b = np.floor(np.mod(th * teeth_ring / teeth_planet, 2 * np.pi) / (2 * np.pi) * P).astype(int) % P
-            num[k] += np.bincount(b, w * x, P)
-            den[k] += np.bincount(b, w, P)
-            b = np.floor(np.mod(beta - th * teeth_ring / teeth_sun, 2 * np.pi) / (2 * np.pi) * Ps).astype(int) % Ps
-            sun_num += np.bincount(b, w * x, Ps)
-            sun_den += np.bincount(b, w, Ps)
+            on = w > 0
+            wk, xk, thk = w[on], x[on], th[on]
+            wx = wk * xk
+            b = b_planet[on]
+            num[k] += np.bincount(b, wx, P)
+            den[k] += np.bincount(b, wk, P)
+            b = np.floor(np.mod(beta - thk * teeth_ring / teeth_sun, 2 * np.pi) / (2 * np.pi) * Ps).astype(int) % Ps
+            sun_num += np.bincount(b, wx, Ps)
+            sun_den += np.bincount(b, wk, Ps)
     with np.errstate(invalid="ignore", divide="ignore"):
         planets = [np.where(den[k] > 0, num[k] / den[k], np.nan) for k in range(n_planets)]
     cover = [float(np.mean(den[k] > 0)) for k in range(n_planets)]
