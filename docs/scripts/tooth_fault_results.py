@@ -22,6 +22,7 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from detection_results import study_section_main  # noqa: E402
+from doc_blocks import noise  # noqa: E402
 
 DOC = DOCS / "detection.md"
 SPEC = DOCS / "studies" / "fan2016_sun_tooth.toml"
@@ -39,11 +40,13 @@ def _noise_free(spec):
     healthy = dataclasses.replace(clean, changes={k: v for k, v in c.changes.items() if not k.startswith("fault.")})
     a, b = clean.run(), healthy.run()
     lo, hi = spec.nuisance["noise_rms"]
+    # the two records are irregular runs (not periodic): their numbers move from build to build at
+    # this level, so they are marked as noise (doc_blocks.noise: the check holds the sentence, not them)
     return ["", f"The deepest crack's last gearbox without noise, other tone or speed fluctuation, with and without "
-            f"its {c.length_mm:g} mm crack: fault_sidebands_sun {a['fault_sidebands_sun']:.2f} against "
-            f"{b['fault_sidebands_sun']:.2f} N, fault_line_sun {a['fault_line_sun']:.2f} against "
-            f"{b['fault_line_sun']:.2f} N; the study's noise floor is {lo:g}-{hi:g} N rms of white noise over the "
-            "record's whole band."]
+            f"its {c.length_mm:g} mm crack: "
+            + noise(f"fault_sidebands_sun {a['fault_sidebands_sun']:.2f} against {b['fault_sidebands_sun']:.2f} N, "
+                    f"fault_line_sun {a['fault_line_sun']:.2f} against {b['fault_line_sun']:.2f} N")
+            + f"; the study's noise floor is {lo:g}-{hi:g} N rms of white noise over the record's whole band."]
 
 
 def _figures(res):
