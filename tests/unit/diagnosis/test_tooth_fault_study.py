@@ -67,12 +67,15 @@ def test_a_planet_fault_sits_on_the_drawn_planet(tmp_path):
     spec = load_study(tmp_path / "study.toml")
     cracked = [spec.case(i) for i in range(spec.n_cases) if spec.case(i).length_mm > 0]
     assert {c.post for c in cracked} == {1, 2}
-    for c in [next(c for c in cracked if c.post == p) for p in (1, 2)]:
-        fault = c.config().mesh.fault
-        assert fault.planet == c.post and fault.face_fraction == c.length_mm
+    assert all(c.changes["fault.planet"] == c.post and c.changes["fault.face_fraction"] == c.length_mm for c in cracked)
+    c = cracked[-1]                                 # one built configuration (each tabulates a faulty tooth)
+    fault = c.config().mesh.fault
+    assert fault.planet == c.post and fault.face_fraction == c.length_mm
 
 
+@pytest.mark.slow
 def test_a_small_tooth_fault_study_runs_end_to_end(tmp_path):
+    """Slow tier (about 10 s; the docs' study runs the same path in the slow tier's document check)."""
     path = _write(tmp_path)
     path.write_text(path.read_text().replace("lengths_mm = [1.0, 3.0]", "lengths_mm = [3.0]"))
     spec = load_study(path)
