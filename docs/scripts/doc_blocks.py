@@ -64,7 +64,7 @@ def write_or_check(path, block, new, label, check, on_write=None, tolerance=None
         if diff:
             print(f"{path.name}'s {label} section differs from a fresh run:\n" + "\n".join(diff) + "\n" + new)
             return 1
-        within = "" if tolerance is None else f" (words exactly, numbers within {tolerance[0]:.0%} or {tolerance[1]:g})"
+        within = "" if tolerance is None else f" (words exactly, numbers within {tolerance[0] * 100:g}% or {tolerance[1]:g})"
         print(f"{path.name}'s {label} section matches a fresh run{within}")
         return 0
     path.write_text(block.sub(lambda _: new, text))
