@@ -165,19 +165,7 @@ class GearPair:
         missing = [k for k in _REQUIRED if k not in table]
         if missing:
             raise ConfigError(f"pair.{missing[0]}: missing (a gear pair needs {', '.join(_REQUIRED)})")
-        kw = {}
-        for key, value in table.items():
-            if key == "stiffness_model":
-                continue
-            attr, scale = PAIR_FIELDS[key][:2]
-            if key in _INTS:
-                check_int(f"pair.{key}", value)
-                kw[attr] = value
-            else:
-                if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise ConfigError(f"pair.{key} = {value!r}: a number is needed")
-                kw[attr] = float(value) * scale
-        return cls(**kw)
+        return cls(**_converted(table))
 
     @classmethod
     def _from_tooth_table(cls, table):
@@ -235,10 +223,10 @@ class GearPair:
                                   f"pair.stiffness_model = 'potential-energy': at least {z_min} teeth at "
                                   f"{math.degrees(g.pressure_angle):g} deg and addendum {g.addendum:g})")
             gears.append(g)
-        base = dict(rest, base_radius_pinion_mm=1.0, base_radius_gear_mm=1.0, mesh_stiffness_N_per_m=1e8)
-        p = cls.from_table(base)                        # the other fields, validated as usual
-        return cls.from_teeth(gears[0], gears[1], p.I1, p.I2, p.speed_rpm, points, zeta=p.zeta, b=p.b,
-                              e_amp=p.e_amp, e_phase=p.e_phase, T1=p.T1)
+        kw = _converted(rest)                           # ranges checked by the pair itself
+        for attr in ("teeth_pinion", "teeth_gear"):
+            kw.pop(attr)
+        return cls.from_teeth(gears[0], gears[1], kw.pop("I1"), kw.pop("I2"), kw.pop("speed_rpm"), points, **kw)
 
     @classmethod
     def from_teeth(cls, pinion, wheel, I1: float, I2: float, speed_rpm: float, points: int = 256, **kw) -> "GearPair":
@@ -317,6 +305,24 @@ class GearPair:
     def system(self) -> "PairSystem":
         """The assembled model (:class:`PairSystem`)."""
         return PairSystem(self)
+
+
+def _converted(table: dict) -> dict:
+    """The :class:`GearPair` keywords of a ``[pair]`` table's :data:`PAIR_FIELDS` entries, in SI units
+    (whole numbers and numbers checked here, ranges by the pair)."""
+    kw = {}
+    for key, value in table.items():
+        if key not in PAIR_FIELDS:
+            continue
+        attr, scale = PAIR_FIELDS[key][:2]
+        if key in _INTS:
+            check_int(f"pair.{key}", value)
+            kw[attr] = value
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"pair.{key} = {value!r}: a number is needed")
+            kw[attr] = float(value) * scale
+    return kw
 
 
 @dataclass(frozen=True)
